@@ -147,8 +147,9 @@ def path_cost(C: np.ndarray, idx: np.ndarray) -> float:  # pragma: no cover - co
 
 
 @njit(cache=True, nogil=True)
-def _merge_delta(C: np.ndarray, idx: np.ndarray, alive_prev: np.ndarray,
-                 alive_next: np.ndarray, j: int) -> float:  # pragma: no cover
+def _merge_delta(
+    C: np.ndarray, idx: np.ndarray, alive_prev: np.ndarray, alive_next: np.ndarray, j: int
+) -> float:  # pragma: no cover
     band = C.shape[1]
     a = idx[alive_prev[j]]
     m = idx[j]
@@ -174,7 +175,7 @@ def greedy_remove(C: np.ndarray, idx: np.ndarray, k: int) -> np.ndarray:  # prag
         delta[j] = _merge_delta(C, idx, prev, nxt, j)
     left = m
     while left > k:
-        j = np.argmin(delta)
+        j = int(np.argmin(delta))
         if delta[j] == INF:
             return np.empty(0, np.int64)
         alive[j] = False
@@ -220,10 +221,10 @@ def greedy_insert(C: np.ndarray, idx: np.ndarray, k: int) -> np.ndarray:  # prag
         split[idx[j]] = s
     have = idx.shape[0]
     while have < k:
-        b = np.argmin(gain)
+        b = int(np.argmin(gain))
         if gain[b] == INF:
             return np.empty(0, np.int64)
-        s = split[b]
+        s = int(split[b])
         chosen[s] = True
         a = s - 1
         while not chosen[a]:
@@ -239,8 +240,15 @@ def greedy_insert(C: np.ndarray, idx: np.ndarray, k: int) -> np.ndarray:  # prag
 
 
 @njit(cache=True, nogil=True)
-def restricted(C: np.ndarray, lam: float, G: np.ndarray, H: np.ndarray, n_seg: int,
-               threshold: float, max_states: int) -> tuple:  # pragma: no cover
+def restricted(
+    C: np.ndarray,
+    lam: float,
+    G: np.ndarray,
+    H: np.ndarray,
+    n_seg: int,
+    threshold: float,
+    max_states: int,
+) -> tuple:  # pragma: no cover
     """Exact best path with exactly ``n_seg`` segments among near-optimal edges.
 
     An edge ``a -> b`` can lie on the optimum only if ``G[a] + C + lam + H[b] <= threshold``,

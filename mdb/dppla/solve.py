@@ -103,7 +103,7 @@ def resolve_band(n: int, K: int, band: BandArg) -> int:
     else:
         B = min(int(band), n - 1)
     smallest = math.ceil((n - 1) / (K - 1))
-    if B < smallest:
+    if smallest > B:
         raise InfeasibleError(
             f"band {band} is too short for {K} targets over {n} samples; "
             f"the smallest feasible band is {smallest}"
@@ -216,7 +216,7 @@ class _Search:
         roughly as ``lam**(-1/3)`` between the two extremes of smooth and noisy input.
         """
         L = max(1, min(self.C.shape[1], round((self.n - 1) / m)))
-        lam = 4.0 * float(np.mean(self.C[L:, L - 1])) if L < self.n else 0.0
+        lam = 4.0 * float(np.mean(self.C[L:, L - 1])) if self.n > L else 0.0
         for _ in range(2):
             if not lam > 0.0:
                 return None
@@ -295,12 +295,9 @@ def _solve_tolerance(
     # Chord errors from the table carry rounding of about eps * band * scale**2 each: a
     # tolerance of 0 means "exact to that rounding" (a few 1e-7 of the data's extent).
     rounding = 64 * np.finfo(float).eps * n * scale**2
-    if isinstance(band, int):
-        B = min(band, n - 1)
-    else:
-        # The paper's band depends on K: iterate K = fewest(band), band = paper(K) from a cap.
-        # Each K is a lower bound on the answer, so the fixed point is the fewest targets.
-        B = min(n - 1, TOLERANCE_BAND_CAP)
+    # With the paper's band, which depends on K, iterate K = fewest(band), band = paper(K)
+    # from a cap: each K is a lower bound on the answer, so the fixed point is the fewest.
+    B = min(band, n - 1) if isinstance(band, int) else min(n - 1, TOLERANCE_BAND_CAP)
     while True:
         C = kr.cost_table(Xc, B)
         idx, solver = _Search(C).fewest_within(n * tol * tol + rounding * B)
@@ -327,19 +324,28 @@ def _windowed(
         raise InvalidInputError(f"window must be an integer >= 2; got {window!r}")
     starts = list(range(0, n - 1, window - 1))
     bounds = [(s, min(s + window - 1, n - 1)) for s in starts]
-    if len(bounds) > 1 and bounds[-1][1] - bounds[-1][0] < 2:
-        bounds[-2] = (bounds[-2][0], bounds.pop()[1])
+    if len(bounds) > 1 and bounds[-1][1] - bounds[-1][0] < 2:  # fold a sliver into its neighbour
+        last = bounds.pop()
+        bounds[-1] = (bounds[-1][0], last[1])
+    segs = [0] * len(bounds)
     if n_targets is not None:
         K = resolve_n_targets(n, n_targets=n_targets)
         segs = _allocate(K - 1, [b - a for a, b in bounds])
-        per = [dict(n_targets=s + 1) for s in segs]
     elif rate is not None:
-        resolve_n_targets(n, rate=rate)  # validates the rate
-        per = [dict(rate=rate) for _ in bounds]
-    else:
-        per = [dict(tolerance=tolerance) for _ in bounds]
-    parts = [approximate(X[a : b + 1], band=band, **kw) for (a, b), kw in zip(bounds, per)]
-    idx = np.unique(np.concatenate([p.indices + a for (a, _), p in zip(bounds, parts)]))
+        resolve_n_targets(n, rate=rate)  # validates the rate before any window runs
+
+    def solve(a: int, b: int, m: int) -> Approximation:
+        part = X[a : b + 1]
+        if n_targets is not None:
+            return approximate(part, n_targets=m + 1, band=band)
+        if rate is not None:
+            return approximate(part, rate=rate, band=band)
+        return approximate(part, tolerance=tolerance, band=band)
+
+    parts = [solve(a, b, m) for (a, b), m in zip(bounds, segs, strict=True)]
+    idx = np.unique(
+        np.concatenate([p.indices + a for (a, _), p in zip(bounds, parts, strict=True)])
+    )
     B = max(p.band for p in parts)
     return Approximation(idx, X[idx], n, squared_error(X, idx), B, "windowed")
 
@@ -347,9 +353,7 @@ def _windowed(
 def _allocate(total: int, lengths: list[int]) -> list[int]:
     """Split ``total`` segments over windows in proportion to length, each in [1, length]."""
     if not len(lengths) <= total <= sum(lengths):
-        raise InvalidInputError(
-            f"{total + 1} targets cannot be spread over {len(lengths)} windows"
-        )
+        raise InvalidInputError(f"{total + 1} targets cannot be spread over {len(lengths)} windows")
     share = np.array(lengths, float) * total / sum(lengths)
     segs = np.clip(np.floor(share).astype(int), 1, lengths)
     order = np.argsort(-(share - np.floor(share)))

@@ -125,6 +125,10 @@ def test_windowed_variant_shares_boundaries():
     assert whole.sse <= a.sse * (1 + 1e-12)
     b = approximate(X, n_targets=100, window=300)
     assert b.n_targets == 100
+    # 1000 samples in windows of 333 leave a 1-sample sliver, folded into the last window
+    c = approximate(X, rate=0.8, window=333)
+    assert {0, 332, 664, 999} <= set(c.indices.tolist())
+    assert np.diff(c.indices).max() <= c.band
 
 
 @pytest.mark.parametrize(

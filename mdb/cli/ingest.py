@@ -1,0 +1,144 @@
+"""``mdb ingest``: captures in, DPPLA targets stored."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+from mdb.cli._common import Settings, echo_json, reports_errors
+from mdb.dppla.solve import BandArg
+
+
+def _band(value: str | None) -> BandArg:
+    if value is None:
+        return None
+    if value == "auto":
+        return "auto"
+    try:
+        return int(value)
+    except ValueError:
+        raise click.BadParameter(f"{value!r} is not an integer or 'auto'") from None
+
+
+@click.command()
+@click.argument("paths", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option(
+    "--rate",
+    type=click.FloatRange(0, 1, max_open=True),
+    default=0.85,
+    show_default=True,
+    help="DPPLA compression rate rho = 1 - K/n.",
+)
+@click.option(
+    "--tolerance",
+    type=click.FloatRange(min=0),
+    default=None,
+    metavar="MM",
+    help="Instead of --rate: the fewest targets within this RMS error, mm.",
+)
+@click.option(
+    "--band",
+    default=None,
+    metavar="N|auto",
+    help="Longest segment in samples (default: the paper's 2n/K; 'auto': wider).",
+)
+@click.option(
+    "--marker",
+    "markers",
+    multiple=True,
+    metavar="LABEL",
+    help="Point label to track (repeat to stack several). Default: the right wrist.",
+)
+@click.option(
+    "--effector",
+    type=click.Choice(["right", "left", "both"]),
+    default="right",
+    show_default=True,
+    help="Which wrist(s) when no --marker is given.",
+)
+@click.option(
+    "--max-gap",
+    type=click.FloatRange(min=0),
+    default=0.1,
+    show_default=True,
+    metavar="SECONDS",
+    help="Interpolate shorter gaps; split the track at longer.",
+)
+@click.option(
+    "--units",
+    type=click.Choice(["mm", "cm", "m", "in"]),
+    default=None,
+    help="Units of files that do not state them (BVH, CSV, some C3D).",
+)
+@click.option(
+    "--frame-rate",
+    type=click.FloatRange(min=0, min_open=True),
+    default=None,
+    metavar="HZ",
+    help="Frame rate of CSV files that have no time column.",
+)
+@click.option(
+    "--workers",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Worker processes [default: the number of cores].",
+)
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+@click.pass_obj
+@reports_errors
+def ingest(
+    settings: Settings,
+    paths: tuple[Path, ...],
+    rate: float,
+    tolerance: float | None,
+    band: str | None,
+    markers: tuple[str, ...],
+    effector: str,
+    max_gap: float,
+    units: str | None,
+    frame_rate: float | None,
+    workers: int | None,
+    as_json: bool,
+) -> None:
+    """Compress every capture under PATHS into DPPLA targets in the database.
+
+    Folders are walked recursively for .c3d, .trc, .bvh and .csv files. Unchanged files are
+    skipped; failures are listed and do not stop the others (exit code 1 if any).
+    """
+    from mdb.ingest import IngestOptions, walk
+    from mdb.ingest import ingest as run
+    from mdb.store import open_store
+
+    options = IngestOptions(
+        rate=rate,
+        tolerance=None if tolerance is None else tolerance / 1000.0,
+        band=_band(band),
+        markers=markers,
+        effector=effector,
+        max_gap=max_gap,
+        units=units,
+        frame_rate=frame_rate,
+        workers=workers,
+    )
+    with open_store(settings.db) as store:
+        if sys.stderr.isatty() and not as_json:
+            with click.progressbar(
+                length=len(walk(paths)), label="ingesting", file=sys.stderr
+            ) as bar:
+                summary = run(store, paths, options, progress=lambda _: bar.update(1))
+        else:
+            summary = run(store, paths, options)
+    if as_json:
+        echo_json(summary.to_json())
+    else:
+        for f in summary.failed:
+            click.echo(f"failed: {f.error}", err=True)
+        click.echo(
+            f"{len(summary.ingested)} ingested, {len(summary.unchanged)} unchanged, "
+            f"{len(summary.failed)} failed; {len(summary.clips)} clips, "
+            f"{summary.frames} frames in {summary.seconds:.1f} s"
+        )
+    if summary.failed:
+        sys.exit(1)

@@ -1,0 +1,287 @@
+"""The ingest pipeline: walk folders, parse and compress in worker processes, write SQLite.
+
+Parsing and DPPLA run in workers; the SQLite writes stay in this process, one transaction
+per capture, so an interrupted ingest leaves the store consistent and a rerun completes it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+import time
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from mdb.dppla.solve import BandArg
+from mdb.errors import MdbError
+from mdb.store import CaptureInfo, Store, TrackRecord, assign_names
+
+log = logging.getLogger(__name__)
+
+#: suffixes ``walk`` picks up, any case
+INGEST_SUFFIXES = (".c3d", ".trc", ".bvh", ".csv")
+
+
+@dataclass(frozen=True)
+class IngestOptions:
+    """How captures become tracks and targets.
+
+    Attributes:
+        rate: DPPLA compression rate rho (ignored when ``tolerance`` is given).
+        tolerance: RMS bound in metres: the fewest targets within it.
+        band: the DPPLA band (None: the paper's; "auto": widened; or samples).
+        markers: explicit point labels to stack into one track.
+        effector: "right", "left" or "both" wrists when ``markers`` is empty.
+        max_gap: seconds; shorter gaps are interpolated, longer ones split the track.
+        units: units of files that do not say (C3D without POINT:UNITS, BVH, CSV).
+        frame_rate: Hz, for CSV files without a time column.
+        workers: worker processes (None: the number of cores).
+    """
+
+    rate: float = 0.85
+    tolerance: float | None = None
+    band: BandArg = None
+    markers: tuple[str, ...] = ()
+    effector: str = "right"
+    max_gap: float = 0.1
+    units: str | None = None
+    frame_rate: float | None = None
+    workers: int | None = None
+
+
+@dataclass(frozen=True)
+class Failure:
+    path: str
+    error: str
+
+
+@dataclass
+class IngestSummary:
+    """What an ingest did. ``frames`` counts the frames of the ingested captures."""
+
+    ingested: list[str] = field(default_factory=list)
+    unchanged: list[str] = field(default_factory=list)
+    failed: list[Failure] = field(default_factory=list)
+    clips: list[str] = field(default_factory=list)
+    frames: int = 0
+    seconds: float = 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``--json`` form, described by ``schemas/ingest.schema.json``."""
+        return {
+            "ingested": self.ingested,
+            "unchanged": self.unchanged,
+            "failed": [{"path": f.path, "error": f.error} for f in self.failed],
+            "clips": self.clips,
+            "frames": self.frames,
+            "seconds": round(self.seconds, 3),
+        }
+
+
+def walk(paths: Iterable[Path | str]) -> list[Path]:
+    """Capture files under ``paths`` (files or folders, recursively), sorted, no duplicates.
+
+    Symbolic links to folders are followed once: a folder already visited (by device and
+    inode) is not entered again, so link loops end.
+    """
+    found: set[Path] = set()
+    seen_dirs: set[tuple[int, int]] = set()
+    for top in map(Path, paths):
+        if top.is_file():
+            found.add(top.absolute())
+            continue
+        if not top.is_dir():
+            raise MdbError(f"{top}: no such file or folder")
+        for root, dirs, files in os.walk(top, followlinks=True):
+            st = os.stat(root)
+            if (st.st_dev, st.st_ino) in seen_dirs:
+                dirs[:] = []
+                continue
+            seen_dirs.add((st.st_dev, st.st_ino))
+            dirs.sort()
+            for f in files:
+                if f.lower().endswith(INGEST_SUFFIXES):
+                    found.add((Path(root) / f).absolute())
+    return sorted(found)
+
+
+def file_hash(path: Path) -> tuple[str, int]:
+    """SHA-256 hex digest and size in bytes of a file."""
+    h = hashlib.sha256()
+    size = 0
+    with path.open("rb") as f:
+        while chunk := f.read(1 << 20):
+            h.update(chunk)
+            size += len(chunk)
+    return h.hexdigest(), size
+
+
+def process_file(
+    path: str, sha256: str, size: int, options: IngestOptions
+) -> tuple[CaptureInfo, list[TrackRecord]]:
+    """Read one capture, pick its tracks and compress each: runs in a worker process."""
+    from mdb.capture import extract_tracks, read_capture, read_capture_isolated
+    from mdb.dppla import approximate
+
+    p = Path(path)
+    # ezc3d can crash the process on hostile files: parse C3D in a child of the worker
+    reader = read_capture_isolated if p.suffix.lower() == ".c3d" else read_capture
+    capture = reader(p, units=options.units, rate=options.frame_rate)
+    tracks = extract_tracks(
+        capture,
+        markers=list(options.markers) or None,
+        effector=options.effector,
+        max_gap=options.max_gap,
+    )
+    records = []
+    for tr in tracks:
+        if options.tolerance is not None:
+            a = approximate(tr.samples, tolerance=options.tolerance, band=options.band)
+        else:
+            a = approximate(tr.samples, rate=options.rate, band=options.band)
+        records.append(
+            TrackRecord(
+                suffix=tr.suffix,
+                points=tr.points,
+                start_frame=tr.start_frame,
+                rate=tr.rate,
+                start_time=float(tr.times[0]),
+                samples=tr.samples,
+                filled=tr.filled,
+                indices=a.indices,
+                compression=None if options.tolerance is not None else options.rate,
+                tolerance=options.tolerance,
+                band=a.band,
+                sse=a.sse,
+                solver=a.solver,
+            )
+        )
+    info = CaptureInfo(
+        path=path,
+        sha256=sha256,
+        size=size,
+        format=capture.format,
+        rate=capture.rate,
+        frames=capture.n_frames,
+        points=capture.n_points,
+        units=capture.units,
+        notes=capture.notes,
+    )
+    return info, records
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return text[0] if text else type(exc).__name__
+
+
+def _safe_process(
+    path: str, sha256: str, size: int, options: IngestOptions
+) -> tuple[CaptureInfo, list[TrackRecord]] | str:
+    """``process_file``, with any failure turned into a one-line message naming the file."""
+    try:
+        return process_file(path, sha256, size, options)
+    except MdbError as exc:
+        msg = _one_line(exc)
+        return msg if path in msg or Path(path).name in msg else f"{path}: {msg}"
+    except MemoryError:
+        return f"{path}: out of memory while reading"
+    except Exception as exc:  # an unexpected reader bug must not stop the ingest
+        log.exception("unexpected error on %s", path)
+        return f"{path}: unexpected {type(exc).__name__}: {_one_line(exc)}"
+
+
+def ingest(
+    store: Store,
+    paths: Sequence[Path | str],
+    options: IngestOptions | None = None,
+    *,
+    progress: Callable[[str], None] | None = None,
+) -> IngestSummary:
+    """Ingest capture files and folders into ``store``.
+
+    A file whose content is already stored is skipped as unchanged; a changed file replaces
+    its old tracks. Failures are collected, never raised, and never touch stored captures.
+    """
+    options = options or IngestOptions()
+    t0 = time.perf_counter()
+    summary = IngestSummary()
+    todo: list[tuple[str, str, int]] = []
+    for p in walk(paths):
+        key = str(p)
+        try:
+            sha, size = file_hash(p)
+        except OSError as exc:
+            summary.failed.append(Failure(key, f"{key}: cannot read ({exc.strerror})"))
+            continue
+        if store.capture_hash(key) == sha or store.path_with_hash(sha) is not None:
+            summary.unchanged.append(key)
+            if progress:
+                progress(key)
+            continue
+        todo.append((key, sha, size))
+    names = assign_names(
+        [Path(k) for k, _, _ in todo],
+        {p: n for p, n in store.capture_names().items() if str(p) not in {k for k, _, _ in todo}},
+    )
+
+    def record(key: str, result: tuple[CaptureInfo, list[TrackRecord]] | str) -> None:
+        if isinstance(result, str):
+            summary.failed.append(Failure(key, result))
+        else:
+            info, tracks = result
+            try:
+                store.write_capture(info, names[Path(key)], tracks)
+            except MdbError as exc:
+                summary.failed.append(Failure(key, f"{key}: {_one_line(exc)}"))
+            else:
+                summary.ingested.append(key)
+                summary.clips.extend(names[Path(key)] + t.suffix for t in tracks)
+                summary.frames += info.frames
+        if progress:
+            progress(key)
+
+    workers = options.workers or os.cpu_count() or 1
+    if workers <= 1 or len(todo) <= 1:
+        for key, sha, size in todo:
+            record(key, _safe_process(key, sha, size, options))
+    else:
+        _run_pool(todo, options, workers, record)
+    summary.ingested.sort()
+    summary.clips.sort()
+    summary.seconds = time.perf_counter() - t0
+    return summary
+
+
+def _run_pool(
+    todo: list[tuple[str, str, int]],
+    options: IngestOptions,
+    workers: int,
+    record: Callable[[str, Any], None],
+) -> None:
+    """Process ``todo`` in worker processes, writing results in input order as they come."""
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("spawn")
+    retry: list[tuple[str, str, int]] = []
+    with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx) as pool:
+        futures: list[tuple[tuple[str, str, int], Future[Any]]] = [
+            (item, pool.submit(_safe_process, *item, options)) for item in todo
+        ]
+        for item, fut in futures:
+            try:
+                record(item[0], fut.result())
+            except BrokenProcessPool:
+                retry.append(item)
+    # A worker died (killed, out of memory): try each remaining file alone, once.
+    for item in retry:
+        with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
+            try:
+                record(item[0], pool.submit(_safe_process, *item, options).result())
+            except BrokenProcessPool:
+                record(item[0], f"{item[0]}: the worker process died while reading it")

@@ -1,0 +1,339 @@
+"""The SQLite store: typed reads and writes of captures, tracks, targets and samples.
+
+No algorithm lives here. Each capture is written in one transaction, so a crash leaves
+either the whole capture or none of it.
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+import sqlite3
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path, PurePath
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mdb.errors import StoreError, UnknownClipError
+from mdb.store.migrations import migrate
+
+
+@dataclass(frozen=True)
+class CaptureInfo:
+    """What the store keeps about a capture file (positions are not kept, tracks are)."""
+
+    path: str
+    sha256: str
+    size: int
+    format: str
+    rate: float
+    frames: int
+    points: int
+    units: str
+    notes: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, eq=False)
+class TrackRecord:
+    """A track and its DPPLA approximation, ready to be written.
+
+    Attributes:
+        suffix: name suffix within the capture (``""``, ``".R"``, ``".part2"``).
+        points: the stacked labels.
+        start_frame: first capture frame of the track.
+        rate: Hz.
+        start_time: seconds.
+        samples: ``(n, p)`` float64, metres.
+        filled: ``(n,)`` bool.
+        indices: ``(K,)`` int64 target frames within the track.
+        compression / tolerance: what was asked (one of them is None).
+        band, sse (m^2), solver: from the approximation.
+    """
+
+    suffix: str
+    points: tuple[str, ...]
+    start_frame: int
+    rate: float
+    start_time: float
+    samples: NDArray[np.float64]
+    filled: NDArray[np.bool_]
+    indices: NDArray[np.int64]
+    compression: float | None
+    tolerance: float | None
+    band: int
+    sse: float
+    solver: str
+
+
+@dataclass(frozen=True)
+class Clip:
+    """One row of ``mdb ls``: a stored track with its capture."""
+
+    name: str
+    path: str
+    format: str
+    frames: int
+    rate: float
+    n_targets: int
+    rms: float  # metres
+    points: tuple[str, ...]
+    band: int
+    compression: float | None
+    tolerance: float | None
+    start_time: float
+    solver: str
+    filled: int
+    track_id: int
+    dims: int  # p, the number of columns of the samples
+
+    @property
+    def duration(self) -> float:
+        """Seconds from first to last frame."""
+        return (self.frames - 1) / self.rate
+
+
+@dataclass(frozen=True, eq=False)
+class ClipData:
+    """A clip with its samples and targets loaded.
+
+    Attributes:
+        clip: the metadata.
+        times: ``(n,)`` float64 seconds.
+        samples: ``(n, p)`` float64 metres (stored as float32).
+        filled: ``(n,)`` bool.
+        target_frames: ``(K,)`` int64 indices into ``samples``.
+        targets: ``(K, p)`` float64 metres.
+    """
+
+    clip: Clip
+    times: NDArray[np.float64]
+    samples: NDArray[np.float64]
+    filled: NDArray[np.bool_]
+    target_frames: NDArray[np.int64]
+    targets: NDArray[np.float64]
+
+
+_CLIP_COLUMNS = """t.name, c.path, c.format, t.frames, t.rate, t.n_targets, t.rms, t.points,
+    t.band, t.compression, t.tolerance, t.start_time, t.solver, t.filled, t.id, t.dims"""
+
+
+def _clip(row: sqlite3.Row) -> Clip:
+    values = list(row)
+    values[7] = tuple(json.loads(values[7]))
+    return Clip(*values)
+
+
+class Store:
+    """An open mdb database. Use :func:`open_store` (or ``Store(path)``) as a context manager."""
+
+    def __init__(self, path: Path | str, *, timeout: float = 30.0) -> None:
+        self.path = Path(path)
+        where = str(self.path)
+        try:
+            self.conn = sqlite3.connect(
+                where, timeout=timeout, isolation_level=None, check_same_thread=False
+            )
+            self.conn.row_factory = sqlite3.Row
+            self.conn.execute("PRAGMA foreign_keys = ON")
+            if where != ":memory:":
+                self.conn.execute("PRAGMA journal_mode = WAL")
+            self.conn.execute("PRAGMA synchronous = NORMAL")
+            migrate(self.conn, where)
+        except sqlite3.DatabaseError as exc:
+            raise StoreError(f"{where}: not a usable mdb database ({exc})") from None
+
+    def close(self) -> None:
+        self.conn.close()
+
+    def __enter__(self) -> Store:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @contextmanager
+    def transaction(self) -> Iterator[sqlite3.Connection]:
+        """A write transaction (``BEGIN IMMEDIATE``): all or nothing."""
+        self.conn.execute("BEGIN IMMEDIATE")
+        try:
+            yield self.conn
+        except BaseException:
+            self.conn.execute("ROLLBACK")
+            raise
+        else:
+            self.conn.execute("COMMIT")
+
+    # -- captures ---------------------------------------------------------------------------
+
+    def capture_hash(self, path: str) -> str | None:
+        row = self.conn.execute("SELECT sha256 FROM captures WHERE path = ?", (path,)).fetchone()
+        return None if row is None else str(row[0])
+
+    def path_with_hash(self, sha256: str) -> str | None:
+        """A stored capture path with this content, if any."""
+        row = self.conn.execute(
+            "SELECT path FROM captures WHERE sha256 = ? LIMIT 1", (sha256,)
+        ).fetchone()
+        return None if row is None else str(row[0])
+
+    def capture_names(self) -> dict[PurePath, str]:
+        """Base clip name (without track suffix) of every stored capture, by path."""
+        rows = self.conn.execute(
+            """SELECT c.path, t.name, t.suffix FROM captures c JOIN tracks t
+               ON t.capture_id = c.id GROUP BY c.id"""
+        )
+        return {PurePath(p): n[: len(n) - len(s)] if s else n for p, n, s in rows}
+
+    def write_capture(self, info: CaptureInfo, name: str, tracks: Sequence[TrackRecord]) -> None:
+        """Store a capture and its tracks in one transaction, replacing any at the same path."""
+        now = datetime.now(UTC).isoformat(timespec="seconds")
+        with self.transaction() as conn:
+            conn.execute("DELETE FROM captures WHERE path = ?", (info.path,))
+            cur = conn.execute(
+                """INSERT INTO captures (path, sha256, size, format, rate, frames, points,
+                   units, notes, ingested_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)""",
+                (
+                    info.path,
+                    info.sha256,
+                    info.size,
+                    info.format,
+                    info.rate,
+                    info.frames,
+                    info.points,
+                    info.units,
+                    "\n".join(info.notes),
+                    now,
+                ),
+            )
+            capture_id = cur.lastrowid
+            for tr in tracks:
+                self._write_track(conn, capture_id, name + tr.suffix, tr)
+
+    @staticmethod
+    def _write_track(
+        conn: sqlite3.Connection, capture_id: int | None, name: str, tr: TrackRecord
+    ) -> None:
+        n, p = tr.samples.shape
+        rms = float(np.sqrt(tr.sse / n))
+        try:
+            cur = conn.execute(
+                """INSERT INTO tracks (capture_id, name, suffix, points, dims, start_frame,
+                   frames, rate, start_time, compression, tolerance, band, n_targets, sse,
+                   rms, solver, filled) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?,
+                   ?, ?)""",
+                (
+                    capture_id,
+                    name,
+                    tr.suffix,
+                    json.dumps(list(tr.points), ensure_ascii=False),
+                    p,
+                    tr.start_frame,
+                    n,
+                    tr.rate,
+                    tr.start_time,
+                    tr.compression,
+                    tr.tolerance,
+                    tr.band,
+                    len(tr.indices),
+                    tr.sse,
+                    rms,
+                    tr.solver,
+                    int(tr.filled.sum()),
+                ),
+            )
+        except sqlite3.IntegrityError:
+            raise StoreError(f"clip name {name!r} is already taken") from None
+        track_id = cur.lastrowid
+        pts = np.ascontiguousarray(tr.samples[tr.indices], dtype="<f8")
+        times = tr.start_time + tr.indices / tr.rate
+        conn.executemany(
+            "INSERT INTO targets (track_id, ord, frame, time, coords) VALUES (?, ?, ?, ?, ?)",
+            (
+                (track_id, i, int(f), float(t), pts[i].tobytes())
+                for i, (f, t) in enumerate(zip(tr.indices, times, strict=True))
+            ),
+        )
+        conn.execute(
+            "INSERT INTO samples (track_id, data, filled) VALUES (?, ?, ?)",
+            (
+                track_id,
+                np.ascontiguousarray(tr.samples, dtype="<f4").tobytes(),
+                tr.filled.astype(np.uint8).tobytes(),
+            ),
+        )
+
+    # -- clips ------------------------------------------------------------------------------
+
+    def clips(self) -> list[Clip]:
+        """Every stored clip, by name."""
+        rows = self.conn.execute(
+            f"SELECT {_CLIP_COLUMNS} FROM tracks t JOIN captures c ON c.id = t.capture_id "
+            "ORDER BY t.name"
+        )
+        return [_clip(r) for r in rows]
+
+    def names(self) -> list[str]:
+        return [r[0] for r in self.conn.execute("SELECT name FROM tracks ORDER BY name")]
+
+    def clip(self, name: str) -> Clip:
+        """The clip called ``name``; an unknown name suggests the closest ones."""
+        row = self.conn.execute(
+            f"SELECT {_CLIP_COLUMNS} FROM tracks t JOIN captures c ON c.id = t.capture_id "
+            "WHERE t.name = ?",
+            (name,),
+        ).fetchone()
+        if row is None:
+            raise UnknownClipError(self._unknown(name))
+        return _clip(row)
+
+    def _unknown(self, name: str) -> str:
+        names = self.names()
+        close = difflib.get_close_matches(name, names, n=3, cutoff=0.5)
+        if not names:
+            return f"no clip {name!r}: the database {self.path} is empty"
+        hint = f"; did you mean {', '.join(close)}?" if close else "; see `mdb ls`"
+        return f"no clip {name!r}{hint}"
+
+    def clip_data(self, name: str) -> ClipData:
+        """A clip with its samples and targets."""
+        clip = self.clip(name)
+        row = self.conn.execute(
+            "SELECT data, filled FROM samples WHERE track_id = ?", (clip.track_id,)
+        ).fetchone()
+        if row is None:
+            raise StoreError(f"clip {name!r} has no samples: run `mdb ingest` again")
+        p = clip.dims
+        samples = np.frombuffer(row[0], dtype="<f4").astype(np.float64).reshape(-1, p)
+        filled = np.frombuffer(row[1], dtype=np.uint8).astype(bool)
+        trows = self.conn.execute(
+            "SELECT frame, coords FROM targets WHERE track_id = ? ORDER BY ord",
+            (clip.track_id,),
+        ).fetchall()
+        frames = np.array([r[0] for r in trows], dtype=np.int64)
+        targets = np.array([np.frombuffer(r[1], dtype="<f8") for r in trows]).reshape(-1, p)
+        times = clip.start_time + np.arange(clip.frames) / clip.rate
+        return ClipData(clip, times, samples, filled, frames, targets)
+
+    def remove(self, name: str) -> Clip:
+        """Delete a clip; its capture goes too when it was the capture's last clip."""
+        clip = self.clip(name)
+        with self.transaction() as conn:
+            cap = conn.execute(
+                "SELECT capture_id FROM tracks WHERE id = ?", (clip.track_id,)
+            ).fetchone()[0]
+            conn.execute("DELETE FROM tracks WHERE id = ?", (clip.track_id,))
+            left = conn.execute(
+                "SELECT COUNT(*) FROM tracks WHERE capture_id = ?", (cap,)
+            ).fetchone()[0]
+            if not left:
+                conn.execute("DELETE FROM captures WHERE id = ?", (cap,))
+        return clip
+
+
+def open_store(path: Path | str) -> Store:
+    """Open (creating and migrating as needed) the database at ``path``."""
+    return Store(path)
