@@ -27,11 +27,18 @@ pytest: install
 
 test: lint typecheck pytest
 
+DEMO_DB := mdb.sqlite
+
 demo: install
-	$(BIN)/python scripts/demo.py
+	rm -f $(DEMO_DB) $(DEMO_DB)-wal $(DEMO_DB)-shm
+	$(BIN)/mdb --db $(DEMO_DB) ingest examples/captures
+	$(BIN)/mdb --db $(DEMO_DB) ls
+	mkdir -p demo-out
+	$(BIN)/mdb --db $(DEMO_DB) show tennis_serve --plot demo-out/tennis_serve-fig2.png
 
 bench: install
 	$(BIN)/python scripts/bench_dppla.py
+	$(BIN)/python scripts/bench_ingest.py
 
 clean:
 	rm -rf $(VENV) .mypy_cache .ruff_cache .pytest_cache .hypothesis

@@ -21,7 +21,7 @@ BandArg = int | Literal["auto"] | None
 #: In tolerance mode with the paper's band, the band search starts from this many samples.
 TOLERANCE_BAND_CAP = 64
 #: ``band="auto"`` widens the paper's band by this factor (see docs/dppla.md for the data).
-AUTO_BAND_FACTOR = 4
+AUTO_BAND_FACTOR = 2
 #: The restricted exact recursion gives up above this many (node, count) states per sample.
 MAX_STATES_PER_SAMPLE = 256
 

@@ -1,0 +1,239 @@
+"""Helpers shared by the readers: unit names, the unit guess, resource limits, building a
+:class:`~mdb.capture.base.Capture` from raw arrays."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mdb.capture.base import Capture
+from mdb.errors import CaptureError
+
+#: Ceiling on the frames of one capture; readers accept ``max_frames=`` to change it.
+MAX_FRAMES = 2_000_000
+
+#: Metres per unit, for the units a reader understands. ``"cmu"`` is the CMU BVH unit
+#: (1/0.45 inch, see http://mocap.cs.cmu.edu/faqs.php).
+UNIT_SCALE: dict[str, float] = {
+    "mm": 1e-3,
+    "cm": 1e-2,
+    "m": 1.0,
+    "in": 0.0254,
+    "cmu": 0.0254 / 0.45,
+}
+
+# Bounding-box diagonal (file units) below which data is taken as metres; see guess_units.
+_METRES_BELOW = 50.0
+
+
+def fail(display: str, message: str) -> CaptureError:
+    """Return a one-line :class:`CaptureError` that starts with the path as the caller gave it."""
+    text = " ".join(f"{display}: {message}".split())
+    return CaptureError(text)
+
+
+def normalise_unit(text: str) -> str | None:
+    """Map a unit string from a file or a caller to a key of :data:`UNIT_SCALE`.
+
+    Accepts the usual spellings and truncations ("millimeters", "mete", "Meters", "inch");
+    returns None when the text names no length unit.
+    """
+    t = text.strip().lower().rstrip(".")
+    if not t:
+        return None
+    if t in UNIT_SCALE:
+        return t
+    if t.startswith(("milli", "mm")):
+        return "mm"
+    if t.startswith(("centi", "cm")):
+        return "cm"
+    if t.startswith(("inch", "in")):
+        return "in"
+    if t.startswith(("met", "mèt")):
+        return "m"
+    return None
+
+
+def checked_unit(display: str, units: str) -> str:
+    """Normalise a caller's ``units=`` argument, or raise a CaptureError listing the choices."""
+    unit = normalise_unit(units)
+    if unit is None:
+        choices = ", ".join(UNIT_SCALE)
+        raise fail(display, f"unknown units {units!r}; choose one of {choices}")
+    return unit
+
+
+def guess_units(positions: NDArray[np.float64]) -> tuple[str, str]:
+    """Guess whether raw positions are millimetres or metres from their spread.
+
+    The rule: take the diagonal of the bounding box of all finite coordinates (between the 1st
+    and 99th percentile on each axis, so that one wild point does not decide). A capture volume
+    spans 0.2 m to 20 m, so a diagonal under 50 means metres, otherwise millimetres. Centimetres
+    are never guessed (their range overlaps both); pass ``units="cm"`` for such files.
+
+    Args:
+        positions: ``(n_frames, n_points, 3)`` raw coordinates, NaN at gaps.
+
+    Returns:
+        ``(unit, note)``: the guessed unit and a sentence for ``Capture.notes``.
+    """
+    flat = positions.reshape(-1, 3)
+    flat = flat[np.isfinite(flat).all(axis=1)]
+    if flat.shape[0] == 0:
+        return "mm", "units unknown and no valid data; assumed mm"
+    lo = np.percentile(flat, 1.0, axis=0)
+    hi = np.percentile(flat, 99.0, axis=0)
+    diag = float(np.linalg.norm(hi - lo))
+    if diag == 0.0:
+        diag = float(np.abs(flat).max())
+    unit = "m" if diag < _METRES_BELOW else "mm"
+    return unit, f"units guessed as {unit} from the data spread ({diag:.3g} file units)"
+
+
+def check_frame_count(display: str, n_frames: int, max_frames: int) -> None:
+    """Raise a CaptureError when a capture has more frames than ``max_frames`` allows."""
+    if n_frames > max_frames:
+        raise fail(
+            display,
+            f"{n_frames} frames is more than the limit of {max_frames} (max_frames=)",
+        )
+
+
+def check_rate(display: str, rate: float) -> float:
+    """Return ``rate`` as float, or raise if it is not a positive finite number of Hz."""
+    if not (math.isfinite(rate) and rate > 0.0):
+        raise fail(display, f"frame rate {rate!r} Hz is not positive; pass rate= to set it")
+    return float(rate)
+
+
+def unique_labels(labels: Sequence[str], n_points: int) -> tuple[tuple[str, ...], list[str]]:
+    """Make ``n_points`` usable labels: pad missing or empty ones with ``P<i>``, suffix
+    duplicates with ``#2``, ``#3``...; return the labels and notes on what was changed."""
+    out: list[str] = []
+    notes: list[str] = []
+    seen: dict[str, int] = {}
+    padded = 0
+    dupes = 0
+    for i in range(n_points):
+        label = labels[i].strip() if i < len(labels) else ""
+        if not label:
+            label = f"P{i + 1}"
+            padded += 1
+        if label in seen:
+            seen[label] += 1
+            label = f"{label}#{seen[label]}"
+            dupes += 1
+        seen.setdefault(label, 1)
+        out.append(label)
+    if padded:
+        notes.append(f"{padded} unnamed points labelled P<i>")
+    if dupes:
+        notes.append(f"{dupes} duplicate labels suffixed with #<n>")
+    return tuple(out), notes
+
+
+def build_capture(
+    *,
+    path: Path,
+    fmt: str,
+    rate: float,
+    labels: tuple[str, ...],
+    raw: NDArray[np.float64],
+    gaps: NDArray[np.bool_],
+    scale: float,
+    units: str,
+    notes: Sequence[str],
+    times: NDArray[np.float64] | None = None,
+) -> Capture:
+    """Scale raw positions to metres, put NaN at the gaps and wrap everything in a Capture.
+
+    Args:
+        raw: ``(n_frames, n_points, 3)`` coordinates in the file's units (modified in place).
+        gaps: ``(n_frames, n_points)`` True where a point is missing; non-finite values are
+            added to it here.
+        scale: metres per file unit.
+        times: ``(n_frames,)`` seconds from the first frame; default ``arange(n) / rate``.
+    """
+    gaps = gaps | ~np.isfinite(raw).all(axis=2)
+    if gaps.all():
+        notes = [*notes, "every point is a gap in every frame"]
+    positions = raw * scale
+    positions[gaps] = np.nan
+    if times is None:
+        times = np.arange(raw.shape[0], dtype=np.float64) / rate
+    return Capture(
+        name=path.stem,
+        path=path,
+        format=fmt,
+        rate=float(rate),
+        times=times,
+        labels=labels,
+        positions=positions,
+        gaps=gaps,
+        units=units,
+        notes=tuple(notes),
+    )
+
+
+def resolve_units(
+    display: str,
+    declared: str | None,
+    requested: str | None,
+    raw: NDArray[np.float64],
+    *,
+    what: str = "the file",
+) -> tuple[str, list[str]]:
+    """Decide the unit of raw positions: the caller's ``units=`` wins, then the unit the file
+    declares, then :func:`guess_units`. Returns the unit and notes explaining the choice."""
+    notes: list[str] = []
+    if requested is not None:
+        unit = checked_unit(display, requested)
+        if declared is not None and normalise_unit(declared) not in (None, unit):
+            notes.append(f"units={unit} overrides {declared!r} declared by {what}")
+        return unit, notes
+    if declared is not None:
+        unit_or_none = normalise_unit(declared)
+        if unit_or_none is not None:
+            if declared.strip().lower() not in UNIT_SCALE:
+                notes.append(f"units {declared!r} read as {unit_or_none}")
+            return unit_or_none, notes
+    unit, note = guess_units(raw)
+    if declared is not None and declared.strip():
+        note = f"unrecognised units {declared!r}; {note}"
+    notes.append(note)
+    return unit, notes
+
+
+def file_size(path: Path, display: str) -> int:
+    """Return the size of ``path`` in bytes; raise a CaptureError if missing or empty."""
+    try:
+        size = path.stat().st_size
+    except FileNotFoundError:
+        raise fail(display, "no such file") from None
+    except OSError as exc:
+        raise fail(display, f"cannot open the file ({exc.strerror or exc})") from None
+    if path.is_dir():
+        raise fail(display, "is a folder, not a capture file")
+    if size == 0:
+        raise fail(display, "the file is empty")
+    return size
+
+
+def read_lines(path: Path, display: str) -> list[str]:
+    """Read a text file as lines without their line ends (UTF-8, falling back to Latin-1)."""
+    file_size(path, display)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise fail(display, f"cannot read the file ({exc.strerror or exc})") from None
+    if b"\x00" in data[:4096]:
+        raise fail(display, "is a binary file, not text")
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        text = data.decode("latin-1")
+    return text.splitlines()

@@ -1,0 +1,75 @@
+"""The records a reader produces: a :class:`Capture` (all points) and a :class:`Track` (what DPPLA
+compresses: one or more points stacked into columns)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+@dataclass(frozen=True, eq=False)
+class Capture:
+    """One capture file, read into memory.
+
+    Attributes:
+        name: short name, the file stem (the store disambiguates clashes).
+        path: the source file.
+        format: reader name: ``"c3d"``, ``"trc"``, ``"bvh"``, ``"csv"`` or ``"svc"``.
+        rate: frame rate, Hz.
+        times: ``(n_frames,)`` float64, seconds from the first frame.
+        labels: ``n_points`` point names, in column order.
+        positions: ``(n_frames, n_points, 3)`` float64, metres; NaN where ``gaps`` is True.
+        gaps: ``(n_frames, n_points)`` bool, True where a point is missing in a frame.
+        units: the units the file stored ("mm", "cm", "m"), after any guess.
+        notes: human-readable remarks made while reading (a guessed unit, a skipped channel).
+    """
+
+    name: str
+    path: Path
+    format: str
+    rate: float
+    times: NDArray[np.float64]
+    labels: tuple[str, ...]
+    positions: NDArray[np.float64]
+    gaps: NDArray[np.bool_]
+    units: str
+    notes: tuple[str, ...] = field(default=())
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.positions.shape[0])
+
+    @property
+    def n_points(self) -> int:
+        return int(self.positions.shape[1])
+
+
+@dataclass(frozen=True, eq=False)
+class Track:
+    """The samples of one end-effector (or several stacked), ready for DPPLA.
+
+    Attributes:
+        suffix: the name suffix within its capture: ``""``, ``".R"``, ``".L"``, ``".part2"``,
+            ``".R.part2"``.
+        points: the capture labels stacked into the columns, ``m`` of them.
+        rate: frame rate, Hz.
+        start_frame: index in the capture of the first frame of this track.
+        times: ``(n,)`` float64, seconds (capture time of each frame).
+        samples: ``(n, 3 * m)`` float64, metres, no NaN.
+        filled: ``(n,)`` bool, True on frames whose value was interpolated across a gap.
+    """
+
+    suffix: str
+    points: tuple[str, ...]
+    rate: float
+    start_frame: int
+    times: NDArray[np.float64]
+    samples: NDArray[np.float64]
+    filled: NDArray[np.bool_]
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.samples.shape[0])

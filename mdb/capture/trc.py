@@ -1,0 +1,213 @@
+"""TRC files (Motion Analysis, OpenSim): a tab-separated header read by field name, one row per
+frame.
+
+Headers lie, so the reader trusts the data where it is unambiguous:
+
+* the marker names on line 4 decide the number of points; a different ``NumMarkers`` or
+  ``NumFrames`` is only noted, values beyond the named markers are ignored (and noted), and a
+  short row has gaps at its end;
+* empty header fields (double tabs) are skipped before names and values are paired;
+* times come from the ``Frame#`` column and the rate, so a file may start at frame 23;
+* a file without marker names is read only if every row has the same number of coordinates
+  (points are then called ``M1``, ``M2``...); otherwise the columns cannot be assigned.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from mdb.capture._common import (
+    MAX_FRAMES,
+    UNIT_SCALE,
+    build_capture,
+    check_frame_count,
+    check_rate,
+    fail,
+    file_size,
+    read_lines,
+    resolve_units,
+)
+from mdb.capture.base import Capture
+from mdb.capture.registry import Reader, register
+
+_HEADER_LINES = 5  # PathFileType, field names, values, marker names, X1 Y1 Z1...
+
+
+def _header(lines: list[str], display: str) -> dict[str, str]:
+    if len(lines) < 3:
+        raise fail(display, f"truncated TRC header ({len(lines)} of {_HEADER_LINES} lines)")
+    keys = [k.strip() for k in lines[1].split("\t") if k.strip()]
+    values = [v.strip() for v in lines[2].split("\t") if v.strip()]
+    if "DataRate" not in keys and "CameraRate" not in keys:
+        raise fail(display, "is not a TRC file (no DataRate field on line 2)")
+    if len(keys) != len(values):
+        raise fail(
+            display, f"TRC header has {len(keys)} field names but {len(values)} values on line 3"
+        )
+    return dict(zip(keys, values, strict=True))
+
+
+def _number(header: dict[str, str], key: str) -> float | None:
+    try:
+        value = float(header[key])
+    except (KeyError, ValueError):
+        return None
+    return value if math.isfinite(value) else None
+
+
+def _parse_rows(
+    rows: list[list[str]], width: int, display: str, first_line: int
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Numbers of the data rows: ``(frame numbers, (n, width) coordinates, rows with extras)``."""
+    n = len(rows)
+    coords = np.full((n, width), np.nan)
+    frames = np.full(n, np.nan)
+    extra = 0
+    for i, fields in enumerate(rows):
+        try:
+            frames[i] = float(fields[0]) if fields[0].strip() else np.nan
+            values = fields[2 : 2 + width]
+            coords[i, : len(values)] = [float(v) if v.strip() else np.nan for v in values]
+        except ValueError:
+            bad = next(v for v in fields if v.strip() and not _is_number(v))
+            raise fail(
+                display, f"line {first_line + i + 1}: {bad.strip()!r} is not a number"
+            ) from None
+        if any(v.strip() for v in fields[2 + width :]):
+            extra += 1
+    return frames, coords, extra
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def read_trc(
+    path: Path,
+    *,
+    display: str,
+    units: str | None = None,
+    rate: float | None = None,
+    max_frames: int = MAX_FRAMES,
+) -> Capture:
+    """Read a TRC file (see the module docstring for the tolerance rules).
+
+    Returns:
+        A Capture with ``positions`` ``(n_frames, n_points, 3)`` in metres.
+    """
+    size = file_size(path, display)
+    lines = read_lines(path, display)
+    header = _header(lines, display)
+    if len(lines) < _HEADER_LINES - 1:
+        raise fail(display, f"truncated TRC header ({len(lines)} of {_HEADER_LINES} lines)")
+    notes: list[str] = []
+
+    claimed_frames = int(_number(header, "NumFrames") or 0)
+    claimed_markers = int(_number(header, "NumMarkers") or 0)
+    # Each row needs a frame number, a time and 3 values per marker, one byte each at least.
+    if claimed_frames * (2 + 3 * max(claimed_markers, 0)) > size:
+        raise fail(
+            display,
+            f"header claims {claimed_frames} frames of {claimed_markers} markers, more than "
+            f"the {size}-byte file can hold",
+        )
+    check_frame_count(display, claimed_frames, max_frames)
+
+    names = [x.strip() for x in lines[3].split("\t")[2:] if x.strip()]
+    data_start = _HEADER_LINES if len(lines) > 4 and not _is_data(lines[4]) else 4
+    rows = [ln.split("\t") for ln in lines[data_start:] if ln.strip()]
+    rows = [r for r in rows if len(r) >= 2]
+    if not rows:
+        raise fail(display, "holds no data rows")
+    check_frame_count(display, len(rows), max_frames)
+
+    if not names:
+        widths = {len([v for v in r[2:]]) - _trailing_empty(r) for r in rows}
+        if len(widths) != 1 or min(widths) % 3 or min(widths) == 0:
+            lo, hi = min(widths), max(widths)
+            raise fail(
+                display,
+                f"no marker names and rows hold {lo}..{hi} values: cannot tell which column is "
+                "which marker",
+            )
+        names = [f"M{i + 1}" for i in range(min(widths) // 3)]
+        notes.append(f"no marker names; points labelled M1..M{len(names)}")
+    if claimed_markers != len(names):
+        notes.append(f"header says {claimed_markers} markers, {len(names)} are named")
+    if claimed_frames != len(rows):
+        notes.append(f"header says {claimed_frames} frames, {len(rows)} rows found")
+
+    frames, coords, extra = _parse_rows(rows, 3 * len(names), display, data_start)
+    if extra:
+        notes.append(f"{extra} rows hold values beyond the {len(names)} named markers; ignored")
+    raw = coords.reshape(len(rows), len(names), 3)
+    gaps = ~np.isfinite(raw).all(axis=2)
+
+    unit, unit_notes = resolve_units(display, header.get("Units"), units, raw, what="Units")
+    notes += unit_notes
+
+    file_rate = _number(header, "DataRate") or _number(header, "CameraRate")
+    frame_rate = check_rate(display, rate if rate is not None else (file_rate or 0.0))
+    steps = np.diff(frames)
+    if np.isfinite(frames).all() and (steps > 0).all():
+        times = (frames - frames[0]) / frame_rate
+        if frames[0] != 1:
+            notes.append(f"first frame is {frames[0]:g}")
+    else:
+        times = np.arange(len(rows), dtype=np.float64) / frame_rate
+        notes.append("Frame# column not increasing; times from the row order")
+    return build_capture(
+        path=path,
+        fmt="trc",
+        rate=frame_rate,
+        labels=tuple(names),
+        raw=raw,
+        gaps=gaps,
+        scale=UNIT_SCALE[unit],
+        units=unit,
+        notes=notes,
+        times=times,
+    )
+
+
+def _is_data(line: str) -> bool:
+    first = line.split("\t", 1)[0].strip()
+    return bool(first) and _is_number(first)
+
+
+def _trailing_empty(row: list[str]) -> int:
+    n = 0
+    for v in reversed(row[2:]):
+        if v.strip():
+            break
+        n += 1
+    return n
+
+
+class TRCReader(Reader):
+    """TRC (see :func:`read_trc`)."""
+
+    name = "trc"
+    suffixes = (".trc",)
+
+    def read(
+        self,
+        path: Path,
+        *,
+        display: str,
+        units: str | None = None,
+        rate: float | None = None,
+        max_frames: int = MAX_FRAMES,
+        lenient: bool = False,
+    ) -> Capture:
+        return read_trc(path, display=display, units=units, rate=rate, max_frames=max_frames)
+
+
+register(TRCReader())

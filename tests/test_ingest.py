@@ -1,0 +1,168 @@
+"""The ingest pipeline and the commands around it, on real captures."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from pathlib import Path
+
+import jsonschema
+import numpy as np
+import pytest
+
+from mdb.cli import main
+from mdb.ingest import IngestOptions, ingest, walk
+from mdb.store import Store
+from tests.conftest import ROOT
+
+SCHEMAS = ROOT / "schemas"
+
+
+def schema(name: str) -> dict:
+    return json.loads((SCHEMAS / name).read_text())
+
+
+@pytest.fixture
+def captures(tmp_path: Path, examples: Path) -> Path:
+    """A private copy of the sample captures (tests modify files)."""
+    folder = tmp_path / "captures"
+    folder.mkdir()
+    for f in ("tennis_serve.c3d", "gait.c3d", "131_01.bvh"):
+        shutil.copy(examples / f, folder / f)
+    return folder
+
+
+def run(runner, db: Path, *args: str):
+    return runner.invoke(main, ["--db", str(db), *args], catch_exceptions=False)
+
+
+def test_ingest_ls_show_rm(runner, tmp_path, captures):
+    db = tmp_path / "mdb.sqlite"
+    result = run(runner, db, "ingest", str(captures), "--json", "--workers", "1")
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.output)
+    jsonschema.validate(summary, schema("ingest.schema.json"))
+    assert len(summary["ingested"]) == 3 and summary["failed"] == []
+    assert set(summary["clips"]) == {"tennis_serve", "gait", "131_01"}
+    assert summary["frames"] > 1000
+
+    listing = json.loads(run(runner, db, "ls", "--json").output)
+    jsonschema.validate(listing, schema("ls.schema.json"))
+    serve = next(c for c in listing if c["name"] == "tennis_serve")
+    assert serve["frames"] == 1092 and serve["rate"] == 50
+    assert serve["targets"] == round(0.15 * 1092)
+    assert 0 < serve["rms_mm"] < 20
+
+    shown = json.loads(run(runner, db, "show", "tennis_serve", "--json").output)
+    assert shown["target_frames"][0] == 0 and shown["target_frames"][-1] == 1091
+    png = tmp_path / "fig2.png"
+    result = run(runner, db, "show", "tennis_serve", "--plot", str(png))
+    assert result.exit_code == 0 and png.stat().st_size > 10_000
+
+    assert run(runner, db, "rm", "gait").exit_code == 0
+    names = [c["name"] for c in json.loads(run(runner, db, "ls", "--json").output)]
+    assert names == ["131_01", "tennis_serve"]
+
+
+def test_rerun_is_idempotent_and_changed_files_replace(tmp_path, captures):
+    with Store(tmp_path / "db.sqlite") as store:
+        first = ingest(store, [captures], IngestOptions(workers=1))
+        again = ingest(store, [captures], IngestOptions(workers=1))
+        assert again.ingested == [] and len(again.unchanged) == 3
+        # a changed file (same path, new content) replaces its old clip
+        shutil.copy(captures / "gait.c3d", tmp_path / "keep.c3d")
+        shutil.copy(ROOT / "examples" / "captures" / "pig_motion.c3d", captures / "gait.c3d")
+        third = ingest(store, [captures], IngestOptions(workers=1))
+        assert third.ingested == [str(captures / "gait.c3d")]
+        assert (
+            store.clip("gait").frames != next(c for c in first.clips if c == "gait")
+            and len(store.clips()) == 3
+        )
+
+
+def test_interrupted_ingest_completes_on_rerun(tmp_path, captures):
+    clean = tmp_path / "clean.sqlite"
+    partial = tmp_path / "partial.sqlite"
+    with Store(clean) as s:
+        ingest(s, [captures], IngestOptions(workers=1))
+        expected = [(c.name, c.n_targets) for c in s.clips()]
+    with Store(partial) as s:
+        ingest(s, [captures / "gait.c3d"], IngestOptions(workers=1))  # "killed" after one
+        rerun = ingest(s, [captures], IngestOptions(workers=1))
+        assert len(rerun.unchanged) == 1 and len(rerun.ingested) == 2
+        assert [(c.name, c.n_targets) for c in s.clips()] == expected
+
+
+def test_workers_give_the_same_store(tmp_path, captures):
+    def clips(workers: int):
+        with Store(tmp_path / f"w{workers}.sqlite") as s:
+            ingest(s, [captures], IngestOptions(workers=workers))
+            return [(c.name, c.n_targets, round(c.rms, 12)) for c in s.clips()]
+
+    assert clips(1) == clips(2)
+
+
+def test_failures_are_reported_and_do_not_stop_the_others(runner, tmp_path, captures, corpus):
+    shutil.copy(corpus / "BTKData/C3DSamples/others/Empty.c3d", captures / "empty.c3d")
+    (captures / "junk.trc").write_text("not a trc file\n")
+    db = tmp_path / "db.sqlite"
+    result = runner.invoke(
+        main, ["--db", str(db), "ingest", str(captures), "--json", "--workers", "2"]
+    )
+    assert result.exit_code == 1
+    summary = json.loads(result.output)
+    jsonschema.validate(summary, schema("ingest.schema.json"))
+    failed = {Path(f["path"]).name: f["error"] for f in summary["failed"]}
+    assert set(failed) == {"empty.c3d", "junk.trc"}
+    for name, error in failed.items():
+        assert name in error and "\n" not in error
+    assert len(summary["ingested"]) == 3
+
+
+def test_crashing_parser_is_isolated(tmp_path, captures, corpus):
+    bad = corpus / "BTKData/C3DSamples/c3d.org/sample18/bad_parameter_section.c3d"
+    shutil.copy(bad, captures / "crash.c3d")
+    with Store(tmp_path / "db.sqlite") as s:
+        summary = ingest(s, [captures], IngestOptions(workers=2))
+        assert [Path(f.path).name for f in summary.failed] == ["crash.c3d"]
+        assert len(s.clips()) == 3
+
+
+def test_plain_summary_and_error_lines(runner, tmp_path, captures):
+    (captures / "broken.bvh").write_text("HIERARCHY\nROOT Hips\n{\n")
+    result = run(runner, tmp_path / "db.sqlite", "ingest", str(captures), "--workers", "1")
+    assert result.exit_code == 1
+    lines = result.output.strip().splitlines()
+    assert lines[0].startswith("failed: ") and "broken.bvh" in lines[0]
+    assert lines[-1].startswith("3 ingested, 0 unchanged, 1 failed; 3 clips")
+
+
+def test_walk_handles_non_ascii_names_case_and_symlink_loops(tmp_path, examples):
+    folder = tmp_path / "Я могу" / "stekло"
+    folder.mkdir(parents=True)
+    shutil.copy(examples / "gait.c3d", folder / "ходьба.C3D")
+    (folder / "notes.txt").write_text("ignored")
+    os.symlink(tmp_path / "Я могу", folder / "loop")
+    found = walk([tmp_path])
+    assert [p.name for p in found] == ["ходьба.C3D"]
+    with Store(tmp_path / "db.sqlite") as s:
+        summary = ingest(s, [tmp_path], IngestOptions(workers=1))
+        assert summary.clips == ["ходьба"]
+
+
+def test_missing_path_is_a_one_line_error(runner, tmp_path):
+    result = run(runner, tmp_path / "db.sqlite", "ingest", str(tmp_path / "nope"))
+    assert result.exit_code == 1
+    assert result.output.strip() == f"Error: {tmp_path / 'nope'}: no such file or folder"
+
+
+def test_tolerance_and_both_wrists(tmp_path, captures):
+    with Store(tmp_path / "db.sqlite") as s:
+        opts = IngestOptions(tolerance=0.002, effector="both", workers=1)
+        ingest(s, [captures / "tennis_serve.c3d"], opts)
+        assert s.names() == ["tennis_serve.L", "tennis_serve.R"]
+        for c in s.clips():
+            assert c.rms <= 0.002 and c.tolerance == 0.002 and c.compression is None
+        data = s.clip_data("tennis_serve.R")
+        assert np.isfinite(data.samples).all() and data.samples.shape == (c.frames, 3)
