@@ -61,6 +61,7 @@ from mdb.dppla import (
     resolve_n_targets,
     squared_error,
 )
+from mdb.dppla.solve import AUTO_BAND_FACTOR
 
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs" / "benchmarks.md"
@@ -998,7 +999,8 @@ def render(r: Results) -> str:
 
     out += ["", f"### mdb at n = {r.rates_n:,}: rates and bands", ""]
     out.append(
-        '`band=None` is the paper\'s band; `band="auto"` widens it 4×. The SSE ratio is '
+        f'`band=None` is the paper\'s band; `band="auto"` widens it {AUTO_BAND_FACTOR}×. '
+        "The SSE ratio is "
         "auto / None (<= 1: the wider band admits every answer of the narrower one)."
     )
     out.append("")

@@ -37,7 +37,7 @@ from mdb.capture._common import (
     read_lines,
 )
 from mdb.capture.base import Capture
-from mdb.capture.registry import Reader, register
+from mdb.capture.registry import FunctionReader, register
 
 _HUMAN_HEIGHT_M = 1.7
 _GUESS_UNITS = ("m", "cm", "mm", "in", "cmu")
@@ -301,23 +301,4 @@ def read_bvh(
     )
 
 
-class BVHReader(Reader):
-    """BVH (see :func:`read_bvh`)."""
-
-    name = "bvh"
-    suffixes = (".bvh",)
-
-    def read(
-        self,
-        path: Path,
-        *,
-        display: str,
-        units: str | None = None,
-        rate: float | None = None,
-        max_frames: int = MAX_FRAMES,
-        lenient: bool = False,
-    ) -> Capture:
-        return read_bvh(path, display=display, units=units, rate=rate, max_frames=max_frames)
-
-
-register(BVHReader())
+register(FunctionReader("bvh", (".bvh",), read_bvh))

@@ -31,7 +31,7 @@ from mdb.capture._common import (
     read_lines,
 )
 from mdb.capture.base import Capture
-from mdb.capture.registry import Reader, register
+from mdb.capture.registry import FunctionReader, register
 
 TIME_COLUMNS = ("time", "time_s", "t", "time (s)", "time(s)")
 _AXIS_PATTERNS = (
@@ -175,23 +175,4 @@ def _is_kineticstoolkit(
     return bool(finite.any() and np.all(w[finite] == 1.0))
 
 
-class CSVReader(Reader):
-    """CSV (see :func:`read_csv`)."""
-
-    name = "csv"
-    suffixes = (".csv",)
-
-    def read(
-        self,
-        path: Path,
-        *,
-        display: str,
-        units: str | None = None,
-        rate: float | None = None,
-        max_frames: int = MAX_FRAMES,
-        lenient: bool = False,
-    ) -> Capture:
-        return read_csv(path, display=display, units=units, rate=rate, max_frames=max_frames)
-
-
-register(CSVReader())
+register(FunctionReader("csv", (".csv",), read_csv))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from pathlib import Path
+from typing import Protocol
 
 from mdb.capture._common import MAX_FRAMES, fail
 from mdb.capture.base import Capture
@@ -41,6 +42,39 @@ class Reader(ABC):
         Raises:
             CaptureError: the file cannot be read; the message starts with ``display``.
         """
+
+
+class ReadFunction(Protocol):
+    def __call__(
+        self,
+        path: Path,
+        *,
+        display: str,
+        units: str | None = None,
+        rate: float | None = None,
+        max_frames: int = MAX_FRAMES,
+    ) -> Capture: ...
+
+
+class FunctionReader(Reader):
+    """A format whose reader is one function; ``lenient`` does not apply to it."""
+
+    def __init__(self, name: str, suffixes: tuple[str, ...], function: ReadFunction) -> None:
+        self.name = name
+        self.suffixes = suffixes
+        self.function = function
+
+    def read(
+        self,
+        path: Path,
+        *,
+        display: str,
+        units: str | None = None,
+        rate: float | None = None,
+        max_frames: int = MAX_FRAMES,
+        lenient: bool = False,
+    ) -> Capture:
+        return self.function(path, display=display, units=units, rate=rate, max_frames=max_frames)
 
 
 #: Reader instances by lower-case suffix (with the dot).

@@ -32,7 +32,7 @@ from mdb.capture._common import (
     read_lines,
 )
 from mdb.capture.base import Capture
-from mdb.capture.registry import Reader, register
+from mdb.capture.registry import FunctionReader, register
 
 #: Metres per raw tablet unit (5080 lpi).
 TABLET_UNIT_M = 0.0254 / 5080
@@ -117,23 +117,4 @@ def read_svc(
     )
 
 
-class SVCReader(Reader):
-    """SVC handwriting (see :func:`read_svc`)."""
-
-    name = "svc"
-    suffixes = (".svc",)
-
-    def read(
-        self,
-        path: Path,
-        *,
-        display: str,
-        units: str | None = None,
-        rate: float | None = None,
-        max_frames: int = MAX_FRAMES,
-        lenient: bool = False,
-    ) -> Capture:
-        return read_svc(path, display=display, units=units, rate=rate, max_frames=max_frames)
-
-
-register(SVCReader())
+register(FunctionReader("svc", (".svc",), read_svc))

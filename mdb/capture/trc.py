@@ -31,7 +31,7 @@ from mdb.capture._common import (
     resolve_units,
 )
 from mdb.capture.base import Capture
-from mdb.capture.registry import Reader, register
+from mdb.capture.registry import FunctionReader, register
 
 _HEADER_LINES = 5  # PathFileType, field names, values, marker names, X1 Y1 Z1...
 
@@ -191,23 +191,4 @@ def _trailing_empty(row: list[str]) -> int:
     return n
 
 
-class TRCReader(Reader):
-    """TRC (see :func:`read_trc`)."""
-
-    name = "trc"
-    suffixes = (".trc",)
-
-    def read(
-        self,
-        path: Path,
-        *,
-        display: str,
-        units: str | None = None,
-        rate: float | None = None,
-        max_frames: int = MAX_FRAMES,
-        lenient: bool = False,
-    ) -> Capture:
-        return read_trc(path, display=display, units=units, rate=rate, max_frames=max_frames)
-
-
-register(TRCReader())
+register(FunctionReader("trc", (".trc",), read_trc))
