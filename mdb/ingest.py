@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from mdb.descriptors import DescriptorOptions
 from mdb.dppla.solve import BandArg
 from mdb.errors import MdbError
 from mdb.store import CaptureInfo, Store, TrackRecord, assign_names
@@ -122,10 +123,15 @@ def file_hash(path: Path) -> tuple[str, int]:
 
 
 def process_file(
-    path: str, sha256: str, size: int, options: IngestOptions
+    path: str,
+    sha256: str,
+    size: int,
+    options: IngestOptions,
+    describe: DescriptorOptions | None = None,
 ) -> tuple[CaptureInfo, list[TrackRecord]]:
-    """Read one capture, pick its tracks and compress each: runs in a worker process."""
+    """Read one capture, pick its tracks, compress and describe each: runs in a worker."""
     from mdb.capture import extract_tracks, read_capture, read_capture_isolated
+    from mdb.descriptors import track_descriptors
     from mdb.dppla import approximate
 
     p = Path(path)
@@ -144,6 +150,7 @@ def process_file(
             a = approximate(tr.samples, tolerance=options.tolerance, band=options.band)
         else:
             a = approximate(tr.samples, rate=options.rate, band=options.band)
+        times = float(tr.times[0]) + a.indices / tr.rate  # as the store keeps them
         records.append(
             TrackRecord(
                 suffix=tr.suffix,
@@ -159,6 +166,7 @@ def process_file(
                 band=a.band,
                 sse=a.sse,
                 solver=a.solver,
+                descriptors=track_descriptors(times, a.points, describe),
             )
         )
     info = CaptureInfo(
@@ -181,11 +189,15 @@ def _one_line(exc: BaseException) -> str:
 
 
 def _safe_process(
-    path: str, sha256: str, size: int, options: IngestOptions
+    path: str,
+    sha256: str,
+    size: int,
+    options: IngestOptions,
+    describe: DescriptorOptions | None = None,
 ) -> tuple[CaptureInfo, list[TrackRecord]] | str:
     """``process_file``, with any failure turned into a one-line message naming the file."""
     try:
-        return process_file(path, sha256, size, options)
+        return process_file(path, sha256, size, options, describe)
     except MdbError as exc:
         msg = _one_line(exc)
         return msg if path in msg or Path(path).name in msg else f"{path}: {msg}"
@@ -212,6 +224,7 @@ def ingest(
     t0 = time.perf_counter()
     summary = IngestSummary()
     todo: list[tuple[str, str, int]] = []
+    seen: set[str] = set()
     for p in walk(paths):
         key = str(p)
         try:
@@ -219,11 +232,13 @@ def ingest(
         except OSError as exc:
             summary.failed.append(Failure(key, f"{key}: cannot read ({exc.strerror})"))
             continue
-        if store.capture_hash(key) == sha or store.path_with_hash(sha) is not None:
+        # this file is stored, or a byte-identical copy of it (stored, or earlier in this run)
+        if sha in seen or store.path_with_hash(sha) is not None:
             summary.unchanged.append(key)
             if progress:
                 progress(key)
             continue
+        seen.add(sha)
         todo.append((key, sha, size))
     names = assign_names(
         [Path(k) for k, _, _ in todo],
@@ -246,14 +261,19 @@ def ingest(
         if progress:
             progress(key)
 
+    describe = store.descriptor_options()
     workers = options.workers or os.cpu_count() or 1
     if workers <= 1 or len(todo) <= 1:
         for key, sha, size in todo:
-            record(key, _safe_process(key, sha, size, options))
+            record(key, _safe_process(key, sha, size, options, describe))
     else:
-        _run_pool(todo, options, workers, record)
+        _run_pool(todo, options, describe, workers, record)
     summary.ingested.sort()
     summary.clips.sort()
+    if summary.ingested:
+        from mdb.index import refresh
+
+        refresh(store)  # the index files follow the database
     summary.seconds = time.perf_counter() - t0
     return summary
 
@@ -261,6 +281,7 @@ def ingest(
 def _run_pool(
     todo: list[tuple[str, str, int]],
     options: IngestOptions,
+    describe: DescriptorOptions,
     workers: int,
     record: Callable[[str, Any], None],
 ) -> None:
@@ -271,7 +292,7 @@ def _run_pool(
     retry: list[tuple[str, str, int]] = []
     with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx) as pool:
         futures: list[tuple[tuple[str, str, int], Future[Any]]] = [
-            (item, pool.submit(_safe_process, *item, options)) for item in todo
+            (item, pool.submit(_safe_process, *item, options, describe)) for item in todo
         ]
         for item, fut in futures:
             try:
@@ -282,6 +303,6 @@ def _run_pool(
     for item in retry:
         with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
             try:
-                record(item[0], pool.submit(_safe_process, *item, options).result())
+                record(item[0], pool.submit(_safe_process, *item, options, describe).result())
             except BrokenProcessPool:
                 record(item[0], f"{item[0]}: the worker process died while reading it")

@@ -166,3 +166,12 @@ def test_tolerance_and_both_wrists(tmp_path, captures):
             assert c.rms <= 0.002 and c.tolerance == 0.002 and c.compression is None
         data = s.clip_data("tennis_serve.R")
         assert np.isfinite(data.samples).all() and data.samples.shape == (c.frames, 3)
+
+
+def test_byte_identical_copies_are_stored_once(tmp_path, captures):
+    (captures / "copy").mkdir()
+    shutil.copy(captures / "gait.c3d", captures / "copy" / "gait_again.c3d")
+    with Store(tmp_path / "db.sqlite") as s:
+        summary = ingest(s, [captures], IngestOptions(workers=1))
+        assert summary.unchanged == [str(captures / "gait.c3d")]  # sorted: copy/ comes first
+        assert "gait_again" in s.names() and "gait" not in s.names()

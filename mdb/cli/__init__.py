@@ -21,6 +21,8 @@ COMMANDS: dict[str, str] = {
     "ls": "mdb.cli.ls:ls",
     "show": "mdb.cli.show:show",
     "rm": "mdb.cli.rm:rm",
+    "query": "mdb.cli.query:query",
+    "reindex": "mdb.cli.reindex:reindex",
 }
 
 
@@ -62,6 +64,6 @@ def main(ctx: click.Context, db: Path) -> None:
     """mdb: a motion-capture database indexed by DPPLA target sequences.
 
     Ingest captures (C3D, TRC, BVH, CSV) into an SQLite database of compressed target
-    sequences, then list, show and remove clips. See docs/cli.md.
+    sequences; list, show and remove clips; find clips that move alike. See docs/cli.md.
     """
     ctx.obj = Settings(db=Path(db))

@@ -13,6 +13,7 @@ from mdb.cli._common import Settings, reports_errors
 @reports_errors
 def rm(settings: Settings, clips: tuple[str, ...]) -> None:
     """Remove CLIPS (names as `mdb ls` shows them). A capture goes with its last clip."""
+    from mdb.index import refresh
     from mdb.store import open_store
 
     with open_store(settings.db) as store:
@@ -21,3 +22,4 @@ def rm(settings: Settings, clips: tuple[str, ...]) -> None:
         for name in clips:
             store.remove(name)
             click.echo(f"removed {name}")
+        refresh(store)

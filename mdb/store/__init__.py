@@ -2,7 +2,15 @@
 
 from __future__ import annotations
 
-from mdb.store.db import CaptureInfo, Clip, ClipData, Store, TrackRecord, open_store
+from mdb.store.db import (
+    CaptureInfo,
+    Clip,
+    ClipData,
+    DescriptorRow,
+    Store,
+    TrackRecord,
+    open_store,
+)
 from mdb.store.migrations import SCHEMA_VERSION
 from mdb.store.names import assign_names
 
@@ -11,6 +19,7 @@ __all__ = [
     "CaptureInfo",
     "Clip",
     "ClipData",
+    "DescriptorRow",
     "Store",
     "TrackRecord",
     "assign_names",

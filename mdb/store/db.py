@@ -18,6 +18,7 @@ from pathlib import Path, PurePath
 import numpy as np
 from numpy.typing import NDArray
 
+from mdb.descriptors import Descriptor, DescriptorOptions
 from mdb.errors import StoreError, UnknownClipError
 from mdb.store.migrations import migrate
 
@@ -67,6 +68,7 @@ class TrackRecord:
     band: int
     sse: float
     solver: str
+    descriptors: Sequence[Descriptor] = ()
 
 
 @dataclass(frozen=True)
@@ -257,6 +259,21 @@ class Store:
                 for i, (f, t) in enumerate(zip(tr.indices, times, strict=True))
             ),
         )
+        conn.executemany(
+            "INSERT INTO descriptors (track_id, kind, duration, start, end, vector) "
+            "VALUES (?, ?, ?, ?, ?, ?)",
+            (
+                (
+                    track_id,
+                    d.kind,
+                    d.duration,
+                    d.start,
+                    d.end,
+                    np.ascontiguousarray(d.vector, dtype="<f4").tobytes(),
+                )
+                for d in tr.descriptors
+            ),
+        )
         conn.execute(
             "INSERT INTO samples (track_id, data, filled) VALUES (?, ?, ?)",
             (
@@ -318,6 +335,98 @@ class Store:
         times = clip.start_time + np.arange(clip.frames) / clip.rate
         return ClipData(clip, times, samples, filled, frames, targets)
 
+    # -- descriptors ------------------------------------------------------------------------
+
+    def generation(self) -> int:
+        """A counter that changes whenever any descriptor is added or removed."""
+        return int(
+            self.conn.execute("SELECT value FROM meta WHERE key = 'generation'").fetchone()[0]
+        )
+
+    def descriptor_options(self) -> DescriptorOptions:
+        """The options the stored descriptors were computed with."""
+        row = self.conn.execute(
+            "SELECT value FROM meta WHERE key = 'descriptor_options'"
+        ).fetchone()
+        return DescriptorOptions(**json.loads(row[0])) if row else DescriptorOptions()
+
+    def vectors(self, kind: str) -> tuple[NDArray[np.int64], NDArray[np.float32]]:
+        """Ids ``(N,)`` and vectors ``(N, dim)`` of every descriptor of ``kind``."""
+        rows = self.conn.execute(
+            "SELECT id, vector FROM descriptors WHERE kind = ? ORDER BY id", (kind,)
+        ).fetchall()
+        ids = np.array([r[0] for r in rows], dtype=np.int64)
+        if not rows:
+            return ids, np.zeros((0, self.descriptor_options().dim), np.float32)
+        return ids, np.vstack([np.frombuffer(r[1], dtype="<f4") for r in rows])
+
+    def clip_vector(self, name: str) -> NDArray[np.float32]:
+        """The whole-clip descriptor of ``name``."""
+        clip = self.clip(name)
+        row = self.conn.execute(
+            "SELECT vector FROM descriptors WHERE track_id = ? AND kind = 'clip'",
+            (clip.track_id,),
+        ).fetchone()
+        if row is None:
+            raise StoreError(f"clip {name!r} has no descriptor: run `mdb reindex`")
+        return np.frombuffer(row[0], dtype="<f4").copy()
+
+    def descriptor_rows(self, ids: Sequence[int]) -> dict[int, DescriptorRow]:
+        """Clip name and span of each descriptor id (unknown ids are left out)."""
+        out: dict[int, DescriptorRow] = {}
+        for chunk in range(0, len(ids), 500):
+            part = [int(i) for i in ids[chunk : chunk + 500]]
+            marks = ",".join("?" * len(part))
+            for r in self.conn.execute(
+                f"SELECT d.id, t.name, d.kind, d.start, d.end FROM descriptors d "
+                f"JOIN tracks t ON t.id = d.track_id WHERE d.id IN ({marks})",
+                part,
+            ):
+                out[int(r[0])] = DescriptorRow(int(r[0]), r[1], r[2], r[3], r[4])
+        return out
+
+    def targets_of(self, name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Target times ``(K,)`` (s) and positions ``(K, p)`` (m) of a clip."""
+        clip = self.clip(name)
+        rows = self.conn.execute(
+            "SELECT time, coords FROM targets WHERE track_id = ? ORDER BY ord",
+            (clip.track_id,),
+        ).fetchall()
+        times = np.array([r[0] for r in rows], dtype=np.float64)
+        coords = np.array([np.frombuffer(r[1], dtype="<f8") for r in rows]).reshape(
+            len(rows), clip.dims
+        )
+        return times, coords
+
+    def replace_descriptors(
+        self, options: DescriptorOptions, by_track: dict[int, Sequence[Descriptor]]
+    ) -> None:
+        """Replace every descriptor (after a change of options), in one transaction."""
+        from dataclasses import asdict
+
+        with self.transaction() as conn:
+            conn.execute("DELETE FROM descriptors")
+            conn.execute(
+                "INSERT OR REPLACE INTO meta (key, value) VALUES ('descriptor_options', ?)",
+                (json.dumps(asdict(options)),),
+            )
+            for track_id, descs in by_track.items():
+                conn.executemany(
+                    "INSERT INTO descriptors (track_id, kind, duration, start, end, vector) "
+                    "VALUES (?, ?, ?, ?, ?, ?)",
+                    (
+                        (
+                            track_id,
+                            d.kind,
+                            d.duration,
+                            d.start,
+                            d.end,
+                            np.ascontiguousarray(d.vector, dtype="<f4").tobytes(),
+                        )
+                        for d in descs
+                    ),
+                )
+
     def remove(self, name: str) -> Clip:
         """Delete a clip; its capture goes too when it was the capture's last clip."""
         clip = self.clip(name)
@@ -332,6 +441,17 @@ class Store:
             if not left:
                 conn.execute("DELETE FROM captures WHERE id = ?", (cap,))
         return clip
+
+
+@dataclass(frozen=True)
+class DescriptorRow:
+    """Where a descriptor comes from: its clip and the span it covers (seconds)."""
+
+    id: int
+    name: str
+    kind: str
+    start: float
+    end: float
 
 
 def open_store(path: Path | str) -> Store:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sqlite3
+from collections.abc import Callable
 from importlib import resources
 
 from mdb.errors import StoreError
@@ -23,14 +24,20 @@ def statements(script: str) -> list[str]:
     return out
 
 
-def _v1(conn: sqlite3.Connection) -> None:
-    script = resources.files("mdb.store").joinpath("store.sql").read_text("utf-8")
-    for statement in statements(script):
-        conn.execute(statement)
+def _script(name: str) -> Callable[[sqlite3.Connection], None]:
+    def step(conn: sqlite3.Connection) -> None:
+        script = resources.files("mdb.store").joinpath(name).read_text("utf-8")
+        for statement in statements(script):
+            conn.execute(statement)
+
+    return step
 
 
 #: version -> the step that brings version - 1 to it. Append; never edit a released step.
-MIGRATIONS = {1: _v1}
+MIGRATIONS: dict[int, Callable[[sqlite3.Connection], None]] = {
+    1: _script("store.sql"),
+    2: _script("store-2.sql"),
+}
 SCHEMA_VERSION = max(MIGRATIONS)
 
 

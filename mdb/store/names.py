@@ -7,17 +7,20 @@ from collections.abc import Iterable
 from pathlib import PurePath
 
 
-def qualified(path: PurePath, depth: int) -> str:
-    """``stem`` with ``depth`` parent folders in front: ``sample01/Eb015pr`` for depth 1."""
-    parts = [*path.parent.parts[len(path.parent.parts) - depth :], path.stem] if depth else []
-    return "/".join(parts) if depth else path.stem
+def qualified(path: PurePath, depth: int, *, suffix: bool = False) -> str:
+    """The stem (or with ``suffix``, the file name) with ``depth`` parent folders in front:
+    ``sample01/Eb015pr`` for depth 1."""
+    parents = path.parent.parts[len(path.parent.parts) - depth :] if depth else ()
+    return "/".join([*parents, path.name if suffix else path.stem])
 
 
 def assign_names(paths: Iterable[PurePath], taken: dict[PurePath, str]) -> dict[PurePath, str]:
     """Names for new capture paths, given the names already stored for other paths.
 
-    Paths whose stems clash (among the new and the stored ones) are qualified by the fewest
-    parent folders that make them distinct. Stored names never change, so a name once
+    A path whose stem is unique (among the new and the stored paths) is named by its stem.
+    Otherwise it takes the fewest parent folders that make it unique among the paths
+    sharing its stem (``sample01/Eb015pr``); files that differ only by their extension in one
+    folder keep it (``serve.c3d``, ``serve.csv``). Stored names never change, so a name once
     given stays valid; the rule depends only on the set of paths, so an interrupted ingest
     rerun gives the names a clean run gives.
     """
@@ -28,19 +31,20 @@ def assign_names(paths: Iterable[PurePath], taken: dict[PurePath, str]) -> dict[
     used = {name.casefold() for name in taken.values()}
     out: dict[PurePath, str] = {}
     for p in new:
-        group = by_stem[p.stem.casefold()]
-        depth = 0
-        if len(group) > 1:
-            depth = 1
-            while depth < len(p.parts) and len(
-                {qualified(q, depth).casefold() for q in group}
-            ) < len(group):
-                depth += 1
-        name = qualified(p, depth)
+        name = _shortest_unique(p, by_stem[p.stem.casefold()])
         base, i = name, 2
-        while name.casefold() in used:  # identical paths up to case, or a stored clash
+        while name.casefold() in used:  # paths equal up to case, or a stored clash
             name = f"{base}~{i}"
             i += 1
         used.add(name.casefold())
         out[p] = name
     return out
+
+
+def _shortest_unique(p: PurePath, group: list[PurePath]) -> str:
+    for suffix in (False, True):
+        for depth in range(len(p.parent.parts) + 1):
+            key = qualified(p, depth, suffix=suffix).casefold()
+            if sum(qualified(q, depth, suffix=suffix).casefold() == key for q in group) == 1:
+                return qualified(p, depth, suffix=suffix)
+    return qualified(p, len(p.parent.parts), suffix=True)

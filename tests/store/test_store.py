@@ -156,3 +156,9 @@ def test_two_connections_see_whole_captures_only(tmp_path: Path):
             )
             assert reader.conn.execute("SELECT COUNT(*) FROM captures").fetchone()[0] == 0
         assert reader.conn.execute("SELECT COUNT(*) FROM captures").fetchone()[0] == 1
+
+
+def test_files_differing_by_extension_in_one_folder_keep_it():
+    a, b, c = (PurePath(p) for p in ("/d/k/serve.c3d", "/d/k/serve.csv", "/d/other/gait.c3d"))
+    names = assign_names([a, b, c], {})
+    assert names == {a: "serve.c3d", b: "serve.csv", c: "gait"}

@@ -1,0 +1,229 @@
+"""Target sequences -> fixed-length vectors for similarity search.
+
+A descriptor is computed from a clip's DPPLA targets (times and positions), never from its
+raw samples: the piecewise-linear path through the targets is resampled to a fixed number of
+points, positioned at its centroid (optionally scaled to unit size and turned about the
+vertical axis to a canonical heading), and joined by its speed profile. Whole clips get one
+descriptor; *segments* (windows of consecutive targets of a few fixed durations) get one each,
+so that a part of a clip can be found inside a longer one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mdb.errors import InvalidInputError
+
+Resample = Literal["time", "arc", "both"]
+AXES = {"x": 0, "y": 1, "z": 2}
+
+
+@dataclass(frozen=True)
+class DescriptorOptions:
+    """How a target sequence becomes a vector (the defaults are measured: docs/retrieval.md).
+
+    Attributes:
+        points: resampled path points (split half/half between time and arc length with
+            ``resample="both"``).
+        speed_points: samples of the speed profile.
+        resample: "time" (uniform in time), "arc" (uniform in path length) or "both".
+        scale: divide by the path's RMS radius (size-invariant search).
+        rotation: turn about ``vertical`` so the main horizontal direction is +x.
+        vertical: the room's vertical axis ("z" in most C3D labs, "y" in BVH).
+        speed_weight: weight of the speed profile against the shape.
+    """
+
+    points: int = 16
+    speed_points: int = 16
+    resample: Resample = "both"
+    scale: bool = False
+    rotation: bool = False
+    vertical: str = "z"
+    speed_weight: float = 1.0
+
+    @property
+    def dim(self) -> int:
+        """Length of the descriptor vector."""
+        return 3 * self.points + self.speed_points
+
+
+#: Segment window durations, seconds.
+SEGMENT_DURATIONS = (1.0, 2.0, 4.0)
+#: Consecutive windows of one duration start this fraction of a window apart (in targets).
+SEGMENT_STEP = 0.25
+
+
+def path_at(
+    times: NDArray[np.float64], coords: NDArray[np.float64], t: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """The piecewise-linear path through ``(times, coords)`` at times ``t``: ``(len(t), 3)``."""
+    return np.column_stack([np.interp(t, times, coords[:, d]) for d in range(coords.shape[1])])
+
+
+def describe(
+    times: NDArray[np.float64],
+    coords: NDArray[np.float64],
+    options: DescriptorOptions | None = None,
+) -> NDArray[np.float32]:
+    """The descriptor of one target sequence.
+
+    Args:
+        times: ``(K,)`` target times, seconds, increasing.
+        coords: ``(K, p)`` target positions, metres; the first point (3 columns) is used.
+        options: see :class:`DescriptorOptions`.
+
+    Returns:
+        ``(options.dim,)`` float32.
+    """
+    opt = options or DescriptorOptions()
+    times = np.asarray(times, dtype=np.float64)
+    X = np.asarray(coords, dtype=np.float64)[:, :3]
+    if X.ndim != 2 or X.shape[1] != 3 or len(times) != len(X) or len(X) < 2:
+        raise InvalidInputError("a descriptor needs at least 2 targets with 3-D positions")
+    duration = float(times[-1] - times[0])
+    if not duration > 0:
+        raise InvalidInputError("a descriptor needs targets spanning a positive time")
+    n_time, n_arc = {
+        "time": (opt.points, 0),
+        "arc": (0, opt.points),
+        "both": (opt.points - opt.points // 2, opt.points // 2),
+    }[opt.resample]
+    shape = []
+    if n_time:
+        shape.append(path_at(times, X, np.linspace(times[0], times[-1], n_time)))
+    if n_arc:
+        seg = np.linalg.norm(np.diff(X, axis=0), axis=1)
+        arc = np.concatenate([[0.0], np.cumsum(seg)])
+        if arc[-1] > 0:
+            keep = np.concatenate([[True], seg > 0])  # arc length must increase strictly
+            shape.append(path_at(arc[keep], X[keep], np.linspace(0, arc[-1], n_arc)))
+        else:
+            shape.append(np.repeat(X[:1], n_arc, axis=0))
+    P = np.vstack(shape)
+    P = P - P.mean(axis=0)
+    # speed of the piecewise-linear path, sampled at the middles of equal time slices
+    edges = np.linspace(times[0], times[-1], opt.speed_points + 1)
+    travelled = np.linalg.norm(np.diff(path_at(times, X, edges), axis=0), axis=1)
+    speed = travelled.copy()  # metres per slice: the same unit and size as the shape
+    if opt.rotation:
+        P = _canonical_heading(P, AXES[opt.vertical])
+    if opt.scale:
+        radius = math.sqrt(float(np.mean(np.sum(P**2, axis=1))))
+        if radius > 0:
+            P = P / radius
+            speed = speed / radius
+    vec = np.concatenate([P.ravel(), opt.speed_weight * speed])
+    return vec.astype(np.float32)
+
+
+def _canonical_heading(P: NDArray[np.float64], up: int) -> NDArray[np.float64]:
+    """Turn ``P`` about axis ``up`` so that its main horizontal direction is +x."""
+    h = [a for a in range(3) if a != up]
+    H = P[:, h]
+    cov = H.T @ H
+    w, v = np.linalg.eigh(cov)
+    main = v[:, np.argmax(w)]
+    proj = H @ main
+    if np.sum(proj**3) < 0:  # fix the sign by the skew along the main direction
+        main = -main
+    c, s = main
+    R = np.array([[c, s], [-s, c]])
+    out = P.copy()
+    out[:, h] = H @ R.T
+    return out
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A window of consecutive targets: target indices ``[first, last]`` and times (s)."""
+
+    first: int
+    last: int
+    start: float
+    end: float
+    duration_class: float
+
+
+def segments(times: NDArray[np.float64]) -> list[Segment]:
+    """The segment windows of a target sequence, for every duration in SEGMENT_DURATIONS.
+
+    A window starts at a target and ends at the first target at least the duration later;
+    consecutive windows of one duration start ``SEGMENT_STEP`` of a window apart. Clips
+    shorter than a duration get no window of it.
+    """
+    out: list[Segment] = []
+    K = len(times)
+    for d in SEGMENT_DURATIONS:
+        if times[-1] - times[0] < d:
+            continue
+        ends = np.searchsorted(times, times + d, side="left")
+        valid = np.nonzero(ends < K)[0]
+        if len(valid) == 0:
+            continue
+        span = max(1, int(np.median(ends[valid] - valid)))
+        step = max(1, int(round(span * SEGMENT_STEP)))
+        for i in valid[::step]:
+            j = int(ends[i])
+            out.append(Segment(int(i), j, float(times[i]), float(times[j]), d))
+    return out
+
+
+def excerpt(
+    times: NDArray[np.float64], coords: NDArray[np.float64], start: float, end: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The targets of ``[start, end]`` seconds, with the path's points at both ends added."""
+    if not end > start:
+        raise InvalidInputError(f"the part {start:g}-{end:g} s is empty")
+    if start < times[0] - 1e-9 or end > times[-1] + 1e-9:
+        raise InvalidInputError(
+            f"the part {start:g}-{end:g} s is outside the clip ({times[0]:g}-{times[-1]:g} s)"
+        )
+    inside = (times > start) & (times < end)
+    t = np.concatenate([[start], times[inside], [end]])
+    return t, path_at(times, coords, t)
+
+
+@dataclass(frozen=True, eq=False)
+class Descriptor:
+    """One vector of a track: the whole clip (``duration`` None) or a segment window."""
+
+    kind: Literal["clip", "segment"]
+    duration: float | None
+    start: float
+    end: float
+    vector: NDArray[np.float32]
+
+
+def track_descriptors(
+    times: NDArray[np.float64],
+    coords: NDArray[np.float64],
+    options: DescriptorOptions | None = None,
+) -> list[Descriptor]:
+    """The clip descriptor and every segment descriptor of a target sequence.
+
+    Args:
+        times: ``(K,)`` target times, seconds.
+        coords: ``(K, p)`` target positions, metres.
+    """
+    out = [
+        Descriptor(
+            "clip", None, float(times[0]), float(times[-1]), describe(times, coords, options)
+        )
+    ]
+    for s in segments(times):
+        sl = slice(s.first, s.last + 1)
+        out.append(
+            Descriptor(
+                "segment",
+                s.duration_class,
+                s.start,
+                s.end,
+                describe(times[sl], coords[sl], options),
+            )
+        )
+    return out

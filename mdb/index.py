@@ -1,0 +1,169 @@
+"""The faiss index beside the database: build, load-or-rebuild, search.
+
+The database is the source of truth; an index file is a cache. Each file
+(``<db>.clip.faiss``, ``<db>.segment.faiss``) has a JSON sidecar recording the descriptor
+generation it holds; a missing, stale or unreadable file is rebuilt from the database, never
+trusted. Only this module imports faiss.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mdb.descriptors import Descriptor, DescriptorOptions, track_descriptors
+from mdb.store import Store
+
+log = logging.getLogger(__name__)
+
+KINDS = ("clip", "segment")
+#: Up to this many vectors the index is exact (a flat L2 scan); above, HNSW.
+EXACT_LIMIT = 200_000
+#: HNSW parameters (see docs/retrieval.md for the measurements behind them).
+HNSW_M = 32
+HNSW_EF_CONSTRUCTION = 80
+HNSW_EF_SEARCH = 128
+
+
+@dataclass
+class LoadedIndex:
+    """An index ready to search, and how it was obtained."""
+
+    kind: str
+    index: Any  # faiss.Index
+    generation: int
+    count: int
+    factory: str
+    rebuilt: str | None  # why it was rebuilt, or None if the file was current
+
+
+def index_path(db: Path, kind: str) -> Path:
+    """The index file of ``kind`` beside the database file ``db``."""
+    return db.with_name(f"{db.name}.{kind}.faiss")
+
+
+def build(vectors: NDArray[np.float32], ids: NDArray[np.int64]) -> tuple[Any, str]:
+    """An index over ``vectors (N, dim)`` with ``ids (N,)``; exact up to EXACT_LIMIT."""
+    import faiss
+
+    dim = vectors.shape[1]
+    inner: Any
+    if len(vectors) <= EXACT_LIMIT:
+        inner, factory = faiss.IndexFlatL2(dim), "Flat"
+    else:
+        inner = faiss.IndexHNSWFlat(dim, HNSW_M)
+        inner.hnsw.efConstruction = HNSW_EF_CONSTRUCTION
+        inner.hnsw.efSearch = HNSW_EF_SEARCH
+        factory = f"HNSW{HNSW_M},efConstruction={HNSW_EF_CONSTRUCTION},efSearch={HNSW_EF_SEARCH}"
+    index = faiss.IndexIDMap2(inner)
+    if len(vectors):
+        index.add_with_ids(np.ascontiguousarray(vectors, dtype=np.float32), ids)
+    return index, factory
+
+
+def _write(index: Any, path: Path, meta: dict[str, Any]) -> None:
+    """Write index and sidecar atomically (temp file, then rename), sidecar last."""
+    import faiss
+
+    for target, write in (
+        (path, lambda p: faiss.write_index(index, str(p))),
+        (path.with_suffix(".faiss.json"), lambda p: Path(p).write_text(json.dumps(meta))),
+    ):
+        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=target.name, suffix=".tmp")
+        os.close(fd)
+        try:
+            write(tmp)
+            os.replace(tmp, target)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+
+
+def _read(path: Path, generation: int) -> tuple[Any, dict[str, Any]] | str:
+    """The index at ``path`` if it is current, else why not."""
+    import faiss
+
+    side = path.with_suffix(".faiss.json")
+    if not path.exists() or not side.exists():
+        return "index file missing"
+    try:
+        meta = json.loads(side.read_text())
+    except (OSError, ValueError):
+        return "index metadata unreadable"
+    if meta.get("generation") != generation:
+        return f"index holds generation {meta.get('generation')}, database {generation}"
+    try:
+        index = faiss.read_index(str(path))
+    except Exception:  # faiss raises RuntimeError on any corrupt file
+        return "index file unreadable"
+    if index.ntotal != meta.get("count"):
+        return "index size does not match its metadata"
+    return index, meta
+
+
+def load(store: Store, kind: str, *, rebuild: bool = False) -> LoadedIndex:
+    """The current index of ``kind``: the file if it matches the database, else rebuilt."""
+    generation = store.generation()
+    path = index_path(store.path, kind)
+    in_memory = str(store.path) == ":memory:"
+    reason: str | None = "rebuild requested" if rebuild else None
+    if not rebuild and not in_memory:
+        got = _read(path, generation)
+        if not isinstance(got, str):
+            index, meta = got
+            return LoadedIndex(kind, index, generation, index.ntotal, meta["factory"], None)
+        reason = got
+    ids, vectors = store.vectors(kind)
+    index, factory = build(vectors, ids)
+    meta = {
+        "generation": generation,
+        "count": int(index.ntotal),
+        "factory": factory,
+        "dim": int(vectors.shape[1]),
+        "kind": kind,
+    }
+    if not in_memory:
+        try:
+            _write(index, path, meta)
+        except OSError as exc:  # a read-only folder: search works, the cache is not kept
+            log.warning("cannot write %s: %s", path, exc)
+    log.info("rebuilt %s index (%s): %s", kind, factory, reason)
+    return LoadedIndex(kind, index, generation, int(index.ntotal), factory, reason)
+
+
+def reindex(store: Store, options: DescriptorOptions | None = None) -> list[LoadedIndex]:
+    """Recompute every descriptor from the stored targets (with new ``options``, or the
+    stored ones) and rebuild the index files."""
+    opt = options or store.descriptor_options()
+    by_track: dict[int, Sequence[Descriptor]] = {}
+    for clip in store.clips():
+        times, coords = store.targets_of(clip.name)
+        by_track[clip.track_id] = track_descriptors(times, coords, opt)
+    store.replace_descriptors(opt, by_track)
+    return [load(store, kind, rebuild=True) for kind in KINDS]
+
+
+def refresh(store: Store) -> list[LoadedIndex]:
+    """Bring every index file up to date with the database (after ingest or rm)."""
+    return [load(store, kind) for kind in KINDS]
+
+
+def search(
+    loaded: LoadedIndex, queries: NDArray[np.float32], k: int
+) -> tuple[NDArray[np.float32], NDArray[np.int64]]:
+    """Squared L2 distances and ids ``(n_queries, k)``, nearest first; id -1 pads."""
+    q = np.ascontiguousarray(np.atleast_2d(queries), dtype=np.float32)
+    k = max(1, min(k, loaded.count)) if loaded.count else 1
+    if loaded.count == 0:
+        return np.full((len(q), 1), np.inf, np.float32), np.full((len(q), 1), -1, np.int64)
+    distances, ids = loaded.index.search(q, k)
+    return distances, ids

@@ -1,0 +1,97 @@
+"""Descriptors of target sequences: invariances, sizes, segments."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mdb import InvalidInputError
+from mdb.descriptors import (
+    SEGMENT_DURATIONS,
+    DescriptorOptions,
+    describe,
+    excerpt,
+    segments,
+    track_descriptors,
+)
+
+
+def circle(n: int = 80, duration: float = 2.0, radius: float = 0.2):
+    t = np.linspace(0, duration, n)
+    w = 2 * np.pi * t / duration
+    return t, np.column_stack([radius * np.cos(w), radius * np.sin(w), 0.1 * t])
+
+
+def rot_z(angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+@pytest.mark.parametrize("resample", ["time", "arc", "both"])
+def test_shape_and_translation_invariance(resample):
+    t, X = circle()
+    opt = DescriptorOptions(resample=resample)
+    d = describe(t, X, opt)
+    assert d.shape == (opt.dim,) and d.dtype == np.float32
+    np.testing.assert_allclose(describe(t + 5.0, X + [1.0, -2.0, 3.0], opt), d, atol=1e-6)
+
+
+def test_scale_option_makes_size_irrelevant():
+    t, X = circle()
+    big = circle(radius=0.4)[1]
+    plain = DescriptorOptions()
+    scaled = DescriptorOptions(scale=True)
+    assert np.linalg.norm(describe(t, X, plain) - describe(t, big * 1.0, plain)) > 0.1
+    np.testing.assert_allclose(describe(t, X * 2, scaled), describe(t, X, scaled), atol=1e-6)
+
+
+def test_rotation_option_makes_heading_irrelevant():
+    t = np.linspace(0, 2, 60)
+    X = np.column_stack([0.3 * t, 0.05 * np.sin(3 * t), 0.02 * t**2])  # a reach with a curl
+    opt = DescriptorOptions(rotation=True)
+    turned = X @ rot_z(1.1).T
+    np.testing.assert_allclose(describe(t, turned, opt), describe(t, X, opt), atol=1e-5)
+    assert np.linalg.norm(describe(t, turned) - describe(t, X)) > 0.05
+
+
+def test_tempo_only_changes_the_time_axis():
+    t, X = circle()
+    # the same path in half the time: shape per normalised time is the same
+    np.testing.assert_allclose(describe(t / 2, X), describe(t, X), atol=1e-6)
+
+
+def test_segments_cover_each_duration_and_step_by_targets():
+    t = np.linspace(0, 10, 201)
+    segs = segments(t)
+    assert {s.duration_class for s in segs} == set(SEGMENT_DURATIONS)
+    for s in segs:
+        assert s.end - s.start >= s.duration_class - 1e-9
+        assert t[s.first] == s.start and t[s.last] == s.end
+    assert not segments(np.linspace(0, 0.5, 10))  # shorter than every window
+
+
+def test_track_descriptors_has_one_clip_descriptor_first():
+    t, X = circle(n=200, duration=6.0)
+    descs = track_descriptors(t, X)
+    assert descs[0].kind == "clip" and descs[0].start == 0 and descs[0].end == 6.0
+    assert all(d.kind == "segment" for d in descs[1:]) and len(descs) > 10
+
+
+def test_excerpt_interpolates_its_ends():
+    t, X = circle()
+    et, ec = excerpt(t, X, 0.5, 1.5)
+    assert et[0] == 0.5 and et[-1] == 1.5
+    np.testing.assert_allclose(ec[0], [np.interp(0.5, t, X[:, d]) for d in range(3)])
+    with pytest.raises(InvalidInputError, match="outside the clip"):
+        excerpt(t, X, 1.0, 9.0)
+    with pytest.raises(InvalidInputError, match="empty"):
+        excerpt(t, X, 1.0, 1.0)
+
+
+def test_degenerate_input_is_an_error():
+    with pytest.raises(InvalidInputError):
+        describe(np.array([0.0]), np.zeros((1, 3)))
+    with pytest.raises(InvalidInputError):
+        describe(np.array([0.0, 0.0]), np.zeros((2, 3)))
