@@ -35,10 +35,13 @@ demo: install
 	$(BIN)/mdb --db $(DEMO_DB) ls
 	mkdir -p demo-out
 	$(BIN)/mdb --db $(DEMO_DB) show tennis_serve --plot demo-out/tennis_serve-fig2.png
+	$(BIN)/mdb --db $(DEMO_DB) query --like 131_01 -k 3
+	$(BIN)/mdb --db $(DEMO_DB) query --like 131_03:2-4 -k 3
 
 bench: install
 	$(BIN)/python scripts/bench_dppla.py
 	$(BIN)/python scripts/bench_ingest.py
+	$(BIN)/python scripts/bench_query.py
 
 clean:
 	rm -rf $(VENV) .mypy_cache .ruff_cache .pytest_cache .hypothesis

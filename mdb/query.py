@@ -229,6 +229,8 @@ def _refine(
         def cost(
             x: NDArray[np.float64], t: NDArray[np.float64] = t, c: NDArray[np.float64] = c
         ) -> float:
+            if not REFINE_SCALES[0] <= x[1] / length <= REFINE_SCALES[-1]:
+                return np.inf  # tempo changes beyond the grid's are not matches
             got = window(t, c, float(x[0]), float(x[1]))
             return np.inf if got is None else got[0]
 

@@ -143,7 +143,7 @@ def test_cli_query_file_and_usage_errors(db, runner, examples):
         main, ["--db", str(db), "query", "--file", str(examples / "gait.c3d"), "-k", "1"]
     )
     assert result.exit_code == 0, result.output
-    assert result.output.split()[2] == "gait"  # the stored copy of the same capture
+    assert result.output.splitlines()[1].split()[-1] == "gait"  # the stored copy itself
     assert runner.invoke(main, ["--db", str(db), "query"]).exit_code == 2
     bad = runner.invoke(main, ["--db", str(db), "query", "--like", "nope"])
     assert bad.exit_code == 1 and bad.output.startswith("Error: no clip 'nope'")

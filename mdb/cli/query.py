@@ -69,7 +69,9 @@ def query(
         click.echo(f"note: rebuilt the {note}", err=True)
     if not result.results:
         click.echo("no results")
+        return
     segment = like is not None and parse_item(like)[1] is not None
+    click.echo("rank    distance" + ("     start-end      " if segment else "  ") + "clip")
     for m in result.results:
         span = f"  {m.start:8.2f}-{m.end:<8.2f}" if segment else ""
         click.echo(f"{m.rank:>3}  {m.distance:10.4f}{span}  {m.name}")
