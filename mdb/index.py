@@ -122,7 +122,9 @@ def load(store: Store, kind: str, *, rebuild: bool = False) -> LoadedIndex:
             index, meta = got
             return LoadedIndex(kind, index, generation, index.ntotal, meta["factory"], None)
         reason = got
-    ids, vectors = store.vectors(kind)
+    with store.snapshot():  # the generation and the vectors from one state of the database
+        generation = store.generation()
+        ids, vectors = store.vectors(kind)
     index, factory = build(vectors, ids)
     meta = {
         "generation": generation,
@@ -155,6 +157,13 @@ def reindex(store: Store, options: DescriptorOptions | None = None) -> list[Load
 def refresh(store: Store) -> list[LoadedIndex]:
     """Bring every index file up to date with the database (after ingest or rm)."""
     return [load(store, kind) for kind in KINDS]
+
+
+def held_ids(index: Any) -> NDArray[np.int64]:
+    """The ids an index holds, in insertion order."""
+    import faiss
+
+    return faiss.vector_to_array(index.id_map).astype(np.int64)
 
 
 def search(

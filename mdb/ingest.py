@@ -42,6 +42,7 @@ class IngestOptions:
         units: units of files that do not say (C3D without POINT:UNITS, BVH, CSV).
         frame_rate: Hz, for CSV files without a time column.
         workers: worker processes (None: the number of cores).
+        max_frames: refuse captures with more frames than this (a resource ceiling).
     """
 
     rate: float = 0.85
@@ -53,6 +54,7 @@ class IngestOptions:
     units: str | None = None
     frame_rate: float | None = None
     workers: int | None = None
+    max_frames: int = 2_000_000
 
 
 @dataclass(frozen=True)
@@ -137,7 +139,7 @@ def process_file(
     p = Path(path)
     # ezc3d can crash the process on hostile files: parse C3D in a child of the worker
     reader = read_capture_isolated if p.suffix.lower() == ".c3d" else read_capture
-    capture = reader(p, units=options.units, rate=options.frame_rate)
+    capture = reader(p, units=options.units, rate=options.frame_rate, max_frames=options.max_frames)
     tracks = extract_tracks(
         capture,
         markers=list(options.markers) or None,

@@ -7,7 +7,11 @@ frame when ezc3d gives NaN, its residual is negative, or all three coordinates a
 
 from __future__ import annotations
 
+import os
 import struct
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -100,11 +104,27 @@ def _check_parameters(path: Path, display: str) -> None:
 def _parse(path: Path, display: str, lenient: bool) -> Any:
     import ezc3d  # imported here so that the other readers do not load it
 
+    with _utf8_path(path) as readable:
+        try:
+            return ezc3d.c3d(str(readable), ignore_bad_formatting=lenient)
+        except (RuntimeError, OSError, ValueError, IndexError, TypeError) as exc:
+            reason = str(exc).replace(": iostream error", "").strip() or type(exc).__name__
+            raise fail(display, f"ezc3d cannot read it: {reason}") from None
+
+
+@contextmanager
+def _utf8_path(path: Path) -> Iterator[Path]:
+    """``path``, or a temporary link to it when its name is not UTF-8 (ezc3d takes only
+    UTF-8 strings, while a POSIX file name may hold any bytes)."""
     try:
-        return ezc3d.c3d(str(path), ignore_bad_formatting=lenient)
-    except (RuntimeError, OSError, ValueError, IndexError, TypeError) as exc:
-        reason = str(exc).replace(": iostream error", "").strip() or type(exc).__name__
-        raise fail(display, f"ezc3d cannot read it: {reason}") from None
+        str(path).encode("utf-8")
+    except UnicodeEncodeError:
+        with tempfile.TemporaryDirectory(prefix="mdb-c3d-") as tmp:
+            link = Path(tmp) / "capture.c3d"
+            os.symlink(os.fsencode(path.absolute()), os.fsencode(link))
+            yield link
+        return
+    yield path
 
 
 def _values(group: dict[str, Any], name: str) -> list[Any]:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import click
 
-from mdb.cli._common import Settings
+from mdb.cli._common import Settings, verbatim_streams
 
 #: command name -> "module:function"
 COMMANDS: dict[str, str] = {
@@ -23,6 +23,8 @@ COMMANDS: dict[str, str] = {
     "rm": "mdb.cli.rm:rm",
     "query": "mdb.cli.query:query",
     "reindex": "mdb.cli.reindex:reindex",
+    "check": "mdb.cli.check:check",
+    "analyze": "mdb.cli.analyze:analyze",
 }
 
 
@@ -66,4 +68,5 @@ def main(ctx: click.Context, db: Path) -> None:
     Ingest captures (C3D, TRC, BVH, CSV) into an SQLite database of compressed target
     sequences; list, show and remove clips; find clips that move alike. See docs/cli.md.
     """
+    verbatim_streams()
     ctx.obj = Settings(db=Path(db))

@@ -37,5 +37,24 @@ def reports_errors(func: F) -> F:
 
 
 def echo_json(data: Any) -> None:
-    """Print ``data`` as indented JSON on stdout."""
-    click.echo(json.dumps(data, indent=2, ensure_ascii=False))
+    """Print ``data`` as indented JSON on stdout.
+
+    Text is written as UTF-8; a file name holding bytes that are not UTF-8 is written with
+    JSON escapes instead (``\\udcff``), which ``json.loads`` turns back into the same name.
+    """
+    text = json.dumps(data, indent=2, ensure_ascii=False)
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        text = json.dumps(data, indent=2)
+    click.echo(text)
+
+
+def verbatim_streams() -> None:
+    """Let stdout and stderr write file names that are not UTF-8 as their own bytes."""
+    import sys
+
+    for stream in (sys.stdout, sys.stderr):
+        reconfigure = getattr(stream, "reconfigure", None)
+        if reconfigure is not None:
+            reconfigure(errors="surrogateescape")

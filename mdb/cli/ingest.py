@@ -80,6 +80,13 @@ def _band(value: str | None) -> BandArg:
     help="Frame rate of CSV files that have no time column.",
 )
 @click.option(
+    "--max-frames",
+    type=click.IntRange(min=2),
+    default=2_000_000,
+    show_default=True,
+    help="Refuse captures with more frames than this (a resource ceiling).",
+)
+@click.option(
     "--workers",
     type=click.IntRange(min=1),
     default=None,
@@ -99,6 +106,7 @@ def ingest(
     max_gap: float,
     units: str | None,
     frame_rate: float | None,
+    max_frames: int,
     workers: int | None,
     as_json: bool,
 ) -> None:
@@ -121,6 +129,7 @@ def ingest(
         units=units,
         frame_rate=frame_rate,
         workers=workers,
+        max_frames=max_frames,
     )
     with open_store(settings.db) as store:
         if sys.stderr.isatty() and not as_json:

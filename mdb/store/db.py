@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import difflib
 import json
+import os
 import sqlite3
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -123,8 +124,24 @@ _CLIP_COLUMNS = """t.name, c.path, c.format, t.frames, t.rate, t.n_targets, t.rm
     t.band, t.compression, t.tolerance, t.start_time, t.solver, t.filled, t.id, t.dims"""
 
 
+def to_db(text: str) -> str | bytes:
+    """Text for SQLite: as is, or, for a name holding bytes that are not UTF-8 (a POSIX file
+    name may), those exact bytes as a BLOB, so that nothing is lost or altered."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return os.fsencode(text)
+    return text
+
+
+def from_db(value: str | bytes) -> str:
+    """The inverse of :func:`to_db`."""
+    return os.fsdecode(value) if isinstance(value, bytes) else value
+
+
 def _clip(row: sqlite3.Row) -> Clip:
     values = list(row)
+    values[0], values[1] = from_db(values[0]), from_db(values[1])
     values[7] = tuple(json.loads(values[7]))
     return Clip(*values)
 
@@ -169,10 +186,24 @@ class Store:
         else:
             self.conn.execute("COMMIT")
 
+    @contextmanager
+    def snapshot(self) -> Iterator[sqlite3.Connection]:
+        """A read transaction: every read inside sees one consistent state of the database."""
+        if self.conn.in_transaction:  # already inside one
+            yield self.conn
+            return
+        self.conn.execute("BEGIN DEFERRED")
+        try:
+            yield self.conn
+        finally:
+            self.conn.execute("COMMIT")
+
     # -- captures ---------------------------------------------------------------------------
 
     def capture_hash(self, path: str) -> str | None:
-        row = self.conn.execute("SELECT sha256 FROM captures WHERE path = ?", (path,)).fetchone()
+        row = self.conn.execute(
+            "SELECT sha256 FROM captures WHERE path = ?", (to_db(path),)
+        ).fetchone()
         return None if row is None else str(row[0])
 
     def path_with_hash(self, sha256: str) -> str | None:
@@ -180,7 +211,7 @@ class Store:
         row = self.conn.execute(
             "SELECT path FROM captures WHERE sha256 = ? LIMIT 1", (sha256,)
         ).fetchone()
-        return None if row is None else str(row[0])
+        return None if row is None else from_db(row[0])
 
     def capture_names(self) -> dict[PurePath, str]:
         """Base clip name (without track suffix) of every stored capture, by path."""
@@ -188,18 +219,22 @@ class Store:
             """SELECT c.path, t.name, t.suffix FROM captures c JOIN tracks t
                ON t.capture_id = c.id GROUP BY c.id"""
         )
-        return {PurePath(p): n[: len(n) - len(s)] if s else n for p, n, s in rows}
+        out = {}
+        for p, n, s in rows:
+            name = from_db(n)
+            out[PurePath(from_db(p))] = name[: len(name) - len(s)] if s else name
+        return out
 
     def write_capture(self, info: CaptureInfo, name: str, tracks: Sequence[TrackRecord]) -> None:
         """Store a capture and its tracks in one transaction, replacing any at the same path."""
         now = datetime.now(UTC).isoformat(timespec="seconds")
         with self.transaction() as conn:
-            conn.execute("DELETE FROM captures WHERE path = ?", (info.path,))
+            conn.execute("DELETE FROM captures WHERE path = ?", (to_db(info.path),))
             cur = conn.execute(
                 """INSERT INTO captures (path, sha256, size, format, rate, frames, points,
                    units, notes, ingested_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)""",
                 (
-                    info.path,
+                    to_db(info.path),
                     info.sha256,
                     info.size,
                     info.format,
@@ -207,7 +242,7 @@ class Store:
                     info.frames,
                     info.points,
                     info.units,
-                    "\n".join(info.notes),
+                    to_db("\n".join(info.notes)),
                     now,
                 ),
             )
@@ -229,9 +264,9 @@ class Store:
                    ?, ?)""",
                 (
                     capture_id,
-                    name,
+                    to_db(name),
                     tr.suffix,
-                    json.dumps(list(tr.points), ensure_ascii=False),
+                    json.dumps(list(tr.points)),
                     p,
                     tr.start_frame,
                     n,
@@ -294,14 +329,14 @@ class Store:
         return [_clip(r) for r in rows]
 
     def names(self) -> list[str]:
-        return [r[0] for r in self.conn.execute("SELECT name FROM tracks ORDER BY name")]
+        return [from_db(r[0]) for r in self.conn.execute("SELECT name FROM tracks ORDER BY name")]
 
     def clip(self, name: str) -> Clip:
         """The clip called ``name``; an unknown name suggests the closest ones."""
         row = self.conn.execute(
             f"SELECT {_CLIP_COLUMNS} FROM tracks t JOIN captures c ON c.id = t.capture_id "
             "WHERE t.name = ?",
-            (name,),
+            (to_db(name),),
         ).fetchone()
         if row is None:
             raise UnknownClipError(self._unknown(name))
@@ -382,7 +417,7 @@ class Store:
                 f"JOIN tracks t ON t.id = d.track_id WHERE d.id IN ({marks})",
                 part,
             ):
-                out[int(r[0])] = DescriptorRow(int(r[0]), r[1], r[2], r[3], r[4])
+                out[int(r[0])] = DescriptorRow(int(r[0]), from_db(r[1]), r[2], r[3], r[4])
         return out
 
     def targets_of(self, name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

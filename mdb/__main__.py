@@ -1,0 +1,5 @@
+"""``python -m mdb``: the command line."""
+
+from mdb.cli import main
+
+main()

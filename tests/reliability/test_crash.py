@@ -1,0 +1,113 @@
+"""A killed ingest loses nothing: SIGKILL at random moments, then check and rerun."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mdb.check import check
+from mdb.ingest import IngestOptions, ingest
+from mdb.query import query
+from mdb.store import Store
+
+
+def clips(path: Path) -> list[tuple[str, int, float]]:
+    with Store(path) as s:
+        return [(c.name, c.n_targets, round(c.rms, 12)) for c in s.clips()]
+
+
+@pytest.fixture(scope="module")
+def clean(big_folder, tmp_path_factory) -> list[tuple[str, int, float]]:
+    path = tmp_path_factory.mktemp("clean") / "clean.sqlite"
+    with Store(path) as s:
+        ingest(s, [big_folder], IngestOptions(workers=2))
+    return clips(path)
+
+
+def assert_whole(path: Path) -> None:
+    """Integrity, mdb check, and every stored capture complete."""
+    conn = sqlite3.connect(path)
+    assert conn.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+    conn.close()
+    with Store(path) as s:
+        report = check(s)
+        assert report.problems == [], report.problems
+        for c in s.clips():
+            data = s.clip_data(c.name)
+            assert len(data.target_frames) == c.n_targets
+            assert data.samples.shape[0] == c.frames
+            s.clip_vector(c.name)  # the descriptor is there
+
+
+def stored(db: Path) -> int:
+    """Clips committed so far, read as a concurrent reader would (0 before the schema)."""
+    try:
+        conn = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=0.1)
+        try:
+            return int(conn.execute("SELECT COUNT(*) FROM tracks").fetchone()[0])
+        finally:
+            conn.close()
+    except sqlite3.Error:
+        return 0
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_sigkill_during_ingest_loses_nothing(big_folder, tmp_path, clean, seed):
+    """Kill once a random number of clips is committed, plus a random extra delay, so the
+    kill lands anywhere: between captures, inside a transaction, in the workers."""
+    db = tmp_path / "db.sqlite"
+    rng = np.random.default_rng(seed)
+    wait_for = int(rng.integers(1, len(clean) - 1))
+    extra = float(rng.uniform(0.0, 0.2))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "mdb", "--db", str(db), "ingest", str(big_folder), "--workers", "2"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    deadline = time.monotonic() + 300
+    while stored(db) < wait_for and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    time.sleep(extra)
+    os.killpg(proc.pid, signal.SIGKILL)  # the ingest and its workers, mid-flight
+    proc.wait()
+    partial = len(clips(db))
+    assert 0 < partial < len(clean), f"the kill missed the ingest ({partial} clips stored)"
+    assert_whole(db)
+    with Store(db) as s:
+        rerun = ingest(s, [big_folder], IngestOptions(workers=2))
+        assert not rerun.failed
+        assert len(rerun.unchanged) == partial  # what was stored is not read again
+    assert clips(db) == clean
+    assert_whole(db)
+
+
+def test_kill_between_commit_and_index_write(big_folder, tmp_path, monkeypatch):
+    """The database committed, the index file never written: queries rebuild and say so."""
+    import mdb.index
+
+    db = tmp_path / "db.sqlite"
+    with Store(db) as s:
+        ingest(s, [big_folder / "real"], IngestOptions(workers=1))
+
+        def crash(store):  # the process "dies" right after the commits
+            raise KeyboardInterrupt
+
+        monkeypatch.setattr(mdb.index, "refresh", crash)
+        with pytest.raises(KeyboardInterrupt):
+            ingest(s, [big_folder / "synthetic" / "take_00.csv"], IngestOptions(workers=1))
+        monkeypatch.undo()
+        assert "take_00" in s.names()
+        report = check(s)
+        assert report.problems == [] and any("generation" in n for n in report.notes)
+        result = query(s, "take_00", k=3)
+        assert result.rebuilt and "generation" in result.rebuilt[0]
+        assert len(result.results) == 3
