@@ -26,9 +26,14 @@ from mdb.store import Store
 log = logging.getLogger(__name__)
 
 KINDS = ("clip", "segment")
-#: Up to this many vectors the index is exact (a flat L2 scan); above, HNSW.
-EXACT_LIMIT = 200_000
-#: HNSW parameters (see docs/retrieval.md for the measurements behind them).
+#: Up to this many vectors the index is exact (a flat L2 scan); above, HNSW. Measured in
+#: docs/benchmarks.md (bench_query): a flat scan costs ~20 ns per 64-d vector here.
+EXACT_LIMIT = 100_000
+#: From this many vectors an exact flat index is searched through a PCA-prefix bound.
+PREFIX_MIN = 20_000
+PREFIX_DIMS = 16
+PREFIX_CANDIDATES = 128
+#: HNSW parameters (docs/benchmarks.md: recall@10 0.993 at 1M, 0.15 ms per query).
 HNSW_M = 32
 HNSW_EF_CONSTRUCTION = 80
 HNSW_EF_SEARCH = 128
@@ -44,6 +49,60 @@ class LoadedIndex:
     count: int
     factory: str
     rebuilt: str | None  # why it was rebuilt, or None if the file was current
+    prefix: PrefixBound | None = None  # the exact fast path of large flat indexes
+
+    def __post_init__(self) -> None:
+        if self.prefix is None and self.factory == "Flat" and self.count >= PREFIX_MIN:
+            self.prefix = PrefixBound.of(self.index)
+
+
+class PrefixBound:
+    """Exact nearest neighbours of one query, faster than a flat scan.
+
+    The vectors are rotated onto their principal axes (an orthogonal map: distances are
+    unchanged). The squared distance over the first ``PREFIX_DIMS`` coordinates is a lower
+    bound of the full one, so a flat scan of that prefix finds ``PREFIX_CANDIDATES``
+    candidates, their full distances are computed, and the answer is proven exact when the
+    k-th of them is no larger than the smallest bound left out; otherwise (rarely) the caller
+    falls back to the full scan.
+    """
+
+    def __init__(self, vectors: NDArray[np.float32], ids: NDArray[np.int64]) -> None:
+        import faiss
+
+        self.mean = vectors.mean(axis=0, dtype=np.float64).astype(np.float32)
+        centred = vectors - self.mean
+        _, v = np.linalg.eigh(centred.T.astype(np.float64) @ centred.astype(np.float64))
+        # columns: the principal axes, largest variance first
+        self.rotation = np.ascontiguousarray(v[:, ::-1], dtype=np.float32)
+        self.rotated = np.ascontiguousarray(centred @ self.rotation)
+        self.ids = ids
+        self.scan = faiss.IndexFlatL2(PREFIX_DIMS)
+        self.scan.add(np.ascontiguousarray(self.rotated[:, :PREFIX_DIMS]))
+
+    @classmethod
+    def of(cls, index: Any) -> PrefixBound:
+        """The bound for a stored ``IndexIDMap2(IndexFlatL2)``."""
+        import faiss
+
+        inner = faiss.downcast_index(index.index)
+        vectors = inner.reconstruct_n(0, inner.ntotal)
+        return cls(vectors, held_ids(index))
+
+    def search(
+        self, q: NDArray[np.float32], k: int
+    ) -> tuple[NDArray[np.float32], NDArray[np.int64]] | None:
+        """Squared distances and ids ``(k,)``, nearest first, or None if not proven exact."""
+        y = (q - self.mean) @ self.rotation
+        c = min(len(self.ids), max(PREFIX_CANDIDATES, 4 * k))
+        bounds, rows = self.scan.search(np.ascontiguousarray(y[None, :PREFIX_DIMS]), c)
+        rows = rows[0]
+        d = np.sum((self.rotated[rows] - y) ** 2, axis=1)
+        order = np.argsort(d, kind="stable")[:k]
+        # the bound and the distances carry float32 rounding: demand a small margin
+        if c < len(self.ids) and d[order[-1]] > bounds[0, -1] * (1 - 1e-5):
+            return None
+        return d[order].astype(np.float32), self.ids[rows[order]]
 
 
 def index_path(db: Path, kind: str) -> Path:
@@ -65,6 +124,7 @@ def build(vectors: NDArray[np.float32], ids: NDArray[np.int64]) -> tuple[Any, st
         inner.hnsw.efSearch = HNSW_EF_SEARCH
         factory = f"HNSW{HNSW_M},efConstruction={HNSW_EF_CONSTRUCTION},efSearch={HNSW_EF_SEARCH}"
     index = faiss.IndexIDMap2(inner)
+    faiss.omp_set_num_threads(os.cpu_count() or 1)
     if len(vectors):
         index.add_with_ids(np.ascontiguousarray(vectors, dtype=np.float32), ids)
     return index, factory
@@ -174,5 +234,12 @@ def search(
     k = max(1, min(k, loaded.count)) if loaded.count else 1
     if loaded.count == 0:
         return np.full((len(q), 1), np.inf, np.float32), np.full((len(q), 1), -1, np.int64)
+    import faiss
+
+    faiss.omp_set_num_threads(1)  # one query at a time: threads only add overhead here
+    if loaded.prefix is not None and len(q) == 1:
+        found = loaded.prefix.search(q[0], k)
+        if found is not None:
+            return found[0][None, :], found[1][None, :]
     distances, ids = loaded.index.search(q, k)
     return distances, ids

@@ -157,3 +157,32 @@ def test_reindex_with_new_options(db, tmp_path, runner):
     with Store(path) as s:
         assert s.descriptor_options().scale is True
         assert query(s, "tennis_serve", k=1).results[0].name == "kinematics_tennis_serve"
+
+
+def test_prefix_bound_is_exact_and_falls_back(monkeypatch):
+    import mdb.index as mi
+
+    rng = np.random.default_rng(1)
+    base = rng.normal(size=(300, 64)).astype(np.float32) * np.linspace(2, 0.05, 64).astype(
+        np.float32
+    )
+    X = base[rng.integers(0, 300, 30_000)] + rng.normal(scale=0.05, size=(30_000, 64)).astype(
+        np.float32
+    )
+    ids = np.arange(30_000, dtype=np.int64) * 7 + 3
+    index, factory = mi.build(X, ids)
+    loaded = mi.LoadedIndex("clip", index, 0, index.ntotal, factory, None)
+    assert loaded.prefix is not None  # above PREFIX_MIN a flat index gets the bound
+    queries = base[:40] + rng.normal(scale=0.05, size=(40, 64)).astype(np.float32)
+    for k in (1, 10, 50):
+        for q in queries:
+            d, i = mi.search(loaded, q, k)
+            d_flat, i_flat = index.search(q[None], k)
+            np.testing.assert_array_equal(np.sort(i[0]), np.sort(i_flat[0]))
+            np.testing.assert_allclose(d[0], d_flat[0], rtol=1e-4, atol=1e-5)
+    # too few candidates to prove some answers: the full scan answers those, still exact
+    monkeypatch.setattr(mi, "PREFIX_CANDIDATES", 1)
+    unproven = sum(loaded.prefix.search(q, 1) is None for q in queries)
+    assert unproven > 0
+    for q in queries:
+        assert mi.search(loaded, q, 1)[1][0, 0] == index.search(q[None], 1)[1][0, 0]
