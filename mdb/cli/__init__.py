@@ -25,6 +25,7 @@ COMMANDS: dict[str, str] = {
     "reindex": "mdb.cli.reindex:reindex",
     "check": "mdb.cli.check:check",
     "analyze": "mdb.cli.analyze:analyze",
+    "play": "mdb.cli.play:play",
 }
 
 
@@ -66,7 +67,8 @@ def main(ctx: click.Context, db: Path) -> None:
     """mdb: a motion-capture database indexed by DPPLA target sequences.
 
     Ingest captures (C3D, TRC, BVH, CSV) into an SQLite database of compressed target
-    sequences; list, show and remove clips; find clips that move alike. See docs/cli.md.
+    sequences; list, show and remove clips; find clips that move alike; analyse them; play
+    them on a simulated arm. See docs/cli.md.
     """
     verbatim_streams()
     ctx.obj = Settings(db=Path(db))

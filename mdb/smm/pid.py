@@ -1,0 +1,126 @@
+"""Dynamics inversion: a PID per joint turns a joint reference into motor torques.
+
+``tau = Kp (q_ref - q) + Kd (qd_ref - qd) + I + tau_ff``, with ``I`` integrating ``Ki e dt``.
+Anti-windup: ``I`` is clamped to ``windup`` times the torque limit, and does not integrate
+while the output is saturated (conditional integration). The output is clipped to the
+torque limit.
+
+Default gains, per joint role (Kp N m/rad, Ki N m/(rad s), Kd N m s/rad). They were chosen for
+a critically damped to over-damped response with the segment inertias of the humanoid
+(shoulder ~0.35 kg m^2, elbow ~0.08, forearm and wrist ~0.006 with armature) and stay stable
+with the explicit 2 ms step (``Kd dt / I < 1``):
+
+============  =====  =====  ====  ==============  ====  ====  ====
+role          stiff (no feed-forward)             soft (with feed-forward)
+------------  ----------------------------------  ----------------
+..            Kp     Ki     Kd                    Kp    Ki    Kd
+shoulder      400    1000   20                    100   100   10
+shoulder_rot  200    500    6                     50    50    3
+elbow         300    800    10                    75    80    5
+forearm/wrist 30     50     1                     8     5     0.5
+============  =====  =====  ====  ==============  ====  ====  ====
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+#: role -> (Kp, Ki, Kd) without and with feed-forward
+_STIFF = {
+    "shoulder_rot": (200.0, 500.0, 6.0),
+    "shoulder": (400.0, 1000.0, 20.0),
+    "elbow": (300.0, 800.0, 10.0),
+    "distal": (30.0, 50.0, 1.0),
+}
+_SOFT = {
+    "shoulder_rot": (50.0, 50.0, 3.0),
+    "shoulder": (100.0, 100.0, 10.0),
+    "elbow": (75.0, 80.0, 5.0),
+    "distal": (8.0, 5.0, 0.5),
+}
+
+
+def _role(joint: str) -> str:
+    name = joint.split("_", 1)[-1]
+    if name.startswith("shoulder_rot"):
+        return "shoulder_rot"
+    if name.startswith("shoulder"):
+        return "shoulder"
+    if name.startswith("elbow"):
+        return "elbow"
+    return "distal"
+
+
+@dataclass(frozen=True, eq=False)
+class PidGains:
+    """Per-joint gains.
+
+    Attributes:
+        kp: ``(d,)`` N m/rad.
+        ki: ``(d,)`` N m/(rad s).
+        kd: ``(d,)`` N m s/rad.
+        windup: the integral's bound as a fraction of the torque limit.
+    """
+
+    kp: NDArray[np.float64]
+    ki: NDArray[np.float64]
+    kd: NDArray[np.float64]
+    windup: float = 0.5
+
+    @classmethod
+    def default(cls, joints: Sequence[str], *, feedforward: bool = False) -> PidGains:
+        """The documented gains for joints named ``<side>_<role>...``."""
+        table = _SOFT if feedforward else _STIFF
+        rows = np.array([table[_role(j)] for j in joints], dtype=np.float64).reshape(-1, 3)
+        return cls(kp=rows[:, 0], ki=rows[:, 1], kd=rows[:, 2])
+
+
+class Pid:
+    """A vector of joint PIDs with anti-windup.
+
+    Args:
+        gains: per-joint gains, d of them.
+        limit: ``(d,)`` torque limits, N m.
+        dt: the control period, seconds (one physics step).
+    """
+
+    def __init__(self, gains: PidGains, limit: NDArray[np.float64], dt: float) -> None:
+        self.gains = gains
+        self.limit = np.asarray(limit, dtype=np.float64)
+        self.dt = dt
+        self.integral = np.zeros_like(self.limit)
+        self._bound = gains.windup * self.limit
+        self._kidt = gains.ki * dt
+
+    def reset(self, integral: NDArray[np.float64] | None = None) -> None:
+        """Clear the integral, or preset it (N m) for a bumpless start, e.g. to gravity."""
+        self.integral = (
+            np.zeros_like(self.limit)
+            if integral is None
+            else np.clip(integral, -self._bound, self._bound)
+        )
+
+    def __call__(
+        self,
+        q_ref: NDArray[np.float64],
+        qd_ref: NDArray[np.float64],
+        q: NDArray[np.float64],
+        qd: NDArray[np.float64],
+        feedforward: NDArray[np.float64] | None = None,
+    ) -> NDArray[np.float64]:
+        """Torques ``(d,)`` N m for references and measurements ``(d,)`` rad and rad/s."""
+        g = self.gains
+        e = q_ref - q
+        raw = g.kp * e + g.kd * (qd_ref - qd) + self.integral
+        if feedforward is not None:
+            raw += feedforward
+        tau = np.minimum(np.maximum(raw, -self.limit), self.limit)
+        # conditional integration: the integral holds while the output saturates
+        self.integral = np.minimum(
+            np.maximum(self.integral + self._kidt * e * (tau == raw), -self._bound), self._bound
+        )
+        return tau

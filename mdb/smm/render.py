@@ -1,0 +1,128 @@
+"""Offscreen video of a playback: the humanoid, the target path and the targets.
+
+Frames are sampled at a fixed video rate from the postures logged at every control tick
+(hinge joints, so linear interpolation is exact enough) and rendered with MuJoCo's offscreen
+renderer (``MUJOCO_GL=egl`` by default); the desired path is drawn as line segments and the
+targets as small spheres added to the scene (``mjv_initGeom``). MP4 is encoded by
+imageio-ffmpeg; a ``.gif`` suffix writes a GIF.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from mdb.smm.errors import SmmError
+from mdb.smm.model import gl_backend, load_model
+
+if TYPE_CHECKING:
+    from mdb.smm.player import PlayResult
+
+#: most path segments drawn per arm (the scene has a fixed geom budget)
+MAX_SEGMENTS = 600
+
+
+@dataclass(frozen=True)
+class RenderStats:
+    """Attributes: frames written, seconds spent rendering and encoding, and their ratio."""
+
+    frames: int
+    seconds: float
+
+    @property
+    def fps(self) -> float:
+        """Rendered (and encoded) frames per wall-clock second."""
+        return self.frames / self.seconds if self.seconds > 0 else float("inf")
+
+
+def render(
+    result: PlayResult,
+    out: Path,
+    *,
+    fps: float = 30.0,
+    width: int = 640,
+    height: int = 480,
+) -> RenderStats:
+    """Write a video of ``result`` to ``out`` (``.mp4`` or ``.gif``).
+
+    Raises:
+        SmmError: no OpenGL context could be made, or the encoder failed.
+    """
+    gl_backend()
+    import imageio.v2 as imageio  # type: ignore[import-untyped,unused-ignore]
+    import mujoco
+
+    model = load_model(result.xml)
+    data = mujoco.MjData(model)
+    times = result.tick_times
+    frame_times = np.arange(times[0], times[-1] + 1e-9, 1.0 / fps)
+    qpos = np.column_stack(
+        [np.interp(frame_times, times, result.qpos[:, j]) for j in range(model.nq)]
+    )
+    try:
+        renderer = mujoco.Renderer(model, height, width, max_geom=4000)
+    except Exception as exc:  # the GL backends raise several kinds
+        raise SmmError(
+            f"no offscreen OpenGL context ({exc}); try MUJOCO_GL=egl or osmesa"
+        ) from None
+    camera = mujoco.MjvCamera()
+    camera.lookat[:] = (0.15, 0.0, 1.15)
+    camera.distance, camera.azimuth, camera.elevation = 2.0, 200.0, -15.0
+    kwargs: dict[str, Any] = (
+        {"duration": 1000.0 / fps, "loop": 0}
+        if out.suffix.lower() == ".gif"
+        else {"fps": fps, "macro_block_size": 8}
+    )
+    began = time.perf_counter()
+    try:
+        writer: Any
+        with imageio.get_writer(str(out), **kwargs) as writer:
+            for q in qpos:
+                data.qpos[:] = q
+                mujoco.mj_kinematics(model, data)
+                renderer.update_scene(data, camera)
+                _draw_path(renderer.scene, result)
+                writer.append_data(renderer.render())
+    except (OSError, RuntimeError, ValueError) as exc:
+        raise SmmError(f"could not write {out}: {exc}") from None
+    finally:
+        renderer.close()
+    return RenderStats(len(qpos), time.perf_counter() - began)
+
+
+def _draw_path(scene: object, result: PlayResult) -> None:
+    import mujoco
+
+    eye = np.eye(3).ravel()
+    for arm in result.arms:
+        path = arm.desired[:: max(1, len(arm.desired) // MAX_SEGMENTS)]
+        for a, b in zip(path[:-1], path[1:], strict=True):
+            if scene.ngeom >= scene.maxgeom:  # type: ignore[attr-defined]
+                return
+            g = scene.geoms[scene.ngeom]  # type: ignore[attr-defined]
+            mujoco.mjv_initGeom(
+                g,
+                mujoco.mjtGeom.mjGEOM_LINE,
+                np.zeros(3),
+                np.zeros(3),
+                eye,
+                np.array([0.1, 0.5, 0.1, 1.0], dtype=np.float32),
+            )
+            mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, 3.0, a, b)
+            scene.ngeom += 1  # type: ignore[attr-defined]
+        for p in arm.targets:
+            if scene.ngeom >= scene.maxgeom:  # type: ignore[attr-defined]
+                return
+            mujoco.mjv_initGeom(
+                scene.geoms[scene.ngeom],  # type: ignore[attr-defined]
+                mujoco.mjtGeom.mjGEOM_SPHERE,
+                np.array([0.006, 0.0, 0.0]),
+                p,
+                eye,
+                np.array([0.85, 0.15, 0.1, 1.0], dtype=np.float32),
+            )
+            scene.ngeom += 1  # type: ignore[attr-defined]

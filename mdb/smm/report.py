@@ -1,0 +1,93 @@
+"""What ``mdb play`` reports: a playback of a stored clip as JSON-ready data
+(``schemas/play.schema.json``) and as text lines."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from mdb.smm.player import PlayResult
+    from mdb.store import Store
+
+
+def play_report(
+    store: Store,
+    clip: str,
+    *,
+    video: Path | None = None,
+    figure: Path | None = None,
+    both: bool = True,
+    **options: Any,
+) -> dict[str, Any]:
+    """Play ``clip`` (:func:`mdb.smm.play_clip`), optionally render and plot it; the report.
+
+    Args:
+        video: an ``.mp4`` or ``.gif`` to write (640x480, 30 frames per second).
+        figure: the paper's Fig. 3 to write.
+        both: play the other wrist of the capture too, when stored.
+        options: of :func:`mdb.smm.play_tracks`.
+    """
+    from mdb.smm.player import play_clip
+
+    result = play_clip(store, clip, both=both, **options)
+    report = result_dict(result, clip)
+    if video is not None:
+        from mdb.smm.render import render
+
+        stats = render(result, video)
+        report["video"] = {"path": str(video), "frames": stats.frames, "render_fps": stats.fps}
+    if figure is not None:
+        from mdb.smm.figure import plot_play
+
+        plot_play(figure, result, title=clip)
+        report["figure"] = str(figure)
+    return report
+
+
+def result_dict(result: PlayResult, clip: str) -> dict[str, Any]:
+    """A :class:`~mdb.smm.player.PlayResult` as the JSON of ``mdb play``."""
+    return {
+        "clip": clip,
+        "controller": result.controller,
+        "retargeting": result.retargeting,
+        "duration": result.duration,
+        "rms_mm": result.rms * 1000,
+        "max_mm": result.max * 1000,
+        "rms_capture_mm": result.rms_capture * 1000,
+        "realtime_factor": result.realtime_factor,
+        "babbling": dict(result.babbling),
+        "arms": [
+            {
+                "side": a.side,
+                "clip": a.name,
+                "targets": int(a.targets.shape[0]),
+                "retargeting": a.retargeting.kind,
+                "scale": a.retargeting.scale,
+                "rms_mm": a.rms * 1000,
+                "max_mm": a.max * 1000,
+                "rms_capture_mm": a.rms_capture * 1000,
+            }
+            for a in result.arms
+        ],
+    }
+
+
+def text_lines(report: dict[str, Any]) -> list[str]:
+    """The report as the lines ``mdb play`` prints."""
+    lines = [
+        f"{report['clip']}: {report['duration']:.2f} s with the {report['controller']} "
+        f"controller, {report['realtime_factor']:.1f}x real time",
+    ]
+    for a in report["arms"]:
+        lines.append(
+            f"  {a['clip']} ({'right' if a['side'] == 'r' else 'left'} arm, {a['targets']} "
+            f"targets, {a['retargeting']} x{a['scale']:.2f}): rms {a['rms_mm']:.3f} mm, "
+            f"max {a['max_mm']:.3f} mm, rms vs capture {a['rms_capture_mm']:.3f} mm"
+        )
+    if "video" in report:
+        v = report["video"]
+        lines.append(f"  video    {v['path']} ({v['frames']} frames, {v['render_fps']:.1f} fps)")
+    if "figure" in report:
+        lines.append(f"  figure   {report['figure']}")
+    return lines
