@@ -10,6 +10,7 @@ import json
 import resource
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -30,9 +31,14 @@ def _limit_memory(limit: int) -> None:
 
 
 def main(argv: list[str]) -> int:
-    """Run one request; return the exit status (0 also when the file was unreadable)."""
+    """Run one request file; return the exit status (0 also when the file was unreadable)."""
     _limit_memory(MEMORY_LIMIT)
-    request = json.loads(Path(argv[0]).read_text(encoding="utf-8"))
+    serve(json.loads(Path(argv[0]).read_text(encoding="utf-8")))
+    return 0
+
+
+def serve(request: dict[str, Any]) -> None:
+    """Read the capture a request names and write the result ``.npz`` it names."""
     result = Path(request["result"])
     try:
         capture = read_capture(
@@ -44,11 +50,11 @@ def main(argv: list[str]) -> int:
         )
     except MdbError as exc:
         np.savez(result, meta=np.array(json.dumps({"error": str(exc)})))
-        return 0
+        return
     except MemoryError:
         message = f"{request['path']}: reading it needs more than {MEMORY_LIMIT >> 30} GiB"
         np.savez(result, meta=np.array(json.dumps({"error": message})))
-        return 0
+        return
     meta = {
         "name": capture.name,
         "format": capture.format,
@@ -66,7 +72,6 @@ def main(argv: list[str]) -> int:
         times=capture.times,
     )
     tmp.replace(result)  # the parent never sees a half-written result
-    return 0
 
 
 if __name__ == "__main__":
