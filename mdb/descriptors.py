@@ -104,21 +104,35 @@ def describe(
             shape.append(path_at(arc[keep], X[keep], np.linspace(0, arc[-1], n_arc)))
         else:
             shape.append(np.repeat(X[:1], n_arc, axis=0))
-    P = np.vstack(shape)
-    P = P - P.mean(axis=0)
-    # speed of the piecewise-linear path, sampled at the middles of equal time slices
+    P, radius = normalise(np.vstack(shape), opt)
+    # speed of the piecewise-linear path, sampled at the middles of equal time slices: in
+    # metres per slice, the same unit and size as the shape (scaled with it)
     edges = np.linspace(times[0], times[-1], opt.speed_points + 1)
-    travelled = np.linalg.norm(np.diff(path_at(times, X, edges), axis=0), axis=1)
-    speed = travelled.copy()  # metres per slice: the same unit and size as the shape
-    if opt.rotation:
-        P = _canonical_heading(P, AXES[opt.vertical])
-    if opt.scale:
-        radius = math.sqrt(float(np.mean(np.sum(P**2, axis=1))))
-        if radius > 0:
-            P = P / radius
-            speed = speed / radius
+    speed = np.linalg.norm(np.diff(path_at(times, X, edges), axis=0), axis=1) / radius
     vec = np.concatenate([P.ravel(), opt.speed_weight * speed])
     return vec.astype(np.float32)
+
+
+def normalise(
+    P: NDArray[np.float64], options: DescriptorOptions | None = None
+) -> tuple[NDArray[np.float64], float]:
+    """Remove what should not count from path points ``P (m, 3)``: the position (always),
+    the heading about the vertical axis (``rotation``) and the size (``scale``).
+
+    Returns:
+        The normalised points, and the factor they were divided by (1 without ``scale``).
+    """
+    opt = options or DescriptorOptions()
+    P = P - P.mean(axis=0)
+    if opt.rotation:
+        P = _canonical_heading(P, AXES[opt.vertical])
+    radius = 1.0
+    if opt.scale:
+        rms = math.sqrt(float(np.mean(np.sum(P**2, axis=1))))
+        if rms > 0:
+            radius = rms
+            P = P / radius
+    return P, radius
 
 
 def _canonical_heading(P: NDArray[np.float64], up: int) -> NDArray[np.float64]:

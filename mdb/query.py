@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from scipy.optimize import minimize
 
 from mdb import index as mindex
-from mdb.descriptors import describe, excerpt, path_at
+from mdb.descriptors import DescriptorOptions, describe, excerpt, normalise, path_at
 from mdb.errors import InvalidInputError
 from mdb.store import Store
 
@@ -76,10 +76,13 @@ def parse_item(text: str) -> tuple[str, float | None, float | None]:
     return m["name"], start, end
 
 
-def _shape(times: NDArray[np.float64], coords: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The target path resampled uniformly in time, centred: what DTW compares."""
+def _shape(
+    times: NDArray[np.float64], coords: NDArray[np.float64], options: DescriptorOptions
+) -> NDArray[np.float64]:
+    """What DTW compares: the target path resampled uniformly in time and normalised as the
+    descriptors are (position; heading and size when the store's options ask for it)."""
     P = path_at(times, coords[:, :3], np.linspace(times[0], times[-1], DTW_POINTS))
-    return P - P.mean(axis=0)
+    return normalise(P, options)[0]
 
 
 def query(
@@ -270,7 +273,8 @@ def _rerank_dtw(
 ) -> list[Match]:
     from mdb.dtw import dtw
 
-    q = _shape(times, coords)
+    options = store.descriptor_options()
+    q = _shape(times, coords, options)
     cache: dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
     scored = []
     for m in candidates:
@@ -279,7 +283,15 @@ def _rerank_dtw(
         t, c = cache[m.name]
         if m.start > t[0] + 1e-9 or m.end < t[-1] - 1e-9:
             t, c = excerpt(t, c, m.start, m.end)
-        scored.append(Match(0, m.name, dtw(q, _shape(t, c)) / np.sqrt(DTW_POINTS), m.start, m.end))
+        scored.append(
+            Match(
+                0,
+                m.name,
+                float(dtw(q, _shape(t, c, options)) / np.sqrt(DTW_POINTS)),
+                m.start,
+                m.end,
+            )
+        )
     return sorted(scored, key=lambda m: m.distance)
 
 

@@ -186,3 +186,28 @@ def test_prefix_bound_is_exact_and_falls_back(monkeypatch):
     assert unproven > 0
     for q in queries:
         assert mi.search(loaded, q, 1)[1][0, 0] == index.search(q[None], 1)[1][0, 0]
+
+
+def test_dtw_rerank_normalises_as_the_descriptors_do(tmp_path):
+    """With rotation-invariant descriptors, re-ranking must not undo the invariance."""
+    from mdb.datasets import gesture
+    from mdb.descriptors import DescriptorOptions
+    from mdb.index import reindex
+    from tests.reliability.conftest import write_csv
+
+    folder = tmp_path / "g"
+    folder.mkdir()
+    for kind in ("circle", "figure8", "zigzag", "reach", "spiral"):
+        write_csv(folder / f"{kind}.csv", gesture(kind, n=300, seed=1))
+    with Store(tmp_path / "db.sqlite") as s:
+        ingest(s, [folder], IngestOptions(workers=1))
+        reindex(s, DescriptorOptions(rotation=True, vertical="z"))
+        X = gesture("zigzag", n=300, seed=1)
+        c, si = np.cos(2.0), np.sin(2.0)
+        turned = X @ np.array([[c, -si, 0], [si, c, 0], [0, 0, 1]]).T
+        a = approximate(turned, rate=0.85)
+        times = a.indices / 100.0
+        for rerank in (None, "dtw"):
+            matches, _ = search_targets(s, times, a.points, k=2, rerank=rerank)
+            assert matches[0].name == "zigzag", rerank
+            assert matches[0].distance < 1e-3

@@ -385,6 +385,22 @@ class Store:
         ).fetchone()
         return DescriptorOptions(**json.loads(row[0])) if row else DescriptorOptions()
 
+    def keep_descriptor_options(self) -> DescriptorOptions:
+        """Record the descriptor options in force, if none are recorded yet, and return them.
+
+        Ingest calls it before the first descriptors are written, so that a later change of
+        mdb's defaults never mixes two kinds of descriptors in one database.
+        """
+        from dataclasses import asdict
+
+        options = self.descriptor_options()
+        with self.transaction() as conn:
+            conn.execute(
+                "INSERT OR IGNORE INTO meta (key, value) VALUES ('descriptor_options', ?)",
+                (json.dumps(asdict(options)),),
+            )
+        return self.descriptor_options()
+
     def vectors(self, kind: str) -> tuple[NDArray[np.int64], NDArray[np.float32]]:
         """Ids ``(N,)`` and vectors ``(N, dim)`` of every descriptor of ``kind``."""
         rows = self.conn.execute(
