@@ -139,6 +139,26 @@ def from_db(value: str | bytes) -> str:
     return os.fsdecode(value) if isinstance(value, bytes) else value
 
 
+def _insert_descriptors(
+    conn: sqlite3.Connection, track_id: int | None, descriptors: Sequence[Descriptor]
+) -> None:
+    conn.executemany(
+        "INSERT INTO descriptors (track_id, kind, duration, start, end, vector) "
+        "VALUES (?, ?, ?, ?, ?, ?)",
+        (
+            (
+                track_id,
+                d.kind,
+                d.duration,
+                d.start,
+                d.end,
+                np.ascontiguousarray(d.vector, dtype="<f4").tobytes(),
+            )
+            for d in descriptors
+        ),
+    )
+
+
 def _clip(row: sqlite3.Row) -> Clip:
     values = list(row)
     values[0], values[1] = from_db(values[0]), from_db(values[1])
@@ -294,21 +314,7 @@ class Store:
                 for i, (f, t) in enumerate(zip(tr.indices, times, strict=True))
             ),
         )
-        conn.executemany(
-            "INSERT INTO descriptors (track_id, kind, duration, start, end, vector) "
-            "VALUES (?, ?, ?, ?, ?, ?)",
-            (
-                (
-                    track_id,
-                    d.kind,
-                    d.duration,
-                    d.start,
-                    d.end,
-                    np.ascontiguousarray(d.vector, dtype="<f4").tobytes(),
-                )
-                for d in tr.descriptors
-            ),
-        )
+        _insert_descriptors(conn, track_id, tr.descriptors)
         conn.execute(
             "INSERT INTO samples (track_id, data, filled) VALUES (?, ?, ?)",
             (
@@ -462,21 +468,7 @@ class Store:
                 (json.dumps(asdict(options)),),
             )
             for track_id, descs in by_track.items():
-                conn.executemany(
-                    "INSERT INTO descriptors (track_id, kind, duration, start, end, vector) "
-                    "VALUES (?, ?, ?, ?, ?, ?)",
-                    (
-                        (
-                            track_id,
-                            d.kind,
-                            d.duration,
-                            d.start,
-                            d.end,
-                            np.ascontiguousarray(d.vector, dtype="<f4").tobytes(),
-                        )
-                        for d in descs
-                    ),
-                )
+                _insert_descriptors(conn, track_id, descs)
 
     def remove(self, name: str) -> Clip:
         """Delete a clip; its capture goes too when it was the capture's last clip."""
