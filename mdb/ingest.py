@@ -15,7 +15,7 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol, TypeAlias
 
 from mdb.descriptors import DescriptorOptions
 from mdb.dppla.solve import BandArg
@@ -55,6 +55,32 @@ class IngestOptions:
     frame_rate: float | None = None
     workers: int | None = None
     max_frames: int = 2_000_000
+
+
+#: one file to process: its path as given (absolute), SHA-256 hex digest, size in bytes
+WorkItem: TypeAlias = tuple[str, str, int]
+#: what processing one file gives: the capture and its tracks, or a one-line error naming it
+Result: TypeAlias = tuple[CaptureInfo, list[TrackRecord]] | str
+#: writes one file's result to the store (and counts it in the summary)
+Recorder: TypeAlias = Callable[[str, Result], None]
+
+
+class Runner(Protocol):
+    """Where the files of an ingest are processed: worker processes here, or a cluster.
+
+    A runner calls ``record(path, result)`` exactly once for every item of ``todo``, from
+    the calling thread, in input order, where ``result`` is what :func:`_safe_process` gives
+    for that item (or a one-line error naming the path when the item was lost with its
+    worker). It never writes the store itself: ``record`` does, one transaction per capture.
+    """
+
+    def __call__(
+        self,
+        todo: list[WorkItem],
+        options: IngestOptions,
+        describe: DescriptorOptions,
+        record: Recorder,
+    ) -> None: ...
 
 
 @dataclass(frozen=True)
@@ -216,16 +242,26 @@ def ingest(
     options: IngestOptions | None = None,
     *,
     progress: Callable[[str], None] | None = None,
+    runner: Runner | None = None,
 ) -> IngestSummary:
     """Ingest capture files and folders into ``store``.
 
     A file whose content is already stored is skipped as unchanged; a changed file replaces
     its old tracks. Failures are collected, never raised, and never touch stored captures.
+
+    Args:
+        store: the open store; only this process writes it.
+        paths: capture files and folders (walked recursively).
+        options: how captures become tracks and targets.
+        progress: called with each file's path once it is done (ingested, unchanged, failed).
+        runner: where files are parsed and compressed (default :func:`run_local`: worker
+            processes on this machine); :class:`mdb.distributed.DaskRunner` sends them to
+            a Dask cluster.
     """
     options = options or IngestOptions()
     t0 = time.perf_counter()
     summary = IngestSummary()
-    todo: list[tuple[str, str, int]] = []
+    todo: list[WorkItem] = []
     seen: set[str] = set()
     for p in walk(paths):
         key = str(p)
@@ -247,7 +283,7 @@ def ingest(
         {p: n for p, n in store.capture_names().items() if str(p) not in {k for k, _, _ in todo}},
     )
 
-    def record(key: str, result: tuple[CaptureInfo, list[TrackRecord]] | str) -> None:
+    def record(key: str, result: Result) -> None:
         if isinstance(result, str):
             summary.failed.append(Failure(key, result))
         else:
@@ -263,13 +299,8 @@ def ingest(
         if progress:
             progress(key)
 
-    describe = store.descriptor_options()
-    workers = options.workers or os.cpu_count() or 1
-    if workers <= 1 or len(todo) <= 1:
-        for key, sha, size in todo:
-            record(key, _safe_process(key, sha, size, options, describe))
-    else:
-        _run_pool(todo, options, describe, workers, record)
+    if todo:
+        (runner or run_local)(todo, options, store.keep_descriptor_options(), record)
     summary.ingested.sort()
     summary.clips.sort()
     if summary.ingested:
@@ -280,20 +311,38 @@ def ingest(
     return summary
 
 
+def run_local(
+    todo: list[WorkItem],
+    options: IngestOptions,
+    describe: DescriptorOptions,
+    record: Recorder,
+) -> None:
+    """The default :class:`Runner`: ``options.workers`` processes here (None: one per core).
+
+    With one worker, or one file, files are processed in this process.
+    """
+    workers = options.workers or os.cpu_count() or 1
+    if workers <= 1 or len(todo) <= 1:
+        for key, sha, size in todo:
+            record(key, _safe_process(key, sha, size, options, describe))
+    else:
+        _run_pool(todo, options, describe, workers, record)
+
+
 def _run_pool(
-    todo: list[tuple[str, str, int]],
+    todo: list[WorkItem],
     options: IngestOptions,
     describe: DescriptorOptions,
     workers: int,
-    record: Callable[[str, Any], None],
+    record: Recorder,
 ) -> None:
     """Process ``todo`` in worker processes, writing results in input order as they come."""
     import multiprocessing
 
     ctx = multiprocessing.get_context("spawn")
-    retry: list[tuple[str, str, int]] = []
+    retry: list[WorkItem] = []
     with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx) as pool:
-        futures: list[tuple[tuple[str, str, int], Future[Any]]] = [
+        futures: list[tuple[WorkItem, Future[Any]]] = [
             (item, pool.submit(_safe_process, *item, options, describe)) for item in todo
         ]
         for item, fut in futures:

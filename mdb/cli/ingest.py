@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 import sys
+from contextlib import AbstractContextManager, nullcontext
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 
 from mdb.cli._common import Settings, echo_json, reports_errors
 from mdb.dppla.solve import BandArg
+
+if TYPE_CHECKING:
+    from mdb.ingest import Runner
 
 
 def _band(value: str | None) -> BandArg:
@@ -90,7 +95,25 @@ def _band(value: str | None) -> BandArg:
     "--workers",
     type=click.IntRange(min=1),
     default=None,
-    help="Worker processes [default: the number of cores].",
+    help="Worker processes [default: the number of cores; 2 with --scheduler local].",
+)
+@click.option(
+    "--scheduler",
+    default=None,
+    metavar="tcp://HOST:PORT|local",
+    help="Parse and compress on this Dask scheduler's workers ('local': a LocalCluster "
+    "here). Needs the dask extra.",
+)
+@click.option(
+    "--batch",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Files per Dask task, with --scheduler [default: 20].",
+)
+@click.option(
+    "--ship",
+    is_flag=True,
+    help="Send the files' bytes to the Dask workers, for workers that cannot see this disk.",
 )
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @click.pass_obj
@@ -108,12 +131,17 @@ def ingest(
     frame_rate: float | None,
     max_frames: int,
     workers: int | None,
+    scheduler: str | None,
+    batch: int | None,
+    ship: bool,
     as_json: bool,
 ) -> None:
     """Compress every capture under PATHS into DPPLA targets in the database.
 
     Folders are walked recursively for .c3d, .trc, .bvh and .csv files. Unchanged files are
     skipped; failures are listed and do not stop the others (exit code 1 if any).
+    With --scheduler, workers of a Dask cluster do the parsing and compression; this
+    process still writes the database.
     """
     from mdb.ingest import IngestOptions, walk
     from mdb.ingest import ingest as run
@@ -131,14 +159,17 @@ def ingest(
         workers=workers,
         max_frames=max_frames,
     )
-    with open_store(settings.db) as store:
+    cluster = _runner(scheduler, workers, batch, ship)
+    with open_store(settings.db) as store, cluster as runner:
         if sys.stderr.isatty() and not as_json:
             with click.progressbar(
                 length=len(walk(paths)), label="ingesting", file=sys.stderr
             ) as bar:
-                summary = run(store, paths, options, progress=lambda _: bar.update(1))
+                summary = run(
+                    store, paths, options, progress=lambda _: bar.update(1), runner=runner
+                )
         else:
-            summary = run(store, paths, options)
+            summary = run(store, paths, options, runner=runner)
     if as_json:
         echo_json(summary.to_json())
     else:
@@ -151,3 +182,18 @@ def ingest(
         )
     if summary.failed:
         sys.exit(1)
+
+
+def _runner(
+    scheduler: str | None, workers: int | None, batch: int | None, ship: bool
+) -> AbstractContextManager[Runner | None]:
+    """The Dask runner for ``--scheduler`` (None: the local process pool)."""
+    if scheduler is None:
+        if batch is not None or ship:
+            raise click.UsageError("--batch and --ship need --scheduler")
+        return nullcontext(None)
+    if workers is not None and scheduler != "local":
+        raise click.UsageError("--workers applies to --scheduler local only")
+    from mdb.distributed import dask_runner
+
+    return dask_runner(scheduler, workers=workers, batch=batch or 20, ship=ship)
