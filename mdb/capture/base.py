@@ -23,7 +23,8 @@ class Capture:
         labels: ``n_points`` point names, in column order.
         positions: ``(n_frames, n_points, 3)`` float64, metres; NaN where ``gaps`` is True.
         gaps: ``(n_frames, n_points)`` bool, True where a point is missing in a frame.
-        units: the units the file stored ("mm", "cm", "m"), after any guess.
+        units: the units the file stored ("mm", "cm", "m", "in", "cmu" for CMU BVH, "tablet"
+            for raw pen-tablet files), after any guess.
         notes: human-readable remarks made while reading (a guessed unit, a skipped channel).
     """
 
