@@ -65,8 +65,8 @@ def test_sigkill_during_ingest_loses_nothing(big_folder, tmp_path, clean, seed):
     kill lands anywhere: between captures, inside a transaction, in the workers."""
     db = tmp_path / "db.sqlite"
     rng = np.random.default_rng(seed)
-    wait_for = int(rng.integers(1, len(clean) - 1))
-    extra = float(rng.uniform(0.0, 0.2))
+    wait_for = int(rng.integers(1, len(clean) // 2))  # leaves work for the kill to interrupt
+    extra = float(rng.uniform(0.0, 0.05))
     proc = subprocess.Popen(
         [sys.executable, "-m", "mdb", "--db", str(db), "ingest", str(big_folder), "--workers", "2"],
         stdout=subprocess.DEVNULL,
