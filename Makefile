@@ -30,13 +30,15 @@ test: lint typecheck pytest
 DEMO_DB := mdb.sqlite
 
 demo: install
-	rm -f $(DEMO_DB) $(DEMO_DB)-wal $(DEMO_DB)-shm
+	rm -f $(DEMO_DB) $(DEMO_DB)-wal $(DEMO_DB)-shm $(DEMO_DB).*.faiss $(DEMO_DB).*.faiss.json
 	$(BIN)/mdb --db $(DEMO_DB) ingest examples/captures
 	$(BIN)/mdb --db $(DEMO_DB) ls
 	mkdir -p demo-out
 	$(BIN)/mdb --db $(DEMO_DB) show tennis_serve --plot demo-out/tennis_serve-fig2.png
 	$(BIN)/mdb --db $(DEMO_DB) query --like 131_01 -k 3
 	$(BIN)/mdb --db $(DEMO_DB) query --like 131_03:2-4 -k 3
+	$(BIN)/mdb --db $(DEMO_DB) compose 131_01 like:131_01 tennis_serve:1-5 \
+	    --out demo-out/composed.c3d --plot demo-out/composed.png --render demo-out/composed.mp4
 
 bench: install
 	$(BIN)/python scripts/bench_dppla.py

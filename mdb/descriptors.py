@@ -36,6 +36,9 @@ class DescriptorOptions:
         rotation: turn about ``vertical`` so the main horizontal direction is +x.
         vertical: the room's vertical axis ("z" in most C3D labs, "y" in BVH).
         speed_weight: weight of the speed profile against the shape.
+        duration_weight: metres per unit of log-duration (seconds): the last element, so
+            that clips with no shape to speak of (a still wrist) still differ by how long
+            they last, while a 20 % change of tempo costs only ~2 mm. 0 leaves it out.
     """
 
     points: int = 16
@@ -45,11 +48,12 @@ class DescriptorOptions:
     rotation: bool = False
     vertical: str = "z"
     speed_weight: float = 1.0
+    duration_weight: float = 0.01
 
     @property
     def dim(self) -> int:
         """Length of the descriptor vector."""
-        return 3 * self.points + self.speed_points
+        return 3 * self.points + self.speed_points + (1 if self.duration_weight else 0)
 
 
 #: Segment window durations, seconds.
@@ -109,7 +113,10 @@ def describe(
     # metres per slice, the same unit and size as the shape (scaled with it)
     edges = np.linspace(times[0], times[-1], opt.speed_points + 1)
     speed = np.linalg.norm(np.diff(path_at(times, X, edges), axis=0), axis=1) / radius
-    vec = np.concatenate([P.ravel(), opt.speed_weight * speed])
+    parts = [P.ravel(), opt.speed_weight * speed]
+    if opt.duration_weight:
+        parts.append([opt.duration_weight * math.log(duration)])
+    vec = np.concatenate(parts)
     return vec.astype(np.float32)
 
 

@@ -148,7 +148,9 @@ def _write(index: Any, path: Path, meta: dict[str, Any]) -> None:
                 os.unlink(tmp)
 
 
-def _read(path: Path, generation: int) -> tuple[Any, dict[str, Any]] | str:
+def _read(
+    path: Path, generation: int, identity: str = "", dim: int = 0
+) -> tuple[Any, dict[str, Any]] | str:
     """The index at ``path`` if it is current, else why not."""
     import faiss
 
@@ -159,8 +161,12 @@ def _read(path: Path, generation: int) -> tuple[Any, dict[str, Any]] | str:
         meta = json.loads(side.read_text())
     except (OSError, ValueError):
         return "index metadata unreadable"
+    if identity and meta.get("store") != identity:
+        return "index file belongs to another database"
     if meta.get("generation") != generation:
         return f"index holds generation {meta.get('generation')}, database {generation}"
+    if dim and meta.get("dim") != dim:
+        return f"index holds {meta.get('dim')}-d vectors, the descriptors are {dim}-d"
     try:
         index = faiss.read_index(str(path))
     except Exception:  # faiss raises RuntimeError on any corrupt file
@@ -173,11 +179,12 @@ def _read(path: Path, generation: int) -> tuple[Any, dict[str, Any]] | str:
 def load(store: Store, kind: str, *, rebuild: bool = False) -> LoadedIndex:
     """The current index of ``kind``: the file if it matches the database, else rebuilt."""
     generation = store.generation()
+    identity = store.identity()
     path = index_path(store.path, kind)
     in_memory = str(store.path) == ":memory:"
     reason: str | None = "rebuild requested" if rebuild else None
     if not rebuild and not in_memory:
-        got = _read(path, generation)
+        got = _read(path, generation, identity, store.descriptor_options().dim)
         if not isinstance(got, str):
             index, meta = got
             return LoadedIndex(kind, index, generation, index.ntotal, meta["factory"], None)
@@ -187,6 +194,7 @@ def load(store: Store, kind: str, *, rebuild: bool = False) -> LoadedIndex:
         ids, vectors = store.vectors(kind)
     index, factory = build(vectors, ids)
     meta = {
+        "store": identity,
         "generation": generation,
         "count": int(index.ntotal),
         "factory": factory,

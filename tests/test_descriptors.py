@@ -56,10 +56,17 @@ def test_rotation_option_makes_heading_irrelevant():
     assert np.linalg.norm(describe(t, turned) - describe(t, X)) > 0.05
 
 
-def test_tempo_only_changes_the_time_axis():
+def test_tempo_changes_only_the_duration_element():
     t, X = circle()
-    # the same path in half the time: shape per normalised time is the same
-    np.testing.assert_allclose(describe(t / 2, X), describe(t, X), atol=1e-6)
+    # the same path in half the time: shape and speed profile per normalised time are equal
+    fast, slow = describe(t / 2, X), describe(t, X)
+    np.testing.assert_allclose(fast[:-1], slow[:-1], atol=1e-6)
+    assert slow[-1] - fast[-1] == pytest.approx(0.01 * math.log(2), rel=1e-5)
+    no_duration = DescriptorOptions(duration_weight=0.0)
+    assert no_duration.dim == DescriptorOptions().dim - 1
+    np.testing.assert_allclose(
+        describe(t / 2, X, no_duration), describe(t, X, no_duration), atol=1e-6
+    )
 
 
 def test_segments_cover_each_duration_and_step_by_targets():

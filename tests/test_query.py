@@ -211,3 +211,15 @@ def test_dtw_rerank_normalises_as_the_descriptors_do(tmp_path):
             matches, _ = search_targets(s, times, a.points, k=2, rerank=rerank)
             assert matches[0].name == "zigzag", rerank
             assert matches[0].distance < 1e-3
+
+
+def test_index_of_another_database_is_not_trusted(db, tmp_path):
+    """A fresh database beside an old index file of the same name rebuilds, never trusts it."""
+    path = fresh(db, tmp_path)
+    path.unlink()  # the database goes; its index files stay
+    for suffix in ("-wal", "-shm"):
+        Path(str(path) + suffix).unlink(missing_ok=True)
+    with Store(path) as s:
+        loaded = load(s, "clip")
+        assert loaded.rebuilt == "index file belongs to another database"
+        assert loaded.count == 0

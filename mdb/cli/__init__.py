@@ -26,6 +26,7 @@ COMMANDS: dict[str, str] = {
     "check": "mdb.cli.check:check",
     "analyze": "mdb.cli.analyze:analyze",
     "play": "mdb.cli.play:play",
+    "compose": "mdb.cli.compose:compose",
 }
 
 

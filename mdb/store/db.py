@@ -384,12 +384,31 @@ class Store:
             self.conn.execute("SELECT value FROM meta WHERE key = 'generation'").fetchone()[0]
         )
 
+    def identity(self) -> str:
+        """A random id given to this database once: index files name the database they
+        belong to, so a file left beside a new database of the same name is never trusted."""
+        row = self.conn.execute("SELECT value FROM meta WHERE key = 'store_id'").fetchone()
+        if row is None:
+            import uuid
+
+            with self.transaction() as conn:
+                conn.execute(
+                    "INSERT OR IGNORE INTO meta (key, value) VALUES ('store_id', ?)",
+                    (uuid.uuid4().hex,),
+                )
+            row = self.conn.execute("SELECT value FROM meta WHERE key = 'store_id'").fetchone()
+        return str(row[0])
+
     def descriptor_options(self) -> DescriptorOptions:
         """The options the stored descriptors were computed with."""
         row = self.conn.execute(
             "SELECT value FROM meta WHERE key = 'descriptor_options'"
         ).fetchone()
-        return DescriptorOptions(**json.loads(row[0])) if row else DescriptorOptions()
+        if row is None:
+            return DescriptorOptions()
+        stored = json.loads(row[0])
+        stored.setdefault("duration_weight", 0.0)  # recorded before the duration feature
+        return DescriptorOptions(**stored)
 
     def keep_descriptor_options(self) -> DescriptorOptions:
         """Record the descriptor options in force, if none are recorded yet, and return them.
