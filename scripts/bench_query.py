@@ -46,12 +46,12 @@ sys.path.insert(0, str(ROOT))
 from mdb import index as mdb_index  # noqa: E402
 from mdb.datasets import gesture, smooth_3d  # noqa: E402
 from mdb.datasets.trajectories import GESTURES  # noqa: E402
-from mdb.descriptors import track_descriptors  # noqa: E402
+from mdb.descriptors import DescriptorOptions, track_descriptors  # noqa: E402
 from mdb.dppla import approximate  # noqa: E402
 
 START, END = "<!-- bench_query:start -->", "<!-- bench_query:end -->"
 K = 10
-DIM = 64
+DIM = DescriptorOptions().dim  # the shipped descriptors (65 since the duration element)
 RATE = 100.0
 #: Synthetic trajectories that give the real ("base") descriptors.
 N_TRAJECTORIES = 600
