@@ -1,6 +1,11 @@
-"""Join smoothness of compositions of the sample captures (the table in docs/compose.md).
+"""Join smoothness of compositions of the sample captures (the tables in docs/compose.md).
 
 Usage: python scripts/eval_compose.py   (ingests examples/captures into a temporary store)
+
+The first table measures the composed target paths at the joins; the second plays each
+composition on the SMM arm (learned inverse) smoothed and as a plain translated
+concatenation, and compares the wrist's tracking error within 0.5 s of the joins with its
+error elsewhere.
 """
 
 from __future__ import annotations
@@ -8,7 +13,10 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 from mdb.compose import compose
+from mdb.compose.output import on_grid
 from mdb.ingest import IngestOptions, ingest
 from mdb.store import Store
 
@@ -42,6 +50,37 @@ def main() -> None:
                     f"| {j.jerk_after:.0f} | {j.clip_jerk_p99:.0f} "
                     f"| {j.window[1] - j.window[0]:.3f} |"
                 )
+        smm_table(s)
+
+
+#: Seconds either side of a join that count as "across the join".
+NEAR = 0.5
+
+
+def smm_table(s: Store) -> None:
+    """Tracking RMS (mm) near the joins and elsewhere, smoothed vs plain concatenation."""
+    from mdb.smm import play
+
+    print()
+    print(
+        "| items | joins | smoothing | RMS near joins (mm) | RMS elsewhere (mm) | max near (mm) |"
+    )
+    print("|---|---|---|---|---|---|")
+    for items in COMBOS:
+        for smooth in (True, False):
+            comp = compose(s, items, smooth=smooth)
+            times, samples, frames = on_grid(comp)
+            arm = play(times, samples, target_frames=frames, controller="knn").arms[0]
+            near = np.zeros(len(arm.times), bool)
+            for j in comp.joins:
+                near |= np.abs(arm.times - (times[0] + j.time)) <= NEAR
+            err = arm.error * 1000
+            print(
+                f"| {' '.join(items)} | {len(comp.joins)} | {'C1 blend' if smooth else 'none'} "
+                f"| {np.sqrt(np.mean(err[near] ** 2)):.2f} "
+                f"| {np.sqrt(np.mean(err[~near] ** 2)):.2f} | {err[near].max():.2f} |",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":
