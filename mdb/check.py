@@ -94,9 +94,7 @@ def check(store: Store, *, repair: bool = False) -> CheckReport:
     generation = store.generation()
     index_ok: dict[str, bool] = {}
     for kind in mindex.KINDS:
-        got = mindex._read(
-            mindex.index_path(store.path, kind), generation, store.identity(), dim
-        )
+        got = mindex._read(mindex.index_path(store.path, kind), generation, store.identity(), dim)
         if isinstance(got, str):
             # a cache behind the database (e.g. after a crash): queries rebuild it
             index_ok[kind] = False
