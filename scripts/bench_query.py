@@ -1,6 +1,6 @@
 """Query latency, build time and recall of the descriptor index at 10 000 to 1 000 000 vectors.
 
-Descriptors are realistic, not uniform noise: a few thousand real 64-d descriptors (clip and
+Descriptors are realistic, not uniform noise: a few thousand real descriptors (clip and
 segment, ``mdb.descriptors.track_descriptors`` of DPPLA targets) of seeded synthetic gestures
 and smooth paths, grown to 1 000 000 by mixing each with a near neighbour and adding a little
 Gaussian noise; the queries are 1 000 more such vectors, held out of the index. Every index is
@@ -679,7 +679,7 @@ def report(
         "",
         "### Data",
         "",
-        f"- Base: {n_base:,} real descriptors (64-d, default `DescriptorOptions`, clip and "
+        f"- Base: {n_base:,} real descriptors ({DIM}-d, default `DescriptorOptions`, clip and "
         f"segment descriptors pooled) from {n_traj} trajectories "
         f"(`numpy.random.default_rng({TRAJECTORY_SEED})`): trajectory i is "
         '`(GESTURES + ("smooth",))[i % 6]`, duration U(1, 6) s at 100 Hz, size U(0.1, 0.4) m '
@@ -694,7 +694,7 @@ def report(
         "sequence.",
         f"- Queries: {N_QUERIES:,} more vectors made the same way with `default_rng("
         f"{QUERY_SEED})` (held out: not in any index).",
-        f"- Latency: `index.search(q, {K})` with one `(1, 64)` query at a time (the CLI's "
+        f"- Latency: `index.search(q, {K})` with one `(1, {DIM})` query at a time (the CLI's "
         f"case) on `IndexIDMap2`-wrapped indexes, after {WARMUP} warm-up queries; "
         f"{PASSES} passes over the queries, the table shows the median over passes of each "
         f"pass's median and 99th percentile at 1 thread; the 2-thread columns are one pass over "
