@@ -8,10 +8,12 @@ trusted. Only this module imports faiss.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import os
 import tempfile
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -176,8 +178,45 @@ def _read(
     return index, meta
 
 
+#: Indexes already loaded by this process, so that a long-lived one (``mdb serve``) does not
+#: re-read the file on every query: (database identity, kind) -> (generation, file state, index).
+_LOADED: dict[tuple[str, str], tuple[int, tuple[int, int] | None, LoadedIndex]] = {}
+_LOADED_LOCK = threading.Lock()
+
+
+def _file_state(path: Path) -> tuple[int, int] | None:
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    return st.st_mtime_ns, st.st_size
+
+
 def load(store: Store, kind: str, *, rebuild: bool = False) -> LoadedIndex:
-    """The current index of ``kind``: the file if it matches the database, else rebuilt."""
+    """The current index of ``kind``: the file if it matches the database, else rebuilt.
+
+    An index this process loaded before is reused while the database's generation and the
+    file's modification time and size are unchanged (the result then says it was current).
+    """
+    generation = store.generation()
+    identity = store.identity()
+    path = index_path(store.path, kind)
+    in_memory = str(store.path) == ":memory:"
+    key = (identity, kind)
+    if not rebuild:
+        with _LOADED_LOCK:
+            held = _LOADED.get(key)
+        current = held is not None and held[0] == generation
+        if held is not None and current and (in_memory or held[1] == _file_state(path)):
+            cached = held[2]
+            return dataclasses.replace(cached, generation=generation, rebuilt=None)
+    loaded = _load(store, kind, rebuild=rebuild)
+    with _LOADED_LOCK:
+        _LOADED[key] = (loaded.generation, None if in_memory else _file_state(path), loaded)
+    return loaded
+
+
+def _load(store: Store, kind: str, *, rebuild: bool) -> LoadedIndex:
     generation = store.generation()
     identity = store.identity()
     path = index_path(store.path, kind)
