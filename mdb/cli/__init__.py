@@ -27,6 +27,7 @@ COMMANDS: dict[str, str] = {
     "analyze": "mdb.cli.analyze:analyze",
     "play": "mdb.cli.play:play",
     "compose": "mdb.cli.compose:compose",
+    "serve": "mdb.cli.serve:serve",
 }
 
 

@@ -519,3 +519,105 @@ class DescriptorRow:
 def open_store(path: Path | str) -> Store:
     """Open (creating and migrating as needed) the database at ``path``."""
     return Store(path)
+
+
+# -- read-only access and listing (used by ``mdb serve``) -------------------------------------
+
+
+def open_read_only(path: Path | str, *, timeout: float = 30.0) -> Store:
+    """Open an existing database for reading only (SQLite ``mode=ro``).
+
+    Nothing is created, migrated or written through the returned store: a write raises
+    ``sqlite3.OperationalError``. It must exist and be at the current schema version with
+    a store identity (any command that opens it for writing, e.g. ``mdb check``, does that).
+
+    Raises:
+        StoreError: no such file, not an mdb database, or an older schema.
+    """
+    from urllib.parse import quote
+
+    from mdb.store.migrations import SCHEMA_VERSION
+
+    where = Path(path)
+    if not where.is_file():
+        raise StoreError(f"{where}: no such database")
+    try:
+        conn = sqlite3.connect(
+            "file:" + quote(os.fsencode(where.resolve())) + "?mode=ro",
+            uri=True,
+            timeout=timeout,
+            isolation_level=None,
+            check_same_thread=False,
+        )
+        conn.row_factory = sqlite3.Row
+        version = conn.execute("PRAGMA user_version").fetchone()[0]
+        has_id = (
+            version >= 2
+            and conn.execute("SELECT 1 FROM meta WHERE key = 'store_id'").fetchone() is not None
+        )
+    except sqlite3.DatabaseError as exc:
+        raise StoreError(f"{where}: not a usable mdb database ({exc})") from None
+    if version != SCHEMA_VERSION or not has_id:
+        conn.close()
+        raise StoreError(
+            f"{where}: schema version {version} (this mdb reads {SCHEMA_VERSION})"
+            + ("" if has_id else ", no store identity")
+            + "; open it once with a command that writes, e.g. `mdb check`"
+        )
+    store = Store.__new__(Store)
+    store.path = where
+    store.conn = conn
+    return store
+
+
+def sort_key(name: str) -> tuple[int, bytes]:
+    """Where ``name`` sorts in ``ORDER BY tracks.name``: SQLite puts every TEXT (by its
+    UTF-8 bytes) before every BLOB (the names that are not UTF-8, see :func:`to_db`)."""
+    value = to_db(name)
+    return (1, value) if isinstance(value, bytes) else (0, value.encode("utf-8"))
+
+
+def catalogue(store: Store) -> list[tuple[str, str, float, str]]:
+    """Name, capture format, rate (Hz) and capture path of every clip, in name order."""
+    rows = store.conn.execute(
+        "SELECT t.name, c.format, t.rate, c.path FROM tracks t "
+        "JOIN captures c ON c.id = t.capture_id"
+    ).fetchall()
+    out = [(from_db(r[0]), str(r[1]), float(r[2]), from_db(r[3])) for r in rows]
+    out.sort(key=lambda r: sort_key(r[0]))
+    return out
+
+
+def clips_named(store: Store, names: Sequence[str]) -> list[Clip]:
+    """The clips of ``names`` that exist, in the order given."""
+    found: dict[str, Clip] = {}
+    for chunk in range(0, len(names), 500):
+        part = [to_db(n) for n in names[chunk : chunk + 500]]
+        marks = ",".join("?" * len(part))
+        for r in store.conn.execute(
+            f"SELECT {_CLIP_COLUMNS} FROM tracks t JOIN captures c ON c.id = t.capture_id "
+            f"WHERE t.name IN ({marks})",
+            part,
+        ):
+            clip = _clip(r)
+            found[clip.name] = clip
+    return [found[n] for n in names if n in found]
+
+
+def has_clip(store: Store, name: str) -> bool:
+    """Whether a clip called ``name`` is stored (one index lookup)."""
+    row = store.conn.execute("SELECT 1 FROM tracks WHERE name = ?", (to_db(name),)).fetchone()
+    return row is not None
+
+
+def neighbour_names(store: Store, name: str, n: int = 8) -> list[str]:
+    """Up to ``2 n`` stored names next to where ``name`` would sort (cheap candidates for
+    suggestions in a large store, where comparing with every name would take seconds)."""
+    value = to_db(name)
+    after = store.conn.execute(
+        "SELECT name FROM tracks WHERE name >= ? ORDER BY name LIMIT ?", (value, n)
+    ).fetchall()
+    before = store.conn.execute(
+        "SELECT name FROM tracks WHERE name < ? ORDER BY name DESC LIMIT ?", (value, n)
+    ).fetchall()
+    return [from_db(r[0]) for r in [*reversed(before), *after]]

@@ -36,7 +36,8 @@ def test_help_imports_no_heavy_module():
     code = (
         "import sys; from click.testing import CliRunner; from mdb.cli import main; "
         "r = CliRunner().invoke(main, ['--help']); assert r.exit_code == 0, r.output; "
-        "print(','.join(m for m in ('numba', 'faiss', 'mujoco', 'matplotlib', 'ezc3d', 'scipy')"
+        "print(','.join(m for m in ('numba', 'faiss', 'mujoco', 'matplotlib', 'ezc3d', 'scipy',"
+        " 'starlette', 'uvicorn')"
         " if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

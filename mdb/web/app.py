@@ -1,0 +1,477 @@
+"""The Starlette application of ``mdb serve``: a read-only web view of one database.
+
+Routes (docs/web.md): the HTML shells ``/clips``, ``/clips/{key}``, ``/compose`` and their
+JSON twins, similar clips and segments, figures, and playback videos with range requests.
+Every request reads the database through a read-only SQLite connection of its worker thread
+(sqlite3 connections are not shared between threads); blocking work (SQL, queries, figures,
+renders) runs in Starlette's thread pool, never on the event loop. Nothing in a request
+names a file: clip names are looked up in the store, media files are named by hashes.
+"""
+
+from __future__ import annotations
+
+import html
+import logging
+import os
+import threading
+from collections.abc import Awaitable, Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TypeVar
+
+from starlette.applications import Starlette
+from starlette.concurrency import run_in_threadpool
+from starlette.exceptions import HTTPException
+from starlette.requests import Request
+from starlette.responses import (
+    FileResponse,
+    HTMLResponse,
+    JSONResponse,
+    RedirectResponse,
+    Response,
+)
+from starlette.routing import Mount, Route
+from starlette.staticfiles import StaticFiles
+
+from mdb.errors import InvalidInputError, MdbError, UnknownClipError
+from mdb.store import Store
+from mdb.store.db import open_read_only
+from mdb.web import media, views
+from mdb.web.listing import Catalogue, ClipFilter
+from mdb.web.names import name_of
+from mdb.web.params import BadParameter, Busy, Params, RenderTooLong, parse_query
+from mdb.web.ranges import file_response
+from mdb.web.render_cache import RenderCache
+
+log = logging.getLogger(__name__)
+
+T = TypeVar("T")
+
+STATIC = Path(__file__).with_name("static")
+#: Bounds of the query parameters (contract: docs/web.md).
+MAX_LIMIT = 500
+MAX_K = 100
+MAX_SAMPLES = 100_000
+MIN_ITEMS, MAX_ITEMS = 2, 8
+
+
+class JsonResponse(JSONResponse):
+    """JSON that may hold names with bytes that are not UTF-8 (escaped, never dropped)."""
+
+    def render(self, content: Any) -> bytes:
+        import json
+
+        return json.dumps(
+            content, ensure_ascii=True, allow_nan=False, separators=(",", ":")
+        ).encode("ascii")
+
+
+def error(status: int, message: str, **headers: str) -> JSONResponse:
+    return JsonResponse({"error": message}, status_code=status, headers=headers or None)
+
+
+@dataclass
+class Service:
+    """What the routes share: the database, per-thread stores, caches and settings."""
+
+    db: Path
+    cache: RenderCache
+    video: media.VideoSettings
+    static: Path
+
+    def __post_init__(self) -> None:
+        self._local = threading.local()
+        self._catalogue: tuple[tuple[Any, ...], Catalogue] | None = None
+        self._catalogue_lock = threading.Lock()
+
+    def store(self) -> Store:
+        """This thread's read-only store (opened on first use)."""
+        store = getattr(self._local, "store", None)
+        if store is None:
+            store = open_read_only(self.db)
+            self._local.store = store
+        return store
+
+    def checked(self, name: str) -> Store:
+        """This thread's store, once ``name`` is known to be a stored clip (else a quick
+        :class:`UnknownClipError` with suggestions)."""
+        store = self.store()
+        views.check_clip(store, name)
+        return store
+
+    def state(self, store: Store) -> tuple[Any, ...]:
+        """What changes when the database does: its descriptor generation and the file
+        states of the database and its write-ahead log."""
+        files: list[tuple[int, int] | None] = []
+        for suffix in ("", "-wal"):
+            try:
+                st = os.stat(f"{self.db}{suffix}")
+                files.append((st.st_mtime_ns, st.st_size))
+            except OSError:
+                files.append(None)
+        return (store.generation(), *files)
+
+    def catalogue(self, store: Store) -> Catalogue:
+        """The clip catalogue, read again when the database has changed."""
+        state = self.state(store)
+        held = self._catalogue
+        if held is not None and held[0] == state:
+            return held[1]
+        with self._catalogue_lock:  # one thread reads it; the others wait for it
+            held = self._catalogue
+            if held is not None and held[0] == state:
+                return held[1]
+            with store.snapshot():
+                state = self.state(store)
+                cat = Catalogue.of(store)
+            self._catalogue = (state, cat)
+            return cat
+
+
+# -------------------------------------------------------------------------- helpers
+
+
+def _params(request: Request) -> Params:
+    return Params(parse_query(request.scope.get("query_string", b"")))
+
+
+def _raw_path(request: Request) -> bytes:
+    raw = request.scope.get("raw_path")
+    if raw is None:  # a server that does not pass it: re-encode the decoded path
+        from urllib.parse import quote
+
+        raw = quote(request.scope["path"], safe="/").encode("ascii")
+    root = request.scope.get("root_path", "").encode("latin-1")
+    raw = bytes(raw)
+    return raw[len(root) :] if root and raw.startswith(root) else raw
+
+
+async def _blocking(func: Callable[..., T], *args: Any) -> T:
+    return await run_in_threadpool(func, *args)
+
+
+def _shell(service: Service, page: str) -> Response:
+    path = service.static / page
+    if not path.is_file():
+        log.error("the page %s is missing from %s", page, service.static)
+        return error(500, "internal error")
+    return FileResponse(path, media_type="text/html", headers={"Cache-Control": "no-cache"})
+
+
+# ---------------------------------------------------------------------- the routes
+
+
+async def home(request: Request) -> Response:
+    return RedirectResponse("/clips", status_code=307)
+
+
+async def clips_page(request: Request) -> Response:
+    return _shell(request.app.state.service, "clips.html")
+
+
+async def compose_page(request: Request) -> Response:
+    return _shell(request.app.state.service, "compose.html")
+
+
+async def clips_json(request: Request) -> Response:
+    service: Service = request.app.state.service
+    p = _params(request)
+    limit = p.integer("limit", default=50, low=1, high=MAX_LIMIT)
+    filters = ClipFilter(
+        q=p.text("q", max_length=256),
+        format=p.text("format", max_length=64),
+        rate=p.number("rate", low=0.0),
+        folder=p.text("folder", max_length=1024),
+    )
+    cursor = p.text("after", max_length=4096)
+    after = None if cursor is None else name_of(cursor.encode("utf-8", "surrogateescape"))
+
+    def work() -> dict[str, Any]:
+        store = service.store()
+        cat = service.catalogue(store)
+        return views.listing(store, cat, filters, after=after, limit=limit)
+
+    return JsonResponse(await _blocking(work))
+
+
+#: The routes under ``/clips/{key}/``: what follows the key -> the handler.
+_CLIP_ROUTES: dict[bytes, str] = {
+    b"/similar.json": "similar",
+    b"/segments.json": "segments",
+    b"/fig2.png": "fig2",
+    b"/fig4.png": "fig4",
+    b"/video.mp4": "video",
+}
+
+
+def _split_clip_path(raw: bytes) -> tuple[bytes, str]:
+    """``/clips/KEY[SUFFIX]`` -> (KEY still percent-encoded, route)."""
+    rest = raw[len(b"/clips/") :]
+    key, slash, tail = rest.partition(b"/")
+    suffix = slash + tail
+    if suffix:
+        route = _CLIP_ROUTES.get(suffix)
+        if route is None:
+            raise HTTPException(404)
+        return key, route
+    if key.endswith(b".json") and len(key) > 5:
+        return key[:-5], "json"
+    return key, "page"
+
+
+async def clip_routes(request: Request) -> Response:
+    service: Service = request.app.state.service
+    key, route = _split_clip_path(_raw_path(request))
+    p = _params(request)
+    name = name_of(key)
+    if route == "page":
+        return await _clip_page(service, name)
+    if route == "json":
+        max_samples = p.integer("max_samples", default=2000, low=2, high=MAX_SAMPLES)
+        return JsonResponse(await _blocking(_clip_json, service, name, max_samples))
+    if route == "similar":
+        k = p.integer("k", default=10, low=1, high=MAX_K)
+        rerank = p.choice("rerank", ("dtw", ""))
+        return JsonResponse(
+            await _blocking(
+                lambda: views.similar(service.checked(name), name, k=k, rerank=rerank or None)
+            )
+        )
+    if route == "segments":
+        start = p.required_number("start", low=0.0)
+        end = p.required_number("end", low=0.0)
+        if not start < end:
+            raise BadParameter(f"start must be before end ({start:g} >= {end:g})")
+        k = p.integer("k", default=10, low=1, high=MAX_K)
+        rerank = p.choice("rerank", ("dtw", ""))
+
+        def segments() -> dict[str, Any]:
+            store = service.checked(name)
+            return views.segments(
+                store, store.clip(name), start=start, end=end, k=k, rerank=rerank or None
+            )
+
+        return JsonResponse(await _blocking(segments))
+    range_header = request.headers.get("range")
+    if route in ("fig2", "fig4"):
+
+        def draw() -> Path:
+            store = service.checked(name)
+            return media.figure(store, service.cache, store.clip(name), route)
+
+        return file_response(await _blocking(draw), range_header, "image/png")
+
+    def render() -> Path:
+        store = service.checked(name)
+        return media.clip_video(store, service.cache, store.clip(name), service.video)
+
+    return file_response(await _blocking(render), range_header, "video/mp4")
+
+
+def _clip_json(service: Service, name: str, max_samples: int) -> dict[str, Any]:
+    store = service.checked(name)
+    return views.clip_detail(store, store.clip_data(name), max_samples=max_samples)
+
+
+async def _clip_page(service: Service, name: str) -> Response:
+    def known() -> str | None:
+        try:
+            service.checked(name)
+        except UnknownClipError as exc:
+            return str(exc)
+        return None
+
+    missing = await _blocking(known)
+    if missing is not None:
+        body = (
+            "<!doctype html><meta charset=utf-8><title>mdb: no such clip</title>"
+            f"<h1>Not found</h1><p>{html.escape(missing)}</p><p><a href=/clips>All clips</a></p>"
+        )
+        return HTMLResponse(body, status_code=404)
+    return _shell(service, "clip.html")
+
+
+def _items(p: Params) -> list[str]:
+    items = p.all("item")
+    if not MIN_ITEMS <= len(items) <= MAX_ITEMS:
+        raise BadParameter(f"give {MIN_ITEMS} to {MAX_ITEMS} items, not {len(items)}")
+    for item in items:
+        if not item or len(item) > 1024 or "\x00" in item:
+            raise BadParameter("an item must be a clip name, NAME:START-END or like:NAME")
+    return items
+
+
+def _compose(service: Service, items: list[str]) -> tuple[Store, Any]:
+    from mdb.compose import compose
+
+    store = service.store()
+    for item in items:
+        views.check_item(store, item)
+    return store, compose(store, items)
+
+
+async def compose_json(request: Request) -> Response:
+    service: Service = request.app.state.service
+    items = _items(_params(request))
+
+    def work() -> dict[str, Any]:
+        return views.composition_json(_compose(service, items)[1])
+
+    return JsonResponse(await _blocking(work))
+
+
+async def compose_video(request: Request) -> Response:
+    service: Service = request.app.state.service
+    items = _items(_params(request))
+
+    def work() -> Path:
+        store, comp = _compose(service, items)
+        return media.composition_video(store, service.cache, comp, service.video)
+
+    return file_response(await _blocking(work), request.headers.get("range"), "video/mp4")
+
+
+# ------------------------------------------------------------------------- errors
+
+
+def _status(exc: MdbError) -> int:
+    if isinstance(exc, UnknownClipError):
+        return 404
+    if isinstance(exc, RenderTooLong):
+        return 413
+    if isinstance(exc, Busy):
+        return 503
+    if isinstance(exc, InvalidInputError):
+        return 400
+    return 500
+
+
+async def on_mdb_error(request: Request, exc: Exception) -> Response:
+    assert isinstance(exc, MdbError)
+    status = _status(exc)
+    message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    if status == 500:
+        log.error("%s: %s", request.url.path, message)
+    headers = {"Retry-After": "5"} if status == 503 else {}
+    return error(status, message, **headers)
+
+
+async def on_http_error(request: Request, exc: Exception) -> Response:
+    assert isinstance(exc, HTTPException)
+    messages = {404: "no such route", 405: "method not allowed"}
+    return error(
+        exc.status_code, messages.get(exc.status_code, str(exc.detail)), **(exc.headers or {})
+    )
+
+
+async def on_unexpected(request: Request, exc: Exception) -> Response:
+    log.exception("unexpected error on %s", request.url.path)
+    return error(500, "internal error")
+
+
+# ---------------------------------------------------------------------- the app
+
+
+def _ready(db: Path) -> None:
+    """Check that ``db`` is an mdb database the service can read; bring an older one to the
+    current schema (and give it its identity) once, as any mdb command would. A file that is
+    not an mdb database (empty, or another program's SQLite) is refused, never migrated.
+
+    Raises:
+        StoreError: no such file, or not an mdb database.
+    """
+    import sqlite3
+
+    from mdb.errors import StoreError
+
+    if not db.is_file():
+        raise StoreError(f"{db}: no such database (create one with `mdb ingest`)")
+    try:
+        open_read_only(db).close()
+        return
+    except StoreError as exc:
+        refused = exc
+    try:
+        with _bare_read_only(db) as conn:
+            version = conn.execute("PRAGMA user_version").fetchone()[0]
+    except sqlite3.DatabaseError:
+        raise refused from None
+    if version == 0:
+        raise StoreError(f"{db}: not an mdb database (create one with `mdb ingest`)")
+    with Store(db) as store:  # migrates; the identity is made on first ask
+        store.identity()
+    open_read_only(db).close()
+
+
+def _bare_read_only(db: Path) -> Any:
+    """A bare read-only SQLite connection (closing), to read the schema version."""
+    import sqlite3
+    from contextlib import closing
+    from urllib.parse import quote
+
+    return closing(
+        sqlite3.connect("file:" + quote(os.fsencode(db.resolve())) + "?mode=ro", uri=True)
+    )
+
+
+def create_app(
+    db: Path,
+    *,
+    cache_dir: Path | None = None,
+    max_render_seconds: float = 60.0,
+    video_size: tuple[int, int] = (640, 480),
+    max_renders: int = 2,
+    static_dir: Path | None = None,
+) -> Starlette:
+    """The web service over the database ``db`` (which must exist).
+
+    Args:
+        db: the database file.
+        cache_dir: where rendered videos and figures are kept (default ``<db>.cache/``).
+        max_render_seconds: longest clip or composition rendered; longer ones are 413.
+        video_size: ``(width, height)`` of rendered videos, pixels (multiples of 8).
+        max_renders: renders allowed at once; beyond them a request is 503.
+        static_dir: the page's files (default: the packaged ``mdb/web/static``).
+
+    Raises:
+        StoreError: ``db`` is missing or not an mdb database.
+        InvalidInputError: a bad setting.
+    """
+    db = Path(db)
+    width, height = video_size
+    if width % 8 or height % 8 or not (16 <= width <= 3840 and 16 <= height <= 2160):
+        raise InvalidInputError(
+            f"video size must be multiples of 8 up to 3840x2160, not {video_size}"
+        )
+    if not max_render_seconds > 0 or max_renders < 1:
+        raise InvalidInputError("max_render_seconds must be positive and max_renders at least 1")
+    _ready(db)
+    service = Service(
+        db=db,
+        cache=RenderCache(cache_dir or db.with_name(db.name + ".cache"), max_renders=max_renders),
+        video=media.VideoSettings(
+            width=width, height=height, max_seconds=float(max_render_seconds)
+        ),
+        static=Path(static_dir) if static_dir is not None else STATIC,
+    )
+    handlers: dict[Any, Callable[[Request, Exception], Awaitable[Response]]] = {
+        MdbError: on_mdb_error,
+        HTTPException: on_http_error,
+        Exception: on_unexpected,
+    }
+    routes = [
+        Route("/", home),
+        Route("/clips", clips_page),
+        Route("/clips.json", clips_json),
+        Route("/clips/{rest:path}", clip_routes),
+        Route("/compose", compose_page),
+        Route("/compose.json", compose_json),
+        Route("/compose/video.mp4", compose_video),
+        Mount("/static", StaticFiles(directory=service.static, check_dir=False), name="static"),
+    ]
+    app = Starlette(routes=routes, exception_handlers=handlers)
+    app.state.service = service
+    return app
+
+
+__all__ = ["Service", "create_app"]

@@ -1,0 +1,158 @@
+// Shared helpers of the mdb pages: JSON fetches that surface the API's {"error": ...} messages,
+// the visible #error box, small formatters and DOM helpers. Plain ES module, no dependencies.
+
+/** Fetch a JSON route; throw an Error carrying the API's one-line message on any failure. */
+export async function getJSON(url, { signal } = {}) {
+  let response;
+  try {
+    response = await fetch(url, { signal, headers: { Accept: "application/json" } });
+  } catch (err) {
+    if (err.name === "AbortError") throw err;
+    throw new Error(`cannot reach the mdb service (${url}): ${err.message}`);
+  }
+  let body = null;
+  try {
+    body = await response.json();
+  } catch {
+    body = null;
+  }
+  if (!response.ok || body === null || (typeof body === "object" && "error" in body)) {
+    const message = body && body.error ? body.error : `${response.status} ${response.statusText}`;
+    const error = new Error(message);
+    error.status = response.status;
+    throw error;
+  }
+  return body;
+}
+
+/** Show a message in the page's #error element (and keep it until cleared). */
+export function showError(message) {
+  const box = document.getElementById("error");
+  if (!box) return;
+  box.textContent = String(message);
+  box.hidden = false;
+}
+
+export function clearError() {
+  const box = document.getElementById("error");
+  if (!box) return;
+  box.textContent = "";
+  box.hidden = true;
+}
+
+/** Report a failure from a promise chain; AbortErrors (superseded requests) are not failures. */
+export function reportError(err) {
+  if (err && err.name === "AbortError") return;
+  console.error(err);
+  showError(err && err.message ? err.message : String(err));
+}
+
+/** Create an element: el("a", {href: "/x", class: "c"}, "text", child). */
+export function el(tag, attrs = {}, ...children) {
+  const node = document.createElement(tag);
+  for (const [name, value] of Object.entries(attrs)) {
+    if (value === undefined || value === null || value === false) continue;
+    if (name === "class") node.className = value;
+    else if (name === "dataset") Object.assign(node.dataset, value);
+    else if (name.startsWith("on") && typeof value === "function") {
+      node.addEventListener(name.slice(2), value);
+    } else node.setAttribute(name, value === true ? "" : String(value));
+  }
+  for (const child of children) {
+    if (child === undefined || child === null || child === false) continue;
+    node.append(child instanceof Node ? child : document.createTextNode(String(child)));
+  }
+  return node;
+}
+
+/** Seconds with a fixed number of decimals and a unit. */
+export function seconds(value, digits = 2) {
+  return `${Number(value).toFixed(digits)} s`;
+}
+
+/** A number without trailing zeros (120.0 -> "120", 0.85 -> "0.85"). */
+export function plain(value) {
+  const n = Number(value);
+  return Number.isInteger(n) ? String(n) : String(Number(n.toPrecision(6)));
+}
+
+/** Call fn after `ms` without a further call (search boxes). */
+export function debounce(fn, ms) {
+  let timer = null;
+  return (...args) => {
+    clearTimeout(timer);
+    timer = setTimeout(() => fn(...args), ms);
+  };
+}
+
+/**
+ * Linear interpolation of a sampled path at time t.
+ * times: (n,) seconds, increasing; points: (n, 3) metres. Clamped at both ends.
+ */
+export function interpolate(times, points, t) {
+  const n = times.length;
+  if (n === 0) return [0, 0, 0];
+  if (t <= times[0]) return points[0].slice(0, 3);
+  if (t >= times[n - 1]) return points[n - 1].slice(0, 3);
+  let lo = 0;
+  let hi = n - 1;
+  while (hi - lo > 1) {
+    const mid = (lo + hi) >> 1;
+    if (times[mid] <= t) lo = mid;
+    else hi = mid;
+  }
+  const span = times[hi] - times[lo];
+  const w = span > 0 ? (t - times[lo]) / span : 0;
+  const a = points[lo];
+  const b = points[hi];
+  return [0, 1, 2].map((i) => a[i] + w * (b[i] - a[i]));
+}
+
+const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
+
+/** Why a media URL failed: {status, message, retryAfter (s)} from a one-byte range request. */
+export async function whyFailed(url) {
+  try {
+    const response = await fetch(url, { headers: { Range: "bytes=0-0" } });
+    if (response.ok) return { status: response.status, message: null, retryAfter: 0 };
+    const body = await response.json().catch(() => null);
+    const retry = Number(response.headers.get("Retry-After"));
+    return {
+      status: response.status,
+      message: body && body.error ? body.error : `${response.status} ${response.statusText}`,
+      retryAfter: Number.isFinite(retry) && retry > 0 ? retry : 2,
+    };
+  } catch (err) {
+    return { status: 0, message: `cannot reach the mdb service: ${err.message}`, retryAfter: 2 };
+  }
+}
+
+/**
+ * Load a rendered <video> or <img> from url, waiting for `ready` ("loadedmetadata", "load").
+ * A 503 (the service is busy rendering) is retried after its Retry-After, a few times; any
+ * other failure rejects with the route's {"error": ...} message.
+ */
+export async function loadMedia(element, url, ready, { retries = 8 } = {}) {
+  for (let attempt = 0; ; attempt++) {
+    const outcome = await new Promise((resolve) => {
+      const done = (ok) => {
+        element.removeEventListener(ready, onReady);
+        element.removeEventListener("error", onError);
+        resolve(ok);
+      };
+      const onReady = () => done(true);
+      const onError = () => done(false);
+      element.addEventListener(ready, onReady);
+      element.addEventListener("error", onError);
+      element.src = url;
+      if (element.load) element.load();
+    });
+    if (outcome) return;
+    const why = await whyFailed(url);
+    if (why.status === 503 && attempt < retries) {
+      await sleep(Math.min(why.retryAfter, 5) * 1000);
+      continue;
+    }
+    throw new Error(why.message || "the file could not be loaded");
+  }
+}

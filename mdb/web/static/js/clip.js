@@ -1,0 +1,240 @@
+// One clip: the 3-D wrist path with its targets, a time slider that moves a marker along the
+// path and drives the playback video (and follows it while it plays), the Similar panel with
+// an A/B overlay of wrist speed, a part-query (segments.json), and the paper's figures.
+import { PathView } from "./view3d.js";
+import { QUERY_COLOUR, RESULT_COLOUR, between, drawPlot, speed } from "./plot.js";
+import { clearError, el, getJSON, interpolate, loadMedia, plain, reportError, showError } from "./api.js";
+
+const $ = (id) => document.getElementById(id);
+const slider = $("time-slider");
+const readout = $("time-readout");
+const video = $("video");
+const list = $("similar-list");
+const overlay = $("overlay");
+const legend = $("overlay-legend");
+const segStart = $("seg-start");
+const segEnd = $("seg-end");
+
+// The key exactly as the server percent-encoded it: never decoded or re-encoded here.
+const key = location.pathname.replace(/^\/clips\//, "").replace(/\/$/, "");
+const clipCache = new Map();
+let clip = null;
+let view = null;
+let lastSliderInput = 0;
+let mode = { kind: "similar", start: null, end: null };
+let selected = null;
+
+function fetchClip(k) {
+  if (!clipCache.has(k)) {
+    const pending = getJSON(`/clips/${k}.json?max_samples=2000`);
+    pending.catch(() => clipCache.delete(k));
+    clipCache.set(k, pending);
+  }
+  return clipCache.get(k);
+}
+
+function endTime(c) {
+  const times = c.samples.times;
+  return times.length ? times[times.length - 1] : c.start_time + c.duration;
+}
+
+/** Move the marker to time t (s, the clip's time line); optionally drive the video. */
+function setTime(t, { driveVideo = true } = {}) {
+  const p = interpolate(clip.samples.times, clip.samples.points, t);
+  view.setMarker(p);
+  readout.textContent = `${t.toFixed(2)} s`;
+  if (driveVideo) {
+    let v = Math.max(0, t - clip.start_time);
+    if (Number.isFinite(video.duration)) v = Math.min(v, video.duration);
+    video.currentTime = v;
+  }
+}
+
+function followVideo() {
+  if (video.paused || video.ended) return;
+  const t = clip.start_time + video.currentTime;
+  slider.value = String(t);
+  setTime(Number(slider.value), { driveVideo: false });
+  requestAnimationFrame(followVideo);
+}
+
+function setupSlider() {
+  slider.min = String(clip.start_time);
+  slider.max = String(endTime(clip));
+  slider.step = "0.01";
+  slider.value = String(clip.start_time);
+  slider.addEventListener("input", () => {
+    lastSliderInput = performance.now();
+    setTime(Number(slider.value));
+  });
+  video.addEventListener("play", () => requestAnimationFrame(followVideo));
+  // A seek made with the video's own controls moves the slider too.
+  video.addEventListener("seeked", () => {
+    if (performance.now() - lastSliderInput < 400) return;
+    const t = clip.start_time + video.currentTime;
+    if (Math.abs(t - Number(slider.value)) > 0.02) {
+      slider.value = String(t);
+      setTime(Number(slider.value), { driveVideo: false });
+    }
+  });
+  setTime(clip.start_time, { driveVideo: false });
+}
+
+/** The video and the figures are rendered on first request: at most two at once from here. */
+function loadMediaFiles() {
+  const note = $("video-note");
+  const shown = loadMedia(video, `/clips/${clip.key}/video.mp4`, "loadedmetadata").then(
+    // A retried load starts the video at 0 again: put it back at the slider's time.
+    () => {
+      video.currentTime = Math.min(video.duration, Math.max(0, Number(slider.value) - clip.start_time));
+    },
+    (err) => {
+      note.textContent = `video: ${err.message}`;
+      showError(`video: ${err.message}`);
+    },
+  );
+  const figure = (id) =>
+    loadMedia($(id), `/clips/${clip.key}/${id}.png`, "load").catch((err) => {
+      showError(`${id}: ${err.message}`);
+    });
+  figure("fig2").then(() => shown.then(() => figure("fig4")));
+}
+
+function drawClip() {
+  document.title = `${clip.name} · mdb`;
+  $("clip-name").textContent = clip.name;
+  $("clip-meta").replaceChildren(
+    ...[
+      clip.format,
+      `${plain(clip.rate)} Hz`,
+      `${clip.frames} frames`,
+      `${Number(clip.duration).toFixed(2)} s`,
+      `${clip.targets} targets`,
+      `RMS ${Number(clip.rms_mm).toFixed(2)} mm`,
+      `folder ${clip.folder}`,
+      `points ${clip.points.join(", ")}`,
+    ].map((text) => el("span", {}, text)),
+  );
+  view = new PathView($("view3d"), { vertical: clip.vertical });
+  view.setPath(clip.samples.points);
+  view.setTargets(clip.targets_data.points);
+  view.addMarker();
+  setupSlider();
+  segStart.min = segEnd.min = String(clip.start_time);
+  segStart.max = segEnd.max = String(endTime(clip));
+  const span = endTime(clip) - clip.start_time;
+  segStart.value = (clip.start_time + span * 0.25).toFixed(2);
+  segEnd.value = (clip.start_time + span * 0.5).toFixed(2);
+  loadMediaFiles();
+}
+
+function drawResults(answer) {
+  list.replaceChildren();
+  selected = null;
+  $("similar-empty").hidden = answer.results.length > 0;
+  for (const r of answer.results) {
+    const item = el(
+      "li",
+      { dataset: { key: r.key } },
+      el("a", { href: `/clips/${r.key}`, class: "name", title: r.name }, r.name),
+      el("span", { class: "distance", title: "descriptor distance" }, `d ${Number(r.distance).toFixed(3)}`),
+      el("span", { class: "span muted" }, `${Number(r.start).toFixed(2)}–${Number(r.end).toFixed(2)} s`),
+      el("button", { type: "button", class: "compare" }, "compare"),
+    );
+    item.querySelector("button.compare").addEventListener("click", () => {
+      compare(r, item).catch(reportError);
+    });
+    list.append(item);
+  }
+  document.body.dataset.similar = String(Number(document.body.dataset.similar || 0) + 1);
+}
+
+async function loadSimilar() {
+  mode = { kind: "similar", start: null, end: null };
+  $("similar-title").textContent = "Similar clips";
+  $("find-similar").hidden = true;
+  view.setSpan(null);
+  drawResults(await getJSON(`/clips/${clip.key}/similar.json?k=10`));
+  clearOverlay();
+}
+
+async function loadSegments() {
+  const start = Number(segStart.value);
+  const end = Number(segEnd.value);
+  if (!(Number.isFinite(start) && Number.isFinite(end) && start < end)) {
+    showError(`the part's start (${segStart.value} s) must be before its end (${segEnd.value} s)`);
+    return;
+  }
+  const params = new URLSearchParams({ start: String(start), end: String(end), k: "10" });
+  const answer = await getJSON(`/clips/${clip.key}/segments.json?${params}`);
+  clearError();
+  mode = { kind: "segments", start, end };
+  $("similar-title").textContent = `Segments like ${start.toFixed(2)}–${end.toFixed(2)} s of this clip`;
+  $("find-similar").hidden = false;
+  const { times, points } = clip.samples;
+  const part = [];
+  times.forEach((t, i) => {
+    if (t >= start && t <= end) part.push(points[i]);
+  });
+  view.setSpan([interpolate(times, points, start), ...part, interpolate(times, points, end)]);
+  drawResults(answer);
+  clearOverlay();
+}
+
+function clearOverlay() {
+  drawPlot(overlay, [], { xLabel: "time from the start of each span (s)", yLabel: "wrist speed (m/s)" });
+  legend.replaceChildren(el("span", { class: "muted" }, "Press “compare” on a result to overlay it on this clip."));
+}
+
+async function compare(result, item) {
+  const other = await fetchClip(result.key);
+  const qStart = mode.kind === "segments" ? mode.start : clip.start_time;
+  const qEnd = mode.kind === "segments" ? mode.end : endTime(clip);
+  const query = between(speed(clip.samples.times, clip.samples.points), qStart, qEnd);
+  const match = between(speed(other.samples.times, other.samples.points), result.start, result.end);
+  drawPlot(
+    overlay,
+    [
+      { ...query, colour: QUERY_COLOUR },
+      { ...match, colour: RESULT_COLOUR },
+    ],
+    { xLabel: "time from the start of each span (s)", yLabel: "wrist speed (m/s)" },
+  );
+  legend.replaceChildren(
+    el("span", { class: "swatch", style: `background:${QUERY_COLOUR}` }),
+    `${clip.name} ${qStart.toFixed(2)}–${qEnd.toFixed(2)} s`,
+    el("span", { class: "swatch", style: `background:${RESULT_COLOUR}` }),
+    `${other.name} ${Number(result.start).toFixed(2)}–${Number(result.end).toFixed(2)} s`,
+  );
+  selected?.classList.remove("selected");
+  selected = item;
+  item.classList.add("selected");
+  document.body.dataset.overlay = result.key;
+}
+
+function nowInto(input) {
+  input.value = Number(slider.value).toFixed(2);
+}
+
+async function main() {
+  clip = await getJSON(`/clips/${key}.json?max_samples=2000`);
+  clipCache.set(clip.key, Promise.resolve(clip));
+  drawClip();
+  window.mdbView = {
+    markerPosition: () => view.markerPosition(),
+    setTime: (t) => {
+      slider.value = String(t);
+      setTime(Number(slider.value));
+    },
+    clip,
+    view,
+  };
+  document.body.dataset.ready = "1";
+  $("seg-start-now").addEventListener("click", () => nowInto(segStart));
+  $("seg-end-now").addEventListener("click", () => nowInto(segEnd));
+  $("find-segments").addEventListener("click", () => loadSegments().catch(reportError));
+  $("find-similar").addEventListener("click", () => loadSimilar().catch(reportError));
+  await loadSimilar();
+}
+
+main().catch(reportError);

@@ -1,0 +1,203 @@
+"""The JSON payloads of the service, built from a :class:`~mdb.store.Store` (no HTTP here).
+
+Each function returns what one JSON route answers (``schemas/web-*.schema.json``); bad
+input raises an :class:`~mdb.errors.MdbError` subclass that ``mdb.web.app`` maps to a status.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mdb.errors import InvalidInputError, UnknownClipError
+from mdb.store import Clip, ClipData, Store
+from mdb.store.db import clips_named, has_clip, neighbour_names
+from mdb.web.listing import Catalogue, ClipFilter, folder_of
+from mdb.web.names import display, key_of
+from mdb.web.params import BadParameter
+
+#: Up to this many clips, an unknown name is compared with every name (as the CLI does);
+#: above, only with the names next to it in sort order (difflib over 100 000 names: ~8 s).
+FULL_SUGGESTIONS = 5000
+
+
+def check_clip(store: Store, name: str) -> None:
+    """Raise :class:`UnknownClipError` (suggesting close names) unless ``name`` is stored;
+    cheap in a large store, unlike the suggestions of :meth:`Store.clip`."""
+    if has_clip(store, name):
+        return
+    shown = repr(name) if display(name) == name else f"'{display(name)}'"
+    count = store.conn.execute("SELECT COUNT(*) FROM tracks").fetchone()[0]
+    if not count:
+        raise UnknownClipError(f"no clip {shown}: the database is empty")
+    pool = store.names() if count <= FULL_SUGGESTIONS else neighbour_names(store, name, 25)
+    close = difflib.get_close_matches(name, pool, n=3, cutoff=0.5)
+    hint = f"; did you mean {', '.join(display(c) for c in close)}?" if close else "; see /clips"
+    raise UnknownClipError(f"no clip {shown}{hint}")
+
+
+def check_item(store: Store, item: str) -> None:
+    """:func:`check_clip` of the clip a composition item names."""
+    from mdb.compose.items import LIKE
+    from mdb.query import parse_item
+
+    inner = item[len(LIKE) :] if item.startswith(LIKE) else item
+    check_clip(store, parse_item(inner)[0])
+
+
+def vertical_of(store: Store, clip: Clip) -> str:
+    """The clip's vertical axis: ``"y"`` for BVH (as ``mdb play`` and ``mdb compose`` take
+    it), else the store's (its descriptor option, ``"z"`` by default)."""
+    return "y" if clip.format.lower() == "bvh" else store.descriptor_options().vertical
+
+
+def clip_json(clip: Clip, folder: str) -> dict[str, Any]:
+    """The clip object of every listing (rate Hz, duration s, rms in mm)."""
+    return {
+        "name": display(clip.name),
+        "key": key_of(clip.name),
+        "format": clip.format,
+        "rate": clip.rate,
+        "frames": clip.frames,
+        "duration": clip.duration,
+        "targets": clip.n_targets,
+        "rms_mm": clip.rms * 1000.0,
+        "folder": display(folder),
+        "dims": clip.dims,
+        "points": [display(p) for p in clip.points],
+    }
+
+
+def listing(
+    store: Store, cat: Catalogue, filters: ClipFilter, *, after: str | None, limit: int
+) -> dict[str, Any]:
+    """``/clips.json``: a page of clips by name, the cursor of the next, totals and facets."""
+    total, counts = cat.counts(filters)
+    hits = cat.page(filters, after=after, limit=limit + 1)
+    more = len(hits) > limit
+    hits = hits[:limit]
+    clips = clips_named(store, [cat.names[i] for i in hits])
+    folders = {cat.names[i]: cat.folder(i) for i in hits}
+    return {
+        "clips": [clip_json(c, folders[c.name]) for c in clips],
+        "next": key_of(cat.names[hits[-1]]) if more and hits else None,
+        "total": total,
+        "facets": counts,
+    }
+
+
+def thin(n: int, max_samples: int) -> NDArray[np.int64]:
+    """Every ``step``-th index of ``n`` and the last, at most ``max_samples`` of them."""
+    if n <= max_samples:
+        return np.arange(n, dtype=np.int64)
+    step = math.ceil((n - 1) / (max_samples - 1))
+    idx = np.arange(0, n, step, dtype=np.int64)
+    return idx if idx[-1] == n - 1 else np.append(idx, n - 1)
+
+
+def clip_detail(store: Store, data: ClipData, *, max_samples: int) -> dict[str, Any]:
+    """``/clips/{key}.json``: the clip, its targets and its samples thinned."""
+    c = data.clip
+    out = clip_json(c, folder_of(c.path))
+    idx = thin(len(data.times), max_samples)
+    step = int(idx[1] - idx[0]) if len(idx) > 1 else 1
+    out.update(
+        {
+            "start_time": c.start_time,
+            "vertical": vertical_of(store, c),
+            "targets_data": {
+                "times": (c.start_time + data.target_frames / c.rate).tolist(),
+                "points": data.targets[:, :3].tolist(),
+            },
+            "samples": {
+                "times": data.times[idx].tolist(),
+                "points": data.samples[idx, :3].tolist(),
+                "step": step,
+            },
+        }
+    )
+    return out
+
+
+def query_json(result: Any) -> dict[str, Any]:
+    """A :class:`mdb.query.QueryResult` as ``mdb query --json`` prints it, with keys."""
+    out: dict[str, Any] = result.to_json()
+    out["query"] = display(out["query"])
+    for r, m in zip(out["results"], result.results, strict=True):
+        r["name"] = display(m.name)
+        r["key"] = key_of(m.name)
+    return out
+
+
+def similar(store: Store, name: str, *, k: int, rerank: str | None) -> dict[str, Any]:
+    """``/clips/{key}/similar.json``: ``mdb query --like NAME``."""
+    from mdb.query import QueryResult, parse_item, query, search_targets
+
+    try:
+        plain = parse_item(name)[0] == name
+    except InvalidInputError:  # "x:3-1" reads as an empty part
+        plain = False
+    if plain:
+        result = query(store, name, k=k, rerank="dtw" if rerank else None)
+    else:  # a name that reads as a part ("x:1-2") is still the whole clip here
+        times, coords = store.targets_of(name)
+        matches, rebuilt = search_targets(
+            store, times, coords, k=k, rerank="dtw" if rerank else None, exclude=name
+        )
+        result = QueryResult(name, matches, rebuilt)
+    return query_json(result)
+
+
+def _seconds(value: float) -> str:
+    """A time for a part item: decimal, no exponent (``parse_item`` reads digits and dots)."""
+    text = f"{value:.6f}".rstrip("0").rstrip(".")
+    return text or "0"
+
+
+def segments(
+    store: Store, clip: Clip, *, start: float, end: float, k: int, rerank: str | None
+) -> dict[str, Any]:
+    """``/clips/{key}/segments.json``: ``mdb query --like NAME:START-END``, seconds on the
+    clip's time line."""
+    from mdb.query import query
+
+    first, last = clip.start_time, clip.start_time + clip.duration
+    if not start < end:
+        raise BadParameter(f"start must be before end ({start:g} >= {end:g})")
+    if start < first - 1e-9 or end > last + 1e-9:
+        raise BadParameter(
+            f"the part {start:g}-{end:g} s is outside the clip ({first:g}-{last:g} s)"
+        )
+    s, e = _seconds(start), _seconds(end)
+    if not float(e) > float(s):
+        raise BadParameter(f"the part {start:g}-{end:g} s is shorter than a microsecond")
+    result = query(store, f"{clip.name}:{s}-{e}", k=k, rerank="dtw" if rerank else None)
+    return query_json(result)
+
+
+def composition_json(comp: Any) -> dict[str, Any]:
+    """``/compose.json``: ``mdb compose --json`` plus the composed path (times s from 0,
+    points m)."""
+    out: dict[str, Any] = comp.to_json()
+    out["items"] = [display(i) for i in comp.items]
+    for p in out["pieces"]:
+        p["item"], p["clip"] = display(p["item"]), display(p["clip"])
+    for p, clip in zip(out["pieces"], comp.clips, strict=True):
+        p["key"] = key_of(clip)
+    out["path"] = {"times": comp.times.tolist(), "points": comp.coords[:, :3].tolist()}
+    return out
+
+
+def content_hash(*arrays: NDArray[Any], extra: object = ()) -> str:
+    """SHA-256 of arrays' bytes (and a repr of ``extra``): what a cached render shows."""
+    h = hashlib.sha256(repr(extra).encode("utf-8", "surrogateescape"))
+    for a in arrays:
+        b = np.ascontiguousarray(a)
+        h.update(str((b.dtype.str, b.shape)).encode())
+        h.update(b.tobytes())
+    return h.hexdigest()

@@ -1,0 +1,327 @@
+"""The page of ``mdb serve`` in a real browser, used as a person would use it.
+
+Playwright for Python drives Debian's ``chromium`` (never ``playwright install``) against the
+real app (``mdb.web.app.create_app``) served by uvicorn on a free loopback port, on the
+examples database. Videos are rendered on demand by the backend, so the tests open the short
+clips (``gait``, ``pig_motion``). Without ``/usr/bin/chromium`` the module skips, except in CI
+(``CI`` set), where ``.ci/run`` installs it and its absence is a failure.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import socket
+import threading
+import time
+import urllib.parse
+import urllib.request
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+CHROMIUM = Path("/usr/bin/chromium")
+ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-quic",
+]
+QUERY_RGB = (0x1F, 0x77, 0xB4)
+RESULT_RGB = (0xFF, 0x7F, 0x0E)
+SHORT = "gait"  # 1.93 s: its video renders in a few seconds
+OTHER = "pig_motion"  # 2.54 s
+
+if not CHROMIUM.exists():
+    if os.environ.get("CI"):
+        pytest.fail(
+            f"{CHROMIUM} is missing in CI: .ci/run installs it (apt-get install chromium)",
+            pytrace=False,
+        )
+    pytest.skip(
+        f"no browser at {CHROMIUM}: install Debian's chromium (apt-get install chromium)",
+        allow_module_level=True,
+    )
+
+from playwright.sync_api import Browser, Page, Route, sync_playwright  # noqa: E402
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port: int = s.getsockname()[1]
+        return port
+
+
+@pytest.fixture(scope="module")
+def server(web_db: Path, tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
+    """The real app on ``web_db`` (tests/web/conftest.py) on a free loopback port, in a
+    background thread, with its own cache folder; yields its base URL."""
+    import uvicorn
+
+    from mdb.web.app import create_app
+
+    # Small videos render faster; the page scales them to its layout.
+    app = create_app(web_db, cache_dir=tmp_path_factory.mktemp("web-cache"), video_size=(320, 240))
+    port = _free_port()
+    config = uvicorn.Config(
+        app, host="127.0.0.1", port=port, log_level="warning", lifespan="off", ws="none"
+    )
+    uv = uvicorn.Server(config)
+    thread = threading.Thread(target=uv.run, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 20
+    while not uv.started:
+        if time.monotonic() > deadline or not thread.is_alive():
+            raise RuntimeError("uvicorn did not start")
+        time.sleep(0.05)
+    yield f"http://127.0.0.1:{port}"
+    uv.should_exit = True
+    thread.join(timeout=10)
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Browser]:
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def page(browser: Browser, server: str) -> Iterator[Page]:
+    """A fresh browser context; any request beyond the service is refused and recorded (the
+    page must work with no network: three.js is vendored, nothing comes from a CDN)."""
+    context = browser.new_context(viewport={"width": 1280, "height": 800})
+    outside: list[str] = []
+
+    def route(r: Route) -> None:
+        url = r.request.url
+        if url.startswith(server + "/") or url.startswith("data:"):
+            r.continue_()
+        else:
+            outside.append(url)
+            r.abort()
+
+    context.route("**/*", route)
+    pg = context.new_page()
+    errors: list[str] = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    yield pg
+    context.close()
+    assert errors == [], f"JavaScript errors on the page: {errors}"
+    assert outside == [], f"the page asked for files outside the service: {outside}"
+
+
+def _json(server: str, path: str) -> Any:
+    with urllib.request.urlopen(server + path, timeout=30) as r:
+        return json.load(r)
+
+
+def _key(name: str) -> str:
+    return urllib.parse.quote(os.fsencode(name), safe="")
+
+
+def _names(page: Page) -> list[str]:
+    return page.locator("#clip-list li > a").all_inner_texts()
+
+
+def _colour_pixels(png: bytes, rgb: tuple[int, int, int], tol: int = 40) -> int:
+    """Pixels within ``tol`` (per channel) of ``rgb`` in a PNG screenshot."""
+    from PIL import Image
+
+    a = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=np.int16)
+    return int(np.all(np.abs(a - np.array(rgb, dtype=np.int16)) <= tol, axis=-1).sum())
+
+
+def _slide(page: Page, t: float) -> None:
+    """Move the time slider as a person's drag does: set the value, fire ``input``."""
+    page.eval_on_selector(
+        "#time-slider",
+        "(s, t) => { s.value = String(t); s.dispatchEvent(new Event('input', {bubbles: true})); }",
+        t,
+    )
+
+
+def _open_clip(page: Page, server: str, name: str) -> None:
+    page.goto(f"{server}/clips/{_key(name)}")
+    page.wait_for_selector("body[data-ready]")
+    page.wait_for_selector("#similar-list li")
+
+
+def test_search_and_facets_change_the_list(page: Page, server: str) -> None:
+    everything = _json(server, "/clips.json")
+    page.goto(f"{server}/clips")
+    page.wait_for_selector("#clip-list li")
+    assert _names(page) == sorted(c["name"] for c in everything["clips"])
+    assert len(_names(page)) == everything["total"] == 5
+
+    page.fill("#search", "serve")  # debounced: the list changes a moment later
+    page.wait_for_function("document.querySelectorAll('#clip-list li').length === 1")
+    assert _names(page) == ["tennis_serve"]
+    assert "q=serve" in page.url
+    page.fill("#search", "")
+    page.wait_for_function("document.querySelectorAll('#clip-list li').length === 5")
+
+    bvh = page.locator('#facets [data-facet="format"][data-value="bvh"]')
+    assert bvh.locator(".count").inner_text() == "2"
+    bvh.click()
+    page.wait_for_function("document.querySelectorAll('#clip-list li').length === 2")
+    assert _names(page) == ["131_01", "131_03"]
+    # Facet counts are over the filtered set: only bvh is left, at 120 Hz.
+    rates = page.locator('#facets [data-facet="rate"]')
+    assert rates.count() == 1
+    assert rates.get_attribute("data-value") == "120"
+    page.locator('#facets [data-facet="format"][data-value="bvh"]').click()  # off again
+    page.wait_for_function("document.querySelectorAll('#clip-list li').length === 5")
+
+
+def test_more_loads_the_next_page(page: Page, server: str) -> None:
+    page.goto(f"{server}/clips?limit=2")
+    page.wait_for_selector("#clip-list li")
+    assert _names(page) == ["131_01", "131_03"]
+    assert page.is_visible("#more")
+    page.click("#more")
+    page.wait_for_function("document.querySelectorAll('#clip-list li').length === 4")
+    page.click("#more")
+    page.wait_for_function("document.querySelectorAll('#clip-list li').length === 5")
+    assert _names(page) == ["131_01", "131_03", "gait", "pig_motion", "tennis_serve"]
+    assert page.is_hidden("#more")
+
+
+def test_slider_moves_the_marker_and_the_video(page: Page, server: str) -> None:
+    clip = _json(server, f"/clips/{_key(SHORT)}.json?max_samples=2000")
+    start = clip["start_time"]
+    _open_clip(page, server, SHORT)
+    assert page.inner_text("#clip-name") == SHORT
+    slider = page.locator("#time-slider")
+    assert float(slider.get_attribute("min") or "nan") == pytest.approx(start)
+    assert float(slider.get_attribute("max") or "nan") == pytest.approx(
+        clip["samples"]["times"][-1]
+    )
+    page.wait_for_function("document.getElementById('video').readyState >= 1", timeout=60_000)
+
+    before = np.array(page.evaluate("window.mdbView.markerPosition()"))
+    assert before == pytest.approx(clip["samples"]["points"][0], abs=1e-6)
+    t = start + 1.2
+    _slide(page, t)
+    after = np.array(page.evaluate("window.mdbView.markerPosition()"))
+    times = np.array(clip["samples"]["times"])
+    points = np.array(clip["samples"]["points"])
+    expected = [np.interp(t, times, points[:, i]) for i in range(3)]
+    assert np.linalg.norm(after - before) > 0.01  # metres
+    assert after == pytest.approx(expected, abs=1e-5)
+    assert page.inner_text("#time-readout") == f"{t:.2f} s"
+    current = page.evaluate("document.getElementById('video').currentTime")
+    assert current == pytest.approx(t - start, abs=0.05)
+
+    # Playing the video moves the slider (and the marker) along.
+    _slide(page, start)
+    page.evaluate("document.getElementById('video').play()")
+    page.wait_for_function(
+        f"Number(document.getElementById('time-slider').value) > {start + 0.3}", timeout=20_000
+    )
+    page.evaluate("document.getElementById('video').pause()")
+    t_now = float(slider.input_value())
+    moved = np.array(page.evaluate("window.mdbView.markerPosition()"))
+    assert moved == pytest.approx(
+        [np.interp(t_now, times, points[:, i]) for i in range(3)], abs=1e-5
+    )
+
+
+def test_similar_panel_compare_and_open(page: Page, server: str) -> None:
+    similar = _json(server, f"/clips/{_key(SHORT)}/similar.json?k=10")
+    _open_clip(page, server, SHORT)
+    items = page.locator("#similar-list li")
+    assert items.count() == len(similar["results"]) > 0
+    assert [items.nth(i).get_attribute("data-key") for i in range(items.count())] == [
+        r["key"] for r in similar["results"]
+    ]
+    overlay = page.locator("#overlay")
+    blank = overlay.screenshot()
+    assert _colour_pixels(blank, QUERY_RGB) == 0
+    assert _colour_pixels(blank, RESULT_RGB) == 0
+
+    chosen = page.locator(f'#similar-list li[data-key="{_key(OTHER)}"]')
+    chosen.locator("button.compare").click()
+    page.wait_for_function(f"document.body.dataset.overlay === {json.dumps(_key(OTHER))}")
+    drawn = overlay.screenshot()
+    # Two curves 2.5 px wide across a ~700 px plot: hundreds of pixels each.
+    assert _colour_pixels(drawn, QUERY_RGB) > 300
+    assert _colour_pixels(drawn, RESULT_RGB) > 300
+
+    chosen.locator("a").click()
+    page.wait_for_url(f"{server}/clips/{_key(OTHER)}")
+    page.wait_for_selector("body[data-ready]")
+    assert page.inner_text("#clip-name") == OTHER
+    page.wait_for_selector("#similar-list li")
+
+
+def test_part_query_finds_segments(page: Page, server: str) -> None:
+    clip = _json(server, f"/clips/{_key(SHORT)}.json?max_samples=2000")
+    start, end = clip["start_time"] + 0.4, clip["start_time"] + 1.4
+    expected = _json(server, f"/clips/{_key(SHORT)}/segments.json?start={start}&end={end}&k=10")
+    _open_clip(page, server, SHORT)
+    page.fill("#seg-start", f"{start:.2f}")
+    _slide(page, end)
+    page.click("#seg-end-now")  # the end from the slider's time
+    assert float(page.input_value("#seg-end")) == pytest.approx(end, abs=0.005)
+    page.click("#find-segments")
+    page.wait_for_function(
+        "document.getElementById('similar-title').textContent.includes('Segments')"
+    )
+    page.wait_for_function("document.body.dataset.similar === '2'")
+    keys = page.locator("#similar-list li").evaluate_all("els => els.map(e => e.dataset.key)")
+    assert keys == [r["key"] for r in expected["results"]]
+    assert page.is_visible("#find-similar")
+    page.locator("#similar-list li button.compare").first.click()
+    page.wait_for_function("document.body.dataset.overlay !== undefined")
+    drawn = page.locator("#overlay").screenshot()
+    assert _colour_pixels(drawn, QUERY_RGB) > 150
+    assert _colour_pixels(drawn, RESULT_RGB) > 150
+
+
+def test_compose_two_clips_and_play(page: Page, server: str) -> None:
+    expected = _json(server, f"/compose.json?item={SHORT}&item={OTHER}")
+    page.goto(f"{server}/compose")
+    for name in (SHORT, OTHER):
+        page.fill("#compose-input", name)
+        page.click("#compose-add")
+    assert page.locator("#compose-items li").evaluate_all(
+        "els => els.map(e => e.dataset.item)"
+    ) == [SHORT, OTHER]
+    page.click("#compose-preview")
+    page.wait_for_selector("body[data-preview]")
+    assert f"{expected['duration']:.2f} s" in page.inner_text("#compose-summary")
+    assert page.is_hidden("#error")
+
+    page.click("#compose-render")
+    page.wait_for_function(
+        "(() => { const v = document.getElementById('compose-video');"
+        " return v.readyState >= 2 && v.duration > 0; })()",
+        timeout=60_000,
+    )
+    src = page.get_attribute("#compose-video", "src") or ""
+    assert src == f"/compose/video.mp4?item={SHORT}&item={OTHER}"
+    duration = page.evaluate("document.getElementById('compose-video').duration")
+    assert duration == pytest.approx(expected["duration"], abs=0.5)
+
+
+def test_api_errors_are_shown(page: Page, server: str) -> None:
+    page.goto(f"{server}/compose?item={SHORT}&item=no_such_clip")
+    page.wait_for_selector("#error:not([hidden])")
+    message = page.inner_text("#error")
+    assert "no_such_clip" in message
+    page.goto(f"{server}/compose")
+    page.fill("#compose-input", SHORT)
+    page.click("#compose-add")
+    page.click("#compose-preview")  # one item is not a composition
+    page.wait_for_selector("#error:not([hidden])")
+    assert "2 to 8 items" in page.inner_text("#error")
