@@ -28,7 +28,15 @@ _FILE = click.Path(dir_okay=False, path_type=Path)
     help="The path between targets.",
 )
 @click.option(
-    "--feedforward", is_flag=True, help="Gravity/Coriolis feed-forward, softer PID gains."
+    "--feedforward",
+    is_flag=True,
+    help="Softer, human-like PID gains (the inverse-dynamics feed-forward carries the motion).",
+)
+@click.option(
+    "--inverse-dynamics/--no-inverse-dynamics",
+    default=True,
+    show_default=True,
+    help="Feed the model's inverse dynamics of the joint reference forward (off: the PID alone).",
 )
 @click.option("--one-arm", is_flag=True, help="Play only CLIP, not the other wrist of its capture.")
 @click.option("--render", type=_FILE, default=None, help="Write a video (.mp4, or .gif), 640x480.")
@@ -42,6 +50,7 @@ def play(
     controller: str,
     profile: str,
     feedforward: bool,
+    inverse_dynamics: bool,
     one_arm: bool,
     render: Path | None,
     plot: Path | None,
@@ -58,6 +67,7 @@ def play(
             controller=controller,
             profile=profile,
             feedforward=feedforward,
+            inverse_dynamics=inverse_dynamics,
             both=not one_arm,
             video=render,
             figure=plot,

@@ -13,6 +13,7 @@ from mdb.smm.controllers import CONTROLLERS, KinematicGains
 from mdb.smm.errors import SmmError
 from mdb.smm.path import PROFILES, desired_path
 from mdb.smm.player import (
+    PLAYER_VERSION,
     ArmResult,
     ArmTrack,
     PlayResult,
@@ -24,6 +25,7 @@ from mdb.smm.player import (
 
 __all__ = [
     "CONTROLLERS",
+    "PLAYER_VERSION",
     "PROFILES",
     "ArmResult",
     "ArmTrack",

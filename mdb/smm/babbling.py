@@ -31,6 +31,8 @@ log = logging.getLogger(__name__)
 STEP = 0.03
 #: How far beyond the workspace ball a babbled wrist may lie, metres.
 MARGIN = 0.1
+#: The babbling algorithm's version, part of the cache key (v2: postures drawn in batches).
+VERSION = "v2"
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,33 +82,35 @@ def babble(model: mujoco.MjModel, arm: Arm, *, n: int, seed: int, step: float = 
     data.qpos[arm.qpos] = arm.rest
     cols = arm.qpos[arm.position]
     lo, hi = arm.lower[arm.position], arm.upper[arm.position]
-    out_q: list[NDArray[np.float64]] = []
-    out_dq: list[NDArray[np.float64]] = []
-    out_dx: list[NDArray[np.float64]] = []
-    out_x: list[NDArray[np.float64]] = []
+    site = arm.site
     reach = arm.radius + MARGIN
+    batch = max(64, n)
+    out_q, out_x = np.zeros((0, cols.size)), np.zeros((0, 3))
     tries = 0
-    while len(out_q) < n:
-        tries += 1
+    while out_q.shape[0] < n:  # postures in the working region, drawn in batches
         if tries > 200 * n:
             raise InvalidInputError(
                 f"arm {arm.side!r}: its joint ranges barely reach the workspace ball"
             )
-        q = rng.uniform(lo, hi)
+        qs = rng.uniform(lo, hi, size=(batch, cols.size))
+        tries += batch
+        xs = np.empty((batch, 3))
+        for i, q in enumerate(qs):
+            data.qpos[cols] = q
+            mujoco.mj_kinematics(model, data)
+            xs[i] = data.site_xpos[site]
+        keep = np.linalg.norm(xs - arm.centre, axis=1) <= reach
+        out_q = np.vstack([out_q, qs[keep]])
+        out_x = np.vstack([out_x, xs[keep]])
+    q_all, x_all = out_q[:n], out_x[:n]
+    dq_all = np.clip(q_all + rng.normal(0.0, step, size=q_all.shape), lo, hi) - q_all
+    dx_all = np.empty((n, 3))
+    for i, q in enumerate(q_all + dq_all):
         data.qpos[cols] = q
         mujoco.mj_kinematics(model, data)
-        x = data.site_xpos[arm.site].copy()
-        if np.linalg.norm(x - arm.centre) > reach:
-            continue
-        dq = rng.normal(0.0, step, size=q.shape)
-        data.qpos[cols] = np.clip(q + dq, lo, hi)
-        dq = data.qpos[cols] - q
-        mujoco.mj_kinematics(model, data)
-        out_q.append(q)
-        out_dq.append(dq.copy())
-        out_dx.append(data.site_xpos[arm.site] - x)
-        out_x.append(x)
-    return Samples(np.array(out_q), np.array(out_dq), np.array(out_dx), np.array(out_x))
+        dx_all[i] = data.site_xpos[site]
+    dx_all -= x_all
+    return Samples(q_all, dq_all, dx_all, x_all)
 
 
 def cached_babble(
@@ -128,7 +132,7 @@ def cached_babble(
         The samples, and whether they came from the cache.
     """
     folder = default_cache_dir() if cache_dir is None else Path(cache_dir)
-    file = folder / f"babble-{xml_hash[:16]}-{arm.side}-s{seed}-n{n}-{STEP:g}.npz"
+    file = folder / f"babble-{VERSION}-{xml_hash[:16]}-{arm.side}-s{seed}-n{n}-{STEP:g}.npz"
     if file.is_file():
         try:
             with np.load(file) as z:

@@ -7,11 +7,22 @@ wrist Jacobian at the measured posture and moves the joint reference by
          + h k_null (I - J+ J) (q_rest - q_ref)
 
 (``J+`` the damped pseudo-inverse): the path's own displacement, a correction of the sensed
-wrist error, and a slow pull of the redundant elbow swivel toward rest. The forearm and wrist
-joints hold their neutral (rest) posture. The PID of :mod:`mdb.smm.pid` tracks the reference.
-Controllers are registered by name in :data:`CONTROLLERS`: ``knn`` (learned) and ``dls``
-(exact Jacobian, damped least squares).
-"""
+wrist error, and a slow pull of the redundant elbow swivel toward rest. The period's
+reference is a cubic Hermite from the current reference to the new one, whose end velocity
+is the mean of this step and the next one of the path (``J+ (x_des(t + 2h) - x_des(t + h))``):
+its velocity is continuous, so its acceleration can be fed forward (:mod:`mdb.smm.player`).
+
+The forearm and wrist joints hold their neutral (rest) posture, unless the track carries a
+hand marker: then they point the hand (wrist-to-hand direction ``u``) along the desired
+direction, a second task with the same form on those joints only,
+
+    dq_d = J_u,d+ (u_des(t + h) - u_des(t) + h k_hand (u_des(t) - u) - J_u,p dq)
+
+where ``J_u`` is the direction's Jacobian (the model's, ``mj_jacSite``), split into the
+forearm/wrist columns ``d`` and the position joints' ``p`` (whose step ``dq`` turns the hand
+too), plus a null-space pull to rest and a speed limit. The PID of :mod:`mdb.smm.pid` tracks
+the reference. Controllers are registered by name in :data:`CONTROLLERS`: ``knn`` (learned)
+and ``dls`` (exact Jacobian, damped least squares)."""
 
 from __future__ import annotations
 
@@ -40,12 +51,19 @@ class KinematicGains:
         null: pull of the null space toward rest, 1/s.
         damping: of the pseudo-inverse, metres.
         margin: the reference keeps this far inside the joint limits, radians.
+        hand: gain of the sensed hand-direction error (the forearm and wrist joints' task), 1/s.
+        hand_damping: of the hand-direction pseudo-inverse (dimensionless, a unit vector's
+            change per radian).
+        hand_speed: the forearm and wrist joints' reference speed limit, rad/s.
     """
 
     task: float = 80.0
     null: float = 1.0
     damping: float = 0.005
     margin: float = 0.02
+    hand: float = 50.0
+    hand_damping: float = 0.05
+    hand_speed: float = 20.0
 
 
 @dataclass(frozen=True)
@@ -73,6 +91,34 @@ class Learning:
     refit: float = 0.03
 
 
+@dataclass(frozen=True, eq=False)
+class Segment:
+    """The joint reference over one control period: a cubic Hermite from ``(q0, v0)`` at the
+    period's start to ``(q1, v1)`` at its end; all ``(d,)``, radians and rad/s."""
+
+    q0: NDArray[np.float64]
+    v0: NDArray[np.float64]
+    q1: NDArray[np.float64]
+    v1: NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class HandSense:
+    """What the hand-direction task needs at one control tick.
+
+    Attributes:
+        sensed: ``(3,)`` the hand's unit direction (wrist to hand site).
+        now, next, after: ``(3,)`` the desired unit direction now, one and two periods ahead.
+        jac: ``(3, d)`` the direction's Jacobian over the arm's joints, 1/radian.
+    """
+
+    sensed: NDArray[np.float64]
+    now: NDArray[np.float64]
+    next: NDArray[np.float64]
+    after: NDArray[np.float64]
+    jac: NDArray[np.float64]
+
+
 class ArmController:
     """The kinematic layer of one arm.
 
@@ -87,17 +133,23 @@ class ArmController:
         self.inverse = inverse
         self.gains = gains
         pos = arm.position
-        self._pos = pos
-        self._lo = arm.lower[pos] + gains.margin
-        self._hi = arm.upper[pos] - gains.margin
-        self._rest = arm.rest[pos]
+        dist = np.setdiff1d(np.arange(len(arm.joints)), pos)
+        self._n_dist = dist.size
+        self._pos, self._dist = _as_slice(pos), _as_slice(dist)  # views where contiguous
+        self._lo = arm.lower + gains.margin
+        self._hi = arm.upper - gains.margin
+        self._rest = arm.rest
         self._eye = np.eye(pos.size)
+        self._eye_d = np.eye(dist.size)
         self.q_ref = arm.rest.copy()
+        self.v_ref = np.zeros_like(self.q_ref)
         self._last: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+        self._fit: tuple[NDArray[np.float64], ...] | None = None
 
     def reset(self, q: NDArray[np.float64]) -> None:
         """Start from rest at posture ``q`` ``(d,)`` radians."""
         self.q_ref = q.copy()
+        self.v_ref = np.zeros_like(self.q_ref)
         self._last = None
 
     def update(
@@ -108,34 +160,71 @@ class ArmController:
         x_next: NDArray[np.float64],
         h: float,
         data: mujoco.MjData,
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        x_after: NDArray[np.float64] | None = None,
+        hand: HandSense | None = None,
+    ) -> Segment:
         """One control period.
 
         Args:
             q: ``(d,)`` measured posture, radians.
             x: ``(3,)`` sensed wrist, metres.
-            x_now, x_next: ``(3,)`` desired wrist now and one period ahead, metres.
+            x_now, x_next, x_after: ``(3,)`` desired wrist now, one and two periods ahead,
+                metres (``x_after`` None: the path stops at ``x_next``).
             h: the control period, seconds.
             data: the simulation state (for the exact inverse).
+            hand: the hand-direction task's inputs, or None to hold the forearm and wrist
+                joints at their neutral posture.
 
         Returns:
-            The new joint reference ``(d,)`` rad and its velocity ``(d,)`` rad/s.
+            The reference over the period: from the current reference to the new one, with
+            the end velocity taken from the path one period further on (so the reference's
+            velocity is continuous and its acceleration can be fed forward).
         """
         g = self.gains
-        qp = q[self._pos]
+        pos = self._pos
+        qp = q[pos]
         if self._last is not None:
             self.inverse.observe(self._last[0], qp - self._last[0], x - self._last[1])
         self._last = (qp.copy(), x.copy())
         jac = self.inverse.jacobian(qp, data)
-        pinv = damped_pinv(jac, g.damping)
-        ref = self.q_ref[self._pos]
+        if self._fit is None or self._fit[0] is not jac:  # a learned fit is reused a while
+            pinv = damped_pinv(jac, g.damping)
+            self._fit = (jac, pinv, self._eye - pinv @ jac)
+        _, pinv, null = self._fit
+        ref = self.q_ref
+        new = ref.copy()
         dx = x_next - x_now + (h * g.task) * (x_now - x)
-        dq = pinv @ dx + (self._eye - pinv @ jac) @ ((h * g.null) * (self._rest - ref))
-        new = np.clip(ref + dq, self._lo, self._hi)
-        qd = np.zeros_like(self.q_ref)
-        qd[self._pos] = (new - ref) / h
-        self.q_ref[self._pos] = new
-        return self.q_ref.copy(), qd
+        dqp = pinv @ dx + null @ ((h * g.null) * (self._rest[pos] - ref[pos]))
+        dqp_next = np.zeros_like(dqp) if x_after is None else pinv @ (x_after - x_next)
+        new[pos] = ref[pos] + dqp
+        v_end = np.zeros_like(ref)
+        v_end[pos] = (dqp + dqp_next) / (2.0 * h)
+        if hand is not None and self._n_dist:
+            dist = self._dist
+            ju = hand.jac
+            jd = ju[:, dist]
+            pinv_d = damped_pinv(jd, g.hand_damping)
+            du = hand.next - hand.now + (h * g.hand) * (hand.now - hand.sensed) - ju[:, pos] @ dqp
+            dqd = pinv_d @ du + (self._eye_d - pinv_d @ jd) @ (
+                (h * g.null) * (self._rest[dist] - ref[dist])
+            )
+            du_next = hand.after - hand.next - ju[:, pos] @ dqp_next
+            dqd = np.clip(dqd, -h * g.hand_speed, h * g.hand_speed)
+            new[dist] = ref[dist] + dqd
+            v_end[dist] = np.clip((dqd + pinv_d @ du_next) / (2.0 * h), -g.hand_speed, g.hand_speed)
+        clipped = np.clip(new, self._lo, self._hi)
+        v_end[clipped != new] = 0.0
+        segment = Segment(ref.copy(), self.v_ref.copy(), clipped, v_end)
+        self.q_ref = clipped
+        self.v_ref = v_end
+        return segment
+
+
+def _as_slice(index: NDArray[np.int64]) -> NDArray[np.int64] | slice:
+    """``index`` as a slice when it is a contiguous run (indexing then gives views)."""
+    if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
+        return slice(int(index[0]), int(index[0]) + index.size)
+    return index
 
 
 def _knn(model: mujoco.MjModel, arm: Arm, learning: Learning) -> tuple[Inverse, dict[str, object]]:

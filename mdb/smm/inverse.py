@@ -51,9 +51,9 @@ def damped_pinv(jac: NDArray[np.float64], damping: float) -> NDArray[np.float64]
         jac: ``(3, m)`` metres/radian.
         damping: metres; bounds the joint step near singular postures.
     """
-    jjt = jac @ jac.T
-    jjt[np.diag_indices(3)] += damping * damping
-    return np.asarray(np.linalg.solve(jjt, jac).T, dtype=np.float64)
+    from mdb.smm._kernels import damped_pinv as compiled  # numba: 3x3 by cofactors
+
+    return np.asarray(compiled(jac, float(damping)), dtype=np.float64)
 
 
 class ExactInverse(Inverse):

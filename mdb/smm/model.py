@@ -2,9 +2,11 @@
 
 An arm with prefix ``r`` or ``l`` is every hinge joint named ``<side>_*`` (each driven by one
 ``<motor>`` on it), a site ``<side>_wrist`` (the tracked point) and a sphere site
-``<side>_workspace`` (the ball retargeting fits a path into). The joints that move the wrist
-site are the arm's *position joints* (shoulder and elbow); the others (forearm and wrist)
-hold their neutral posture. Tests build tiny models that follow the same convention.
+``<side>_workspace`` (the ball retargeting fits a path into), and optionally a site
+``<side>_hand`` (the hand's direction is wrist to it). The joints that move the wrist site are
+the arm's *position joints* (shoulder and elbow); the others (forearm and wrist) point the
+hand where a track carries a hand marker, and hold their neutral posture otherwise. Tests
+build tiny models that follow the same convention.
 """
 
 from __future__ import annotations
@@ -78,6 +80,8 @@ class Arm:
         radius: workspace ball radius, metres.
         shoulder: ``(3,)`` float64 the first joint's anchor, metres (world frame).
         length: shoulder-to-wrist distance with every joint at zero (arm straight), metres.
+        hand: the id of the site ``<side>_hand`` (the hand's direction is wrist to it), or -1
+            when the model has none.
     """
 
     side: str
@@ -95,6 +99,7 @@ class Arm:
     radius: float
     shoulder: NDArray[np.float64]
     length: float
+    hand: int = -1
 
 
 def find_arms(model: mujoco.MjModel) -> dict[str, Arm]:
@@ -176,4 +181,5 @@ def _arm(model: mujoco.MjModel, side: str, site: int, ws: int) -> Arm:
         radius=float(model.site_size[ws, 0]),
         shoulder=shoulder,
         length=length,
+        hand=int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{side}_hand")),
     )

@@ -1,17 +1,19 @@
 """Dynamics inversion: a PID per joint turns a joint reference into motor torques.
 
-``tau = Kp (q_ref - q) + Kd (qd_ref - qd) + I + tau_ff``, with ``I`` integrating ``Ki e dt``.
+``tau = Kp (q_ref - q) + Kd (qd_ref - qd) + I + tau_ff``, with ``I`` integrating ``Ki e dt``
+and ``tau_ff`` the player's feed-forward (by default the inverse dynamics of the reference).
 Anti-windup: ``I`` is clamped to ``windup`` times the torque limit, and does not integrate
 while the output is saturated (conditional integration). The output is clipped to the
 torque limit.
 
-Default gains, per joint role (Kp N m/rad, Ki N m/(rad s), Kd N m s/rad). They were chosen for
-a critically damped to over-damped response with the segment inertias of the humanoid
+Default gains, per joint role (Kp N m/rad, Ki N m/(rad s), Kd N m s/rad); "soft" is the
+human-like option (``feedforward=True``). They were chosen for a critically damped to
+over-damped response with the segment inertias of the humanoid
 (shoulder ~0.35 kg m^2, elbow ~0.08, forearm and wrist ~0.006 with armature) and stay stable
 with the explicit 2 ms step (``Kd dt / I < 1``):
 
 ============  =====  =====  ====  ==============  ====  ====  ====
-role          stiff (no feed-forward)             soft (with feed-forward)
+role          stiff (default)                     soft (``feedforward``)
 ------------  ----------------------------------  ----------------
 ..            Kp     Ki     Kd                    Kp    Ki    Kd
 shoulder      400    1000   20                    100   100   10
@@ -23,7 +25,7 @@ forearm/wrist 30     50     1                     8     5     0.5
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -94,7 +96,36 @@ class Pid:
         self.dt = dt
         self.integral = np.zeros_like(self.limit)
         self._bound = gains.windup * self.limit
+        self._neg = -self.limit
+        self._tau = np.zeros_like(self.limit)
+        self._kernel: Callable[..., None] | None = None
+        self._neg_bound = -self._bound
         self._kidt = gains.ki * dt
+
+    def step(
+        self,
+        q_ref: NDArray[np.float64],
+        qd_ref: NDArray[np.float64],
+        q: NDArray[np.float64],
+        qd: NDArray[np.float64],
+        feedforward: NDArray[np.float64],
+        bias: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """As calling it with ``feedforward + bias``, compiled (one call per physics step).
+
+        Returns:
+            The torques ``(d,)`` N m, in an array reused by the next call.
+        """
+        if self._kernel is None:
+            from mdb.smm._kernels import pid_step
+
+            self._kernel = pid_step
+        g = self.gains
+        self._kernel(
+            q_ref, qd_ref, q, qd, feedforward, bias, g.kp, g.kd, self._kidt,
+            self.integral, self.limit, self._bound, self._tau,
+        )  # fmt: skip
+        return self._tau
 
     def reset(self, integral: NDArray[np.float64] | None = None) -> None:
         """Clear the integral, or preset it (N m) for a bumpless start, e.g. to gravity."""
@@ -115,12 +146,15 @@ class Pid:
         """Torques ``(d,)`` N m for references and measurements ``(d,)`` rad and rad/s."""
         g = self.gains
         e = q_ref - q
-        raw = g.kp * e + g.kd * (qd_ref - qd) + self.integral
+        raw = g.kp * e
+        raw += g.kd * (qd_ref - qd)
+        raw += self.integral
         if feedforward is not None:
             raw += feedforward
-        tau = np.minimum(np.maximum(raw, -self.limit), self.limit)
+        tau = np.minimum(np.maximum(raw, self._neg), self.limit)
         # conditional integration: the integral holds while the output saturates
-        self.integral = np.minimum(
-            np.maximum(self.integral + self._kidt * e * (tau == raw), -self._bound), self._bound
-        )
+        e *= self._kidt
+        e *= tau == raw
+        e += self.integral
+        self.integral = np.minimum(np.maximum(e, self._neg_bound), self._bound)
         return tau

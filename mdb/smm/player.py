@@ -1,16 +1,18 @@
 """Playback: a captured wrist path, retargeted, drives the dynamical arm; errors and speed.
 
 The loop, per control period ``h`` (``control_rate`` Hz; several 2 ms physics steps):
-sense the posture and the wrist, let each arm's :class:`~mdb.smm.controllers.ArmController`
-move its joint reference, then at every physics step let the PID turn the reference
-(advanced along its velocity) into torques. The arm starts from rest at the first target,
-its integral preset to the gravity torque (a bumpless start) unless the feed-forward gives
-it. The other arm, if the model has one, holds its rest posture.
-"""
+sense the posture and the wrist (and the hand), let each arm's
+:class:`~mdb.smm.controllers.ArmController` give the joint reference over the period (a
+cubic Hermite segment), then at every physics step let the PID turn the reference into
+torques, plus by default the model's inverse dynamics of the reference,
+``M(q) qdd_ref + qfrc_bias + damping qd_ref`` (feed-forward: the PID only corrects). The arm
+starts from rest at the first target. The other arm, if the model has one, holds its rest
+posture."""
 
 from __future__ import annotations
 
 import math
+import re
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -21,15 +23,22 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mdb.errors import InvalidInputError
-from mdb.smm.controllers import CONTROLLERS, ArmController, KinematicGains, Learning
-from mdb.smm.inverse import KnnInverse, solve_posture
+from mdb.smm.controllers import CONTROLLERS, ArmController, HandSense, KinematicGains, Learning
+from mdb.smm.errors import SmmError
+from mdb.smm.inverse import KnnInverse, damped_pinv, solve_posture
 from mdb.smm.model import Arm, find_arms, humanoid_xml, load_model, model_hash
 from mdb.smm.path import PROFILES, desired_path
 from mdb.smm.pid import Pid, PidGains
 from mdb.smm.retarget import Retargeting, centred, from_shoulder
 
 if TYPE_CHECKING:
+    import mujoco
+
     from mdb.store import Store
+
+
+#: changes whenever the same track and options play differently (a key for caches of renders)
+PLAYER_VERSION = "2026-12-12.2"
 
 
 @dataclass(frozen=True, eq=False)
@@ -44,6 +53,8 @@ class ArmTrack:
             (None: every sample is a target).
         shoulder: ``(n, 3)`` the same side's shoulder marker, metres, or None.
         name: the clip's name, if any.
+        hand: ``(n, 3)`` a hand marker (a finger) of the same side, metres, or None: the
+            direction wrist to hand is then the forearm and wrist joints' task.
     """
 
     side: str
@@ -52,6 +63,7 @@ class ArmTrack:
     target_frames: NDArray[np.int64] | None = None
     shoulder: NDArray[np.float64] | None = None
     name: str | None = None
+    hand: NDArray[np.float64] | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,6 +79,9 @@ class ArmResult:
         target_times: ``(K,)`` seconds.
         targets: ``(K, 3)`` the retargeted targets.
         retargeting: how the capture was mapped.
+        hand_desired: ``(n, 3)`` unit vectors, the hand direction of the targets'
+            reconstruction (wrist to hand), or None when the track has no hand marker.
+        hand_simulated: ``(n, 3)`` unit vectors, the model's wrist-to-hand direction, or None.
     """
 
     side: str
@@ -78,6 +93,17 @@ class ArmResult:
     target_times: NDArray[np.float64]
     targets: NDArray[np.float64]
     retargeting: Retargeting
+    hand_desired: NDArray[np.float64] | None = None
+    hand_simulated: NDArray[np.float64] | None = None
+
+    @property
+    def hand_error(self) -> NDArray[np.float64] | None:
+        """``(n,)`` angle between the simulated and the desired hand direction, radians, or
+        None without a hand marker."""
+        if self.hand_desired is None or self.hand_simulated is None:
+            return None
+        cos = np.sum(self.hand_desired * self.hand_simulated, axis=1)
+        return np.asarray(np.arccos(np.clip(cos, -1.0, 1.0)), dtype=np.float64)
 
     @property
     def error(self) -> NDArray[np.float64]:
@@ -109,6 +135,8 @@ class PlayResult:
         controller: ``"knn"`` or ``"dls"``.
         duration: simulated seconds.
         wall: seconds the simulation loop took (no babbling, no rendering).
+        cpu: CPU seconds this process spent in the loop (``time.process_time``): less
+            sensitive than ``wall`` to other work on a shared machine.
         babbling: how the learned inverse was built (size, seed, cached), empty for dls.
         experience: samples each learned inverse added during playback.
         tick_times: ``(T,)`` seconds of the control ticks.
@@ -127,11 +155,17 @@ class PlayResult:
     qpos: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0)))
     ctrl: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0)))
     xml: str = ""
+    cpu: float = 0.0
 
     @property
     def realtime_factor(self) -> float:
         """Simulated seconds per wall-clock second."""
         return self.duration / self.wall if self.wall > 0 else math.inf
+
+    @property
+    def cpu_realtime_factor(self) -> float:
+        """Simulated seconds per CPU second of the loop."""
+        return self.duration / self.cpu if self.cpu > 0 else math.inf
 
     @property
     def rms(self) -> float:
@@ -148,6 +182,12 @@ class PlayResult:
         """RMS distance from the captured samples over all arms, metres."""
         sq = [np.sum((a.simulated - a.capture) ** 2, axis=1) for a in self.arms]
         return float(np.sqrt(np.mean(np.concatenate(sq))))
+
+    @property
+    def hand_error(self) -> NDArray[np.float64] | None:
+        """The hand-direction angles of every arm with a hand marker, radians, or None."""
+        errors = [e for e in (a.hand_error for a in self.arms) if e is not None]
+        return np.concatenate(errors) if errors else None
 
     @property
     def retargeting(self) -> str:
@@ -183,6 +223,7 @@ def play_tracks(
     controller: str = "knn",
     profile: str = "linear",
     feedforward: bool = False,
+    inverse_dynamics: bool = True,
     babbling: int = 8000,
     seed: int = 0,
     neighbours: int = 32,
@@ -199,7 +240,12 @@ def play_tracks(
         tracks: one per arm (sides distinct).
         controller: ``"knn"`` (learned inverse) or ``"dls"`` (exact Jacobian).
         profile: the path between targets, ``"linear"`` or ``"minjerk"``.
-        feedforward: add gravity and Coriolis torques (``qfrc_bias``), with softer gains.
+        feedforward: the soft (human-like) PID gains; the torque feed-forward of
+            ``inverse_dynamics`` carries the motion.
+        inverse_dynamics: add the model's inverse dynamics of the joint reference to the PID
+            output, ``M(q) qdd_ref + qfrc_bias + damping qd_ref`` (default). False: the PID
+            alone, its integral preset to the start posture's gravity torque, or, with
+            ``feedforward``, plus ``qfrc_bias`` only (the behaviour before 2026-12-12).
         babbling: babbling samples per arm (knn).
         seed: babbling seed (knn).
         neighbours: babbling neighbours per local fit (knn).
@@ -209,6 +255,10 @@ def play_tracks(
         gains: the kinematic constants (default :class:`KinematicGains`).
         xml: the MJCF text (default: the packaged humanoid).
         cache_dir: the babbling cache folder.
+
+    Raises:
+        InvalidInputError: a bad option or track.
+        SmmError: the model lacks an arm a track needs, or a hand site a hand track needs.
     """
     import mujoco
 
@@ -218,6 +268,8 @@ def play_tracks(
         )
     if profile not in PROFILES:
         raise InvalidInputError(f"profile must be one of {', '.join(PROFILES)}, not {profile!r}")
+    if not control_rate > 0:
+        raise InvalidInputError(f"control_rate must be > 0 Hz, not {control_rate!r}")
     xml = humanoid_xml() if xml is None else xml
     model = load_model(xml)
     arms_by_side = find_arms(model)
@@ -242,25 +294,36 @@ def play_tracks(
         controllers.append(ArmController(arm, inverse, kin))
         notes = note
 
-    # the desired paths at every tick, and the targets
+    # the desired paths at every tick (two ticks of lookahead), and the targets
     t0 = max(float(tr.times[0]) for tr in tracks)
     t1 = min(float(tr.times[-1]) for tr in tracks)
     n_ticks = max(1, math.ceil((t1 - t0) / h - 1e-9))
-    ticks: NDArray[np.float64] = t0 + h * np.arange(n_ticks + 2, dtype=np.float64)
+    ticks: NDArray[np.float64] = t0 + h * np.arange(n_ticks + 3, dtype=np.float64)
     wanted, target_sets = [], []
+    hand_wanted: list[NDArray[np.float64] | None] = []
     for tr, rt in zip(tracks, targeting, strict=True):
-        rel = tr.samples if tr.shoulder is None else tr.samples - tr.shoulder
         frames = _frames(tr)
-        tt, tx = tr.times[frames], rt.apply(rel[frames])
-        target_sets.append((tt, tx, rt.apply(rel)))
+        tt = tr.times[frames]
+        tx, capture = (
+            rt.apply(_relative(tr, tr.samples)[frames]),
+            rt.apply(_relative(tr, tr.samples)),
+        )
+        target_sets.append((tt, tx, capture))
         wanted.append(desired_path(tt, tx, ticks, profile=profile))
+        if tr.hand is None:
+            hand_wanted.append(None)
+        else:
+            hx = rt.apply(_relative(tr, tr.hand)[frames])
+            hand_wanted.append(_unit(desired_path(tt, hx, ticks, profile=profile) - wanted[-1]))
 
     data = mujoco.MjData(model)
     all_arms = list(arms_by_side.values())
     for arm in all_arms:
         data.qpos[arm.qpos] = arm.rest
-    for arm, ctl, path in zip(arms, controllers, wanted, strict=True):
+    for arm, ctl, path, hw in zip(arms, controllers, wanted, hand_wanted, strict=True):
         q0 = solve_posture(model, arm, path[0])
+        if hw is not None:
+            q0 = _point_hand(model, arm, q0, hw[0])
         data.qpos[arm.qpos] = q0
         ctl.reset(q0)
     mujoco.mj_forward(model, data)
@@ -274,23 +337,40 @@ def play_tracks(
         np.concatenate([a.torque for a in all_arms]),
         dt,
     )
-    if not feedforward:
+    if not feedforward and not inverse_dynamics:
         pid.reset(data.qfrc_bias[dadr].copy())
     slices, start = [], 0
     for arm in all_arms:
         slices.append(slice(start, start + len(arm.joints)))
         start += len(arm.joints)
     played = {a.side: i for i, a in enumerate(arms)}
-    q_ref = data.qpos[qadr].copy()
-    qd_ref = np.zeros_like(q_ref)
+    # the reference over a period: cubic Hermite coefficients (p0, m0, c, d) of s in [0, 1)
+    p0 = data.qpos[qadr].copy()
+    coef = np.zeros((4, p0.size))
+    coef[0] = p0
+    s = np.arange(steps, dtype=np.float64) / steps
+    basis_q = np.column_stack([np.ones(steps), s, s * s, s * s * s])
+    basis_v = np.column_stack([np.zeros(steps), np.ones(steps), 2 * s, 3 * s * s]) / h
+    damping = np.asarray(model.dof_damping[dadr], dtype=np.float64)
+    acc_full = np.zeros(model.nv)
+    m_acc0, m_acc1 = np.zeros(model.nv), np.zeros(model.nv)
     wrist_log = np.zeros((len(arms), n_ticks + 1, 3))
+    hand_log = np.zeros((len(arms), n_ticks + 1, 3))
     qpos_log = np.zeros((n_ticks + 1, model.nq))
     ctrl_log = np.zeros((n_ticks + 1, model.nu))
-    offsets = dt * np.arange(steps)[:, None]
+    jac_r = np.zeros((3, model.nv))
     # contiguous addresses (the humanoid's) index as views: no copies in the inner loop
     iq, idof, iact = (_as_slice(a) for a in (qadr, dadr, act))
 
-    began = time.perf_counter()
+    # MjData's arrays, bound once (views: mj_step writes into them)
+    qpos, qvel, ctrl, bias = data.qpos, data.qvel, data.ctrl, data.qfrc_bias
+    with_bias = inverse_dynamics or feedforward  # qfrc_bias fed forward
+    zero = np.zeros(len(joints))
+    ffs = np.zeros((steps, len(joints)))
+    integral = pid.integral.copy()
+    pid.step(zero, zero, zero, zero, zero, zero)  # compile (or load) it before the clock
+    pid.reset(integral)
+    began, began_cpu = time.perf_counter(), time.process_time()
     for k in range(n_ticks + 1):
         mujoco.mj_kinematics(model, data)
         mujoco.mj_comPos(model, data)
@@ -302,39 +382,65 @@ def play_tracks(
                 continue
             x = data.site_xpos[arm.site].copy()
             wrist_log[i, k] = x
+            if arm.hand >= 0:
+                hand_log[i, k] = data.site_xpos[arm.hand]
             sl = slices[side_index]
-            q_ref[sl], qd_ref[sl] = controllers[i].update(
-                q[sl], x, wanted[i][k], wanted[i][k + 1], h, data
+            path = wanted[i]
+            sense, hw = None, hand_wanted[i]
+            if hw is not None:
+                sense = _hand_sense(model, data, arm, hw, k, jac_r)
+            seg = controllers[i].update(
+                q[sl], x, path[k], path[k + 1], h, data, x_after=path[k + 2], hand=sense
             )
+            m0, m1 = seg.v0 * h, seg.v1 * h
+            coef[0, sl] = seg.q0
+            coef[1, sl] = m0
+            coef[2, sl] = 3.0 * (seg.q1 - seg.q0) - 2.0 * m0 - m1
+            coef[3, sl] = 2.0 * (seg.q0 - seg.q1) + m0 + m1
         if k == n_ticks:
             break
-        refs = q_ref + offsets * qd_ref
-        for s in range(steps):
-            ff = data.qfrc_bias[idof] if feedforward else None
-            data.ctrl[iact] = pid(refs[s], qd_ref, data.qpos[iq], data.qvel[idof], ff)
+        refs = basis_q @ coef
+        vels = basis_v @ coef
+        if inverse_dynamics:
+            # qdd_ref(s) = (2 c + 6 d s) / h^2: M qdd_ref is linear in s too
+            acc_full[dadr] = 2.0 * coef[2] / (h * h)
+            mujoco.mj_mulM(model, data, m_acc0, acc_full)
+            acc_full[dadr] = 6.0 * coef[3] / (h * h)
+            mujoco.mj_mulM(model, data, m_acc1, acc_full)
+            ffs = m_acc0[dadr] + s[:, None] * m_acc1[dadr] + damping * vels
+        for j in range(steps):
+            gravity = bias[idof] if with_bias else zero
+            ctrl[iact] = pid.step(refs[j], vels[j], qpos[iq], qvel[idof], ffs[j], gravity)
             mujoco.mj_step(model, data)
         ctrl_log[k] = data.ctrl
     wall = time.perf_counter() - began
+    cpu = time.process_time() - began_cpu
 
     results = []
     for i, (tr, rt) in enumerate(zip(tracks, targeting, strict=True)):
         inside = (tr.times >= t0) & (tr.times <= t1)
         t = tr.times[inside]
-        sim = np.column_stack(
-            [np.interp(t, ticks[: n_ticks + 1], wrist_log[i, :, c]) for c in range(3)]
-        )
+        sim = _resample(t, ticks[: n_ticks + 1], wrist_log[i])
         tt, tx, capture = target_sets[i]
+        desired = desired_path(tt, tx, t, profile=profile)
+        hand_dir = hand_sim = None
+        if tr.hand is not None:
+            hx = rt.apply(_relative(tr, tr.hand)[_frames(tr)])
+            hand_dir = _unit(desired_path(tt, hx, t, profile=profile) - desired)
+            hand_sim = _unit(_resample(t, ticks[: n_ticks + 1], hand_log[i] - wrist_log[i]))
         results.append(
             ArmResult(
                 side=tr.side,
                 name=tr.name,
                 times=t,
                 capture=capture[inside],
-                desired=desired_path(tt, tx, t, profile=profile),
+                desired=desired,
                 simulated=sim,
                 target_times=tt,
                 targets=tx,
                 retargeting=rt,
+                hand_desired=hand_dir,
+                hand_simulated=hand_sim,
             )
         )
     return PlayResult(
@@ -350,7 +456,72 @@ def play_tracks(
         qpos=qpos_log,
         ctrl=ctrl_log,
         xml=xml,
+        cpu=cpu,
     )
+
+
+def _relative(track: ArmTrack, points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Points ``(n, 3)`` as retargeting takes them: shoulder-relative when it is shoulder's."""
+    return points if track.shoulder is None else points - track.shoulder
+
+
+def _unit(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rows of ``v`` ``(n, 3)`` scaled to unit length (zero rows stay zero)."""
+    norm = np.linalg.norm(v, axis=-1, keepdims=True)
+    return np.asarray(np.where(norm > 0, v / np.where(norm > 0, norm, 1.0), 0.0))
+
+
+def _resample(
+    t: NDArray[np.float64], ticks: NDArray[np.float64], values: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """``(T, 3)`` values at the ticks, linearly interpolated at times ``t``: ``(n, 3)``."""
+    return np.column_stack([np.interp(t, ticks, values[:, c]) for c in range(3)])
+
+
+def _point_hand(
+    model: mujoco.MjModel, arm: Arm, q: NDArray[np.float64], u: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Posture ``q`` ``(d,)`` with its forearm and wrist joints turned (damped least squares,
+    within the limits) so that the hand points along the unit vector ``u`` ``(3,)``."""
+    import mujoco
+
+    data = mujoco.MjData(model)
+    q = q.copy()
+    dist = np.setdiff1d(np.arange(len(arm.joints)), arm.position)
+    jac_r = np.zeros((3, model.nv))
+    for _ in range(100):
+        data.qpos[arm.qpos] = q
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        sense = _hand_sense(model, data, arm, np.repeat(u[None], 3, axis=0), 0, jac_r)
+        err = u - sense.sensed
+        if np.linalg.norm(err) < 1e-6:
+            break
+        step = damped_pinv(sense.jac[:, dist], 0.05) @ err
+        q[dist] = np.clip(q[dist] + step, arm.lower[dist], arm.upper[dist])
+    return q
+
+
+def _hand_sense(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    arm: Arm,
+    wanted: NDArray[np.float64],
+    k: int,
+    jac_r: NDArray[np.float64],
+) -> HandSense:
+    """The hand-direction task's inputs at tick ``k``: the sensed direction ``u`` and its
+    Jacobian over the arm's joints, ``d u / d q = J_rot x u`` (the hand's rotational Jacobian
+    crossed with the direction, which turns with the hand)."""
+    import mujoco
+
+    rel = data.site_xpos[arm.hand] - data.site_xpos[arm.site]
+    u = rel / float(np.linalg.norm(rel))
+    mujoco.mj_jacSite(model, data, None, jac_r, arm.hand)
+    # w x u = -[u]x w, column by column
+    skew = np.array([[0.0, u[2], -u[1]], [-u[2], 0.0, u[0]], [u[1], -u[0], 0.0]])
+    jac = skew @ jac_r[:, arm.dofs]
+    return HandSense(u, wanted[k], wanted[k + 1], wanted[k + 2], jac)
 
 
 def _as_slice(index: NDArray[np.int64]) -> NDArray[np.int64] | slice:
@@ -385,6 +556,19 @@ def _check_tracks(
             )
         if not np.all(np.isfinite(t.samples)) or not np.all(np.diff(t.times) > 0):
             raise InvalidInputError("a track needs finite samples and increasing times")
+        for what, extra in (("shoulder", t.shoulder), ("hand", t.hand)):
+            if extra is not None and (extra.shape != (n, 3) or not np.all(np.isfinite(extra))):
+                raise InvalidInputError(
+                    f"a track's {what} marker needs finite (n, 3) samples matching its {n} "
+                    f"times, not {extra.shape}"
+                )
+        if t.hand is not None:
+            if arms[t.side].hand < 0:
+                raise SmmError(
+                    f"the track has a hand marker but the model has no site {t.side}_hand"
+                )
+            if np.any(np.linalg.norm(t.hand - t.samples, axis=1) == 0.0):
+                raise InvalidInputError("the hand marker coincides with the wrist")
         f = _frames(t)
         if f.size < 2 or f[0] != 0 or f[-1] != n - 1 or np.any(np.diff(f) <= 0):
             raise InvalidInputError(
@@ -410,13 +594,29 @@ def _retarget(tracks: Sequence[ArmTrack], arms: Sequence[Arm], up: str) -> list[
     return [rt for rt in out if rt is not None]
 
 
+#: a stacked point after the wrist that is a hand marker (a finger, the hand, a knuckle)
+HAND_LABEL = re.compile(r"fin|hnd|hand|mcp|knuckle|index", re.IGNORECASE)
+#: a stacked point after the wrist that is a shoulder marker
+SHOULDER_LABEL = re.compile(r"sho|shoulder|acromion", re.IGNORECASE)
+
+
+def _bare(label: str) -> str:
+    return label.rsplit(":", 1)[-1]
+
+
 def clip_tracks(store: Store, name: str, *, both: bool = True) -> list[ArmTrack]:
     """The tracks of clip ``name``: its wrist on the matching arm (``.L`` is the left), and
     with ``both`` the other wrist of the same capture (``X.R`` with ``X.L``) when stored.
 
+    A clip's first point is the wrist; further stacked points (``mdb ingest --marker
+    RWRA+RWRB --marker RFIN``) are recognised by label: a hand marker (a finger, ``FIN``,
+    ``HND``, ``Hand``, ...) becomes the track's ``hand``, a shoulder marker (``SHO``,
+    ``Shoulder``) its ``shoulder`` (shoulder retargeting).
+
     Raises:
         UnknownClipError: no clip ``name``.
-        InvalidInputError: the clip does not hold 3-D points.
+        InvalidInputError: the clip does not hold 3-D points, or holds a point that is neither
+            a hand nor a shoulder marker after its wrist.
     """
     names = [name]
     stem, _, suffix = name.rpartition(".")
@@ -427,12 +627,40 @@ def clip_tracks(store: Store, name: str, *, both: bool = True) -> list[ArmTrack]
     tracks = []
     for n in names:
         data = store.clip_data(n)
-        if data.samples.shape[1] != 3:
+        points = data.clip.points
+        if data.samples.shape[1] != 3 * max(1, len(points)) or data.samples.shape[1] < 3:
             raise InvalidInputError(
-                f"clip {n!r} has {data.samples.shape[1]} columns: playback needs one 3-D point"
+                f"clip {n!r} has {data.samples.shape[1]} columns: playback needs 3-D points"
             )
+        extra: dict[str, NDArray[np.float64]] = {}
+        for j, label in enumerate(points[1:], start=1):
+            bare = _bare(label)
+            kind = (
+                "hand"
+                if HAND_LABEL.search(bare)
+                else "shoulder"
+                if SHOULDER_LABEL.search(bare)
+                else None
+            )
+            if kind is None or kind in extra:
+                raise InvalidInputError(
+                    f"clip {n!r}: its point {label!r} after the wrist is not a hand or "
+                    "shoulder marker (or a second one): playback needs the wrist, optionally "
+                    "with one hand and one shoulder marker"
+                )
+            extra[kind] = data.samples[:, 3 * j : 3 * j + 3]
         side = "l" if n.endswith(".L") else "r"
-        tracks.append(ArmTrack(side, data.times, data.samples, data.target_frames, name=n))
+        tracks.append(
+            ArmTrack(
+                side,
+                data.times,
+                data.samples[:, :3],
+                data.target_frames,
+                shoulder=extra.get("shoulder"),
+                name=n,
+                hand=extra.get("hand"),
+            )
+        )
     return tracks
 
 

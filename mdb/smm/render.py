@@ -24,6 +24,9 @@ if TYPE_CHECKING:
 
 #: most path segments drawn per arm (the scene has a fixed geom budget)
 MAX_SEGMENTS = 600
+#: the x264 preset of MP4 encoding: "veryfast" encodes about 3 times faster than the default
+#: ("medium") for these flat-shaded frames, which otherwise cost more than rendering them
+PRESET = "veryfast"
 
 
 @dataclass(frozen=True)
@@ -75,7 +78,7 @@ def render(
     kwargs: dict[str, Any] = (
         {"duration": 1000.0 / fps, "loop": 0}
         if out.suffix.lower() == ".gif"
-        else {"fps": fps, "macro_block_size": 8}
+        else {"fps": fps, "macro_block_size": 8, "ffmpeg_params": ["-preset", PRESET]}
     )
     began = time.perf_counter()
     try:

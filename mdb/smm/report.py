@@ -3,8 +3,11 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 if TYPE_CHECKING:
     from mdb.smm.player import PlayResult
@@ -45,8 +48,20 @@ def play_report(
     return report
 
 
+def _degrees(angles: Any, how: str) -> float | None:
+    """The mean or max of ``angles`` (radians, or None) in degrees, or None."""
+    if angles is None or len(angles) == 0:
+        return None
+    return float(math.degrees(np.mean(angles) if how == "mean" else np.max(angles)))
+
+
 def result_dict(result: PlayResult, clip: str) -> dict[str, Any]:
-    """A :class:`~mdb.smm.player.PlayResult` as the JSON of ``mdb play``."""
+    """A :class:`~mdb.smm.player.PlayResult` as the JSON of ``mdb play``.
+
+    ``hand_mean_deg`` and ``hand_max_deg`` (overall and per arm) are the angle between the
+    simulated and the desired hand direction (wrist to hand marker), None for an arm whose
+    track has no hand marker.
+    """
     return {
         "clip": clip,
         "controller": result.controller,
@@ -56,6 +71,8 @@ def result_dict(result: PlayResult, clip: str) -> dict[str, Any]:
         "max_mm": result.max * 1000,
         "rms_capture_mm": result.rms_capture * 1000,
         "realtime_factor": result.realtime_factor,
+        "hand_mean_deg": _degrees(result.hand_error, "mean"),
+        "hand_max_deg": _degrees(result.hand_error, "max"),
         "babbling": dict(result.babbling),
         "arms": [
             {
@@ -67,6 +84,8 @@ def result_dict(result: PlayResult, clip: str) -> dict[str, Any]:
                 "rms_mm": a.rms * 1000,
                 "max_mm": a.max * 1000,
                 "rms_capture_mm": a.rms_capture * 1000,
+                "hand_mean_deg": _degrees(a.hand_error, "mean"),
+                "hand_max_deg": _degrees(a.hand_error, "max"),
             }
             for a in result.arms
         ],
@@ -84,6 +103,12 @@ def text_lines(report: dict[str, Any]) -> list[str]:
             f"  {a['clip']} ({'right' if a['side'] == 'r' else 'left'} arm, {a['targets']} "
             f"targets, {a['retargeting']} x{a['scale']:.2f}): rms {a['rms_mm']:.3f} mm, "
             f"max {a['max_mm']:.3f} mm, rms vs capture {a['rms_capture_mm']:.3f} mm"
+            + (
+                ""
+                if a.get("hand_mean_deg") is None
+                else f", hand direction mean {a['hand_mean_deg']:.1f} deg, "
+                f"max {a['hand_max_deg']:.1f} deg"
+            )
         )
     if "video" in report:
         v = report["video"]

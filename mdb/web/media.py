@@ -38,7 +38,10 @@ class VideoSettings:
     max_seconds: float = 60.0
 
     def key(self) -> dict[str, Any]:
+        from mdb.smm import PLAYER_VERSION  # a new controller must not serve old videos
+
         return {
+            "player": PLAYER_VERSION,
             "width": self.width,
             "height": self.height,
             "fps": self.fps,

@@ -103,3 +103,29 @@ def test_bad_input_is_reported():
         play(t, x, xml=TINY_ARM, target_frames=np.array([0, 10]))
     with pytest.raises(SmmError, match="does not compile"):
         play(t, x, xml="<mujoco><bogus/></mujoco>")
+
+
+def test_inverse_dynamics_feedforward_removes_the_lag(cache_dir):
+    t, x = ellipse_track(150)
+    frames = np.r_[np.arange(0, 150, 10), 149]
+    runs = {
+        (profile, dynamics): play(
+            t,
+            x,
+            target_frames=frames,
+            xml=TINY_ARM,
+            controller="dls",
+            profile=profile,
+            inverse_dynamics=dynamics,
+            cache_dir=cache_dir,
+        )
+        for profile in ("linear", "minjerk")
+        for dynamics in (True, False)
+    }
+    # sparse targets: the PID alone lags at every corner; min-jerk (stop-and-go, 1.9x the
+    # mean speed) even loses the cascade's stability; the feed-forward tracks both
+    assert runs["linear", True].rms < 0.5e-3 < runs["linear", False].rms
+    assert runs["minjerk", True].rms < 1e-3
+    assert runs["minjerk", False].rms > 10 * runs["minjerk", True].rms
+    limit = 60.0
+    assert np.all(np.abs(runs["minjerk", True].ctrl) <= limit)
