@@ -15,11 +15,12 @@ _FILE = click.Path(dir_okay=False, path_type=Path)
 @click.command()
 @click.argument("items", nargs=-1, required=True)
 @click.option("--out", type=_FILE, default=None, help="Write the result: .json, .csv or .c3d.")
-@click.option("--render", type=_FILE, default=None, help="Play it on the arm; write a video.")
+@click.option("--render", type=_FILE, default=None, help="Play it on the arm(s); write a video.")
 @click.option("--plot", type=_FILE, default=None, help="Draw the path with its joins marked.")
 @click.option("--save", "save_as", default=None, metavar="NAME", help="Store it as clip NAME.")
 @click.option("--rotate", is_flag=True, help="Turn each next piece so the heading continues.")
-@click.option("--no-smooth", is_flag=True, help="Translate only; do not blend the joins.")
+@click.option("--no-smooth", is_flag=True, help="Place only; do not blend the joins.")
+@click.option("--one-wrist", is_flag=True, help="Compose only the wrist each item names.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @click.pass_obj
 @reports_errors
@@ -32,27 +33,30 @@ def compose(
     save_as: str | None,
     rotate: bool,
     no_smooth: bool,
+    one_wrist: bool,
     as_json: bool,
 ) -> None:
     """Chain ITEMs into one target sequence, continuous in position and velocity.
 
     An ITEM is a clip name, a part CLIP:START-END (seconds), or like:ITEM, the nearest
     other clip (or span) by the index. Each piece starts where the previous one ends.
+    When every ITEM names a capture stored with both wrists (X, X.R, X.L), both are
+    composed, moved together.
     """
-    from mdb.compose import compose as compose_items
-    from mdb.compose.output import save, write
+    from mdb.compose import compose_items
+    from mdb.compose.output import save, saved_names, write
     from mdb.store import open_store
 
     with open_store(settings.db) as store:
-        comp = compose_items(store, list(items), smooth=not no_smooth, rotate=rotate)
+        comp = compose_items(store, items, smooth=not no_smooth, rotate=rotate, both=not one_wrist)
         if save_as is not None:
             save(store, comp, save_as)
-    report = comp.to_json()
+    report = comp.summary()
     if out is not None:
         write(comp, out)
         report["out"] = str(out)
     if save_as is not None:
-        report["saved"] = save_as
+        report["saved"] = saved_names(comp, save_as)
     if plot is not None:
         from mdb.compose.figure import plot_composition
 
@@ -69,20 +73,28 @@ def compose(
 
 
 def _print(report: dict[str, Any]) -> None:
-    pieces, joins = report["pieces"], report["joins"]
+    tracks, joins = report["tracks"], report["joins"]
+    wrists = " and ".join({"R": "right", "L": "left"}[t["side"]] for t in tracks)
     click.echo(
-        f"{' + '.join(p['clip'] for p in pieces)}: {report['duration']:.2f} s, "
-        f"{report['targets']} targets at {report['rate']:g} Hz"
+        f"{' + '.join(p['item'] for p in report['pieces'])}: {report['duration']:.2f} s, "
+        f"{report['targets']} targets at {report['rate']:g} Hz ({wrists} wrist"
+        f"{'s' if len(tracks) > 1 else ''})"
     )
-    for k, j in enumerate(joins, start=1):
+    for notice in report["notices"]:
+        click.echo(f"  note: {notice}")
+    two = len(tracks) > 1
+    for j in joins:
+        side = f" {j['side']}" if two else ""
         click.echo(
-            f"  join {k} at {j['time']:.2f} s: gap {j['gap_before'] * 1000:.0f} mm -> "
-            f"{j['gap_after'] * 1000:.0f} mm, velocity jump {j['velocity_jump_before']:.3f} -> "
-            f"{j['velocity_jump_after']:.3f} m/s (clips' p99 {j['clip_dv_p99']:.3f})"
+            f"  join {j['index']}{side} at {j['time']:.2f} s: gap {j['gap_before'] * 1000:.0f} mm "
+            f"-> {j['gap_after'] * 1000:.0f} mm, velocity jump {j['velocity_jump_before']:.3f} "
+            f"-> {j['velocity_jump_after']:.3f} m/s (clips' p99 {j['clip_dv_p99']:.3f})"
         )
-    for key in ("out", "saved", "figure"):
+    for key in ("out", "figure"):
         if key in report:
             click.echo(f"  {key:<8} {report[key]}")
+    if "saved" in report:
+        click.echo(f"  {'saved':<8} {', '.join(report['saved'])}")
     video = report.get("video")
     if isinstance(video, dict):
         click.echo(f"  video    {video['path']} (tracking rms {video['rms_mm']:.1f} mm)")

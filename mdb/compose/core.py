@@ -1,183 +1,71 @@
-"""Chaining target sequences: translate, optionally turn, and smooth each join.
+"""Chaining target sequences: place each next one where the previous one ends, smooth joins.
 
-Each next sequence starts where the previous one ends (translated; with ``rotate`` also turned
-about the vertical axis so that the horizontal heading continues), so the concatenation is
-continuous in position but jumps in velocity at the join, from the last segment velocity of
-one piece to the first of the next. Smoothing replaces the targets within a window around
-each join by samples of the C1 cubic Hermite segment that matches the piecewise-linear path's
-position and velocity at both window ends; on straight ends this is the constant-acceleration
-blend between the two velocities. The window is long enough that the blend's corners (its
-acceleration times the target spacing) stay under half the clips' own 99th-percentile
-frame-to-frame velocity change, clamped to ``[MIN_BLEND, MAX_BLEND]`` seconds and to
-``MAX_SHARE`` of either piece.
+Each next piece starts where the previous one ends in time and in space: translated, and with
+``rotate`` also turned about the vertical axis (one wrist: so that the horizontal heading of
+the motion continues; two wrists: so that the horizontal direction from the right wrist to the
+left continues, falling back to the heading when the wrists are close). A composition of
+two-wrist pieces moves both wrists of a piece together, rigidly, so that the midpoint of the
+two wrists continues; each wrist is then left with half the change of the wrists' offset as a
+gap, which its own blend closes. The concatenation jumps in velocity at the join, from the
+last segment velocity of one piece to the first of the next; smoothing replaces the targets
+within a window around each join by samples of a C1 cubic Hermite segment
+(:mod:`mdb.compose.blend`), chosen per wrist.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from mdb.compose.blend import EPS, Blend, choose_blend, hermite, segment_velocity
 from mdb.compose.metrics import PERCENTILE, FrameDerivatives, frame_derivatives
-from mdb.descriptors import AXES, path_at
+from mdb.compose.records import (
+    DEFAULT_RATE,
+    LEFT,
+    RIGHT,
+    Composition,
+    Join,
+    Piece,
+    Side,
+    Wrist,
+)
+from mdb.descriptors import AXES, excerpt, path_at
 from mdb.errors import InvalidInputError
 
-#: Shortest and longest join window, seconds.
-MIN_BLEND = 0.1
-MAX_BLEND = 1.0
-#: A join window takes at most this share of the duration of either piece.
-MAX_SHARE = 0.45
-#: The blend's corners are kept under this fraction of the clips' own 99th percentile.
-MARGIN = 0.5
+__all__ = [
+    "DEFAULT_RATE",
+    "HEADING_SPAN",
+    "Composition",
+    "Join",
+    "Piece",
+    "Side",
+    "Wrist",
+    "compose_pieces",
+    "hermite",
+]
+
 #: Seconds at each end of a piece whose displacement gives its heading (``rotate``).
 HEADING_SPAN = 0.25
-#: The output rate when no piece says one, Hz.
-DEFAULT_RATE = 100.0
+#: Two wrists closer than this horizontally (metres) give no facing direction (``rotate``).
+FACING_SPAN = 0.05
+
+_Path = tuple[NDArray[np.float64], NDArray[np.float64]]
 
 
-@dataclass(frozen=True, eq=False)
-class Piece:
-    """One item of a composition, resolved to a target sequence.
-
-    Attributes:
-        item: the item as given (``clip``, ``clip:1-2``, ``like:clip``).
-        clip: the stored clip it comes from.
-        times: ``(K,)`` target times, seconds, increasing, ``K >= 2``.
-        coords: ``(K, p)`` target positions, metres (the first three columns are used).
-        rate: the clip's frame rate, Hz.
-        up: the clip's vertical axis, ``"x"``, ``"y"`` or ``"z"``.
-    """
-
-    item: str
-    clip: str
-    times: NDArray[np.float64]
-    coords: NDArray[np.float64]
-    rate: float = DEFAULT_RATE
-    up: str = "z"
-
-
-@dataclass(frozen=True)
-class Join:
-    """One join between consecutive pieces, measured at the output rate.
-
-    Attributes:
-        time: seconds into the composition.
-        window: ``(start, end)`` seconds that the smoothing replaced (zero length without it).
-        gap_before: distance from the end of one piece to the start of the next as stored,
-            metres; gap_after: the same in the composition, after translation (0 up to
-            rounding; the blend starts and ends on the path, so smoothing opens no gap).
-        rotation: degrees turned about the vertical axis (0 without ``rotate``).
-        corner: ``|v_next - v_prev|``, the jump between the segment velocities meeting at the
-            join of the unsmoothed concatenation, m/s.
-        velocity_jump_before / velocity_jump_after: the largest frame-to-frame velocity change
-            in the window (and one frame around it), unsmoothed and smoothed, m/s.
-        jerk_before / jerk_after: the largest jerk there, m/s^3.
-        clip_dv_p99 / clip_jerk_p99: the two neighbouring clips' own 99th percentiles.
-    """
-
-    time: float
-    window: tuple[float, float]
-    gap_before: float
-    gap_after: float
-    rotation: float
-    corner: float
-    velocity_jump_before: float
-    velocity_jump_after: float
-    jerk_before: float
-    jerk_after: float
-    clip_dv_p99: float
-    clip_jerk_p99: float
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "time": self.time,
-            "window": list(self.window),
-            "gap_before": self.gap_before,
-            "gap_after": self.gap_after,
-            "rotation_deg": self.rotation,
-            "corner": self.corner,
-            "velocity_jump_before": self.velocity_jump_before,
-            "velocity_jump_after": self.velocity_jump_after,
-            "jerk_before": self.jerk_before,
-            "jerk_after": self.jerk_after,
-            "clip_dv_p99": self.clip_dv_p99,
-            "clip_jerk_p99": self.clip_jerk_p99,
-            "within_clip_p99": self.velocity_jump_after <= self.clip_dv_p99,
-        }
-
-
-@dataclass(frozen=True, eq=False)
-class Composition:
-    """A composed target sequence.
-
-    Attributes:
-        items: the items as given.
-        clips: the clip each item resolved to.
-        spans: ``(start, end)`` seconds of each piece in the composition.
-        times: ``(K,)`` target times, seconds from 0, increasing.
-        coords: ``(K, 3)`` target positions, metres.
-        rate: the output rate (the highest of the pieces'), Hz.
-        up: the vertical axis.
-        joins: one per pair of consecutive pieces.
-        smoothed, rotated: how it was composed.
-    """
-
-    items: tuple[str, ...]
-    clips: tuple[str, ...]
-    spans: tuple[tuple[float, float], ...]
-    times: NDArray[np.float64]
-    coords: NDArray[np.float64]
-    rate: float
-    up: str
-    joins: tuple[Join, ...] = ()
-    smoothed: bool = True
-    rotated: bool = False
-    points: tuple[str, ...] = field(default=("composed",))
-
-    @property
-    def duration(self) -> float:
-        """Seconds from the first target to the last."""
-        return float(self.times[-1] - self.times[0])
-
-    def to_json(self, *, with_targets: bool = False) -> dict[str, Any]:
-        """The JSON form (``schemas/compose.schema.json``); targets listed with
-        ``with_targets``."""
-        out: dict[str, Any] = {
-            "items": list(self.items),
-            "pieces": [
-                {"item": i, "clip": c, "start": s, "end": e}
-                for i, c, (s, e) in zip(self.items, self.clips, self.spans, strict=True)
-            ],
-            "duration": self.duration,
-            "targets": int(self.times.shape[0]),
-            "rate": self.rate,
-            "up": self.up,
-            "smoothed": self.smoothed,
-            "rotated": self.rotated,
-            "joins": [j.to_json() for j in self.joins],
-        }
-        if with_targets:
-            out["target_times"] = self.times.tolist()
-            out["target_coords"] = self.coords.tolist()
-        return out
-
-
-def _check(piece: Piece) -> None:
-    t, c = piece.times, piece.coords
+def _check(name: str, t: NDArray[np.float64], c: NDArray[np.float64]) -> None:
     if t.ndim != 1 or c.ndim != 2 or c.shape[0] != t.shape[0] or c.shape[1] < 3:
         raise InvalidInputError(
-            f"{piece.item}: targets must be (K,) times and (K, >=3) coordinates, "
+            f"{name}: targets must be (K,) times and (K, >=3) coordinates, "
             f"not {t.shape} and {c.shape}"
         )
     if t.shape[0] < 2:
-        raise InvalidInputError(f"{piece.item}: needs at least 2 targets, has {t.shape[0]}")
+        raise InvalidInputError(f"{name}: needs at least 2 targets, has {t.shape[0]}")
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(c[:, :3]))):
-        raise InvalidInputError(f"{piece.item}: targets hold NaN or infinite values")
+        raise InvalidInputError(f"{name}: targets hold NaN or infinite values")
     if np.any(np.diff(t) <= 0):
-        raise InvalidInputError(f"{piece.item}: target times must increase")
+        raise InvalidInputError(f"{name}: target times must increase")
 
 
 def _plane(up: str) -> tuple[int, int]:
@@ -188,16 +76,31 @@ def _plane(up: str) -> tuple[int, int]:
     return (u + 1) % 3, (u + 2) % 3
 
 
-def _heading(t: NDArray[np.float64], p: NDArray[np.float64], at_end: bool, up: str) -> float:
-    """Horizontal direction (radians) of the displacement over ``HEADING_SPAN`` at one end;
-    NaN when the path barely moves horizontally there."""
+def _heading(paths: list[_Path], at_end: bool, up: str) -> float:
+    """Horizontal direction (radians) of the mean displacement of ``paths`` (one per side,
+    on one clock) over ``HEADING_SPAN`` at one end; NaN when they barely move there."""
     i, j = _plane(up)
+    t = paths[0][0]
     if at_end:
         a, b = max(float(t[0]), float(t[-1]) - HEADING_SPAN), float(t[-1])
     else:
         a, b = float(t[0]), min(float(t[-1]), float(t[0]) + HEADING_SPAN)
-    d = path_at(t, p, np.array([b]))[0] - path_at(t, p, np.array([a]))[0]
+    ends = np.array([a, b])
+    d = np.mean([np.diff(path_at(tt, pp, ends), axis=0)[0] for tt, pp in paths], axis=0)
     if math.hypot(d[i], d[j]) < 1e-3:
+        return math.nan
+    return math.atan2(d[j], d[i])
+
+
+def _facing(points: list[NDArray[np.float64]], up: str) -> float:
+    """Horizontal direction (radians) from the right wrist to the left (``points``: one
+    ``(3,)`` per side); NaN for one wrist or when they are less than ``FACING_SPAN`` apart
+    horizontally."""
+    if len(points) < 2:
+        return math.nan
+    i, j = _plane(up)
+    d = points[1] - points[0]
+    if math.hypot(d[i], d[j]) < FACING_SPAN:
         return math.nan
     return math.atan2(d[j], d[i])
 
@@ -211,51 +114,33 @@ def _turned(p: NDArray[np.float64], angle: float, up: str) -> NDArray[np.float64
     return out
 
 
-def _segment_velocity(t: NDArray[np.float64], p: NDArray[np.float64], k: int) -> Any:
-    """Velocity of segment ``[k, k+1]``, m/s."""
-    return (p[k + 1] - p[k]) / (t[k + 1] - t[k])
+def _sides_of(piece: Piece, two: bool) -> list[tuple[str, _Path]]:
+    """The piece's tracks as ``(clip, (times, coords))``: the named wrist, or both (right
+    first) cut to the span both cover."""
+    own = (piece.clip, (piece.times, piece.coords[:, :3]))
+    if not two or piece.partner is None:
+        return [own]
+    other = (piece.partner.clip, (piece.partner.times, piece.partner.coords[:, :3]))
+    pair = [own, other] if piece.side == RIGHT else [other, own]
+    start = max(float(t[0]) for _, (t, _) in pair)
+    end = min(float(t[-1]) for _, (t, _) in pair)
+    if not end > start:
+        raise InvalidInputError(f"{piece.item}: its two wrists share no time span")
+    out = []
+    for clip, (t, c) in pair:
+        if abs(t[0] - start) <= EPS and abs(t[-1] - end) <= EPS:  # one clock, up to rounding
+            t = t.copy()
+            t[0], t[-1] = start, end
+        else:
+            t, c = excerpt(t, c, start, end)
+        out.append((clip, (t, c)))
+    return out
 
 
-def hermite(
-    t: NDArray[np.float64],
-    t0: float,
-    t1: float,
-    p0: NDArray[np.float64],
-    v0: NDArray[np.float64],
-    p1: NDArray[np.float64],
-    v1: NDArray[np.float64],
-) -> NDArray[np.float64]:
-    """The cubic Hermite segment with position and velocity ``p0, v0`` at ``t0`` and
-    ``p1, v1`` at ``t1``, at times ``t`` (``(n,)`` s): ``(n, 3)`` metres."""
-    h = t1 - t0
-    s = ((t - t0) / h)[:, None]
-    s2, s3 = s * s, s * s * s
-    return (
-        (2 * s3 - 3 * s2 + 1) * p0
-        + (s3 - 2 * s2 + s) * h * v0
-        + (-2 * s3 + 3 * s2) * p1
-        + (s3 - s2) * h * v1
-    )
-
-
-def _smooth_join(
-    t: NDArray[np.float64], p: NDArray[np.float64], t0: float, t1: float, spacing: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Replace the targets in ``[t0, t1]`` by the Hermite blend sampled every ~``spacing``."""
-    k = len(t)
-    a = int(np.clip(np.searchsorted(t, t0, side="left") - 1, 0, k - 2))  # segment left of t0
-    b = int(np.clip(np.searchsorted(t, t1, side="right") - 1, 0, k - 2))  # right of t1
-    v0, v1 = _segment_velocity(t, p, a), _segment_velocity(t, p, b)
-    ends = path_at(t, p, np.array([t0, t1]))
-    n = max(2, math.ceil((t1 - t0) / spacing))
-    tb = np.linspace(t0, t1, n + 1)
-    pb = hermite(tb, t0, t1, ends[0], v0, ends[1], v1)
-    keep_left = t < t0 - 1e-9
-    keep_right = t > t1 + 1e-9
-    return (
-        np.concatenate([t[keep_left], tb, t[keep_right]]),
-        np.concatenate([p[keep_left], pb, p[keep_right]]),
-    )
+def _label(pieces: list[Piece], two: bool) -> tuple[str, ...]:
+    if two:
+        return (RIGHT, LEFT)
+    return (LEFT,) if all(p.side == LEFT for p in pieces) else (RIGHT,)
 
 
 def _pooled(a: FrameDerivatives, b: FrameDerivatives) -> tuple[float, float]:
@@ -268,6 +153,30 @@ def _pooled(a: FrameDerivatives, b: FrameDerivatives) -> tuple[float, float]:
     )
 
 
+def _concatenated(placed: list[_Path]) -> _Path:
+    """The plain chain: each next piece's first target (at the previous one's last time) is
+    dropped, so a gap left by the placement is crossed along its first segment."""
+    t = np.concatenate([placed[0][0]] + [pt[1:] for pt, _ in placed[1:]])
+    p = np.concatenate([placed[0][1]] + [pp[1:] for _, pp in placed[1:]])
+    return t, p
+
+
+def _smoothed(placed: list[_Path], blends: list[Blend]) -> _Path:
+    """The chain with each join's window replaced by its blend's samples."""
+    ts, ps = [], []
+    for k, (t, p) in enumerate(placed):
+        lo = blends[k - 1].t1 + EPS if k > 0 else -math.inf
+        hi = blends[k].t0 - EPS if k < len(blends) else math.inf
+        keep = (t > lo) & (t < hi)
+        ts.append(t[keep])
+        ps.append(p[keep])
+        if k < len(blends):
+            bt, bp = blends[k].samples()
+            ts.append(bt)
+            ps.append(bp)
+    return np.concatenate(ts), np.concatenate(ps)
+
+
 def compose_pieces(
     pieces: list[Piece],
     *,
@@ -275,15 +184,19 @@ def compose_pieces(
     rotate: bool = False,
     up: str | None = None,
     rate: float | None = None,
+    both: bool = True,
 ) -> Composition:
-    """Chain target sequences into one (see the module docstring for the method).
+    """Chain target sequences into one per wrist (see the module docstring for the method).
 
     Args:
         pieces: at least one.
-        smooth: blend each join (False: plain translated concatenation).
+        smooth: blend each join (False: plain placed concatenation).
         rotate: turn each next piece about the vertical axis so the heading continues.
         up: the vertical axis (default: the first piece's).
         rate: the output rate for measurements and files, Hz (default: the pieces' highest).
+        both: when every piece has a ``partner`` wrist, compose both wrists; otherwise (or
+            with False) each piece gives the wrist it names, and a mix of one- and two-wrist
+            pieces adds a notice.
 
     Returns:
         The composition; its first target is the first piece's, at time 0.
@@ -294,97 +207,146 @@ def compose_pieces(
     if not pieces:
         raise InvalidInputError("nothing to compose: give at least one item")
     for piece in pieces:
-        _check(piece)
+        _check(piece.item, piece.times, piece.coords)
+        if piece.partner is not None:
+            _check(
+                f"{piece.item} ({piece.partner.clip})", piece.partner.times, piece.partner.coords
+            )
     up = pieces[0].up if up is None else up
     _plane(up)
     out_rate = float(rate) if rate is not None else max(p.rate for p in pieces)
     if not out_rate > 0:
         raise InvalidInputError(f"rate must be positive, not {out_rate!r}")
+    two = both and all(p.partner is not None for p in pieces)
+    notices = []
+    if both and not two and any(p.partner is not None for p in pieces):
+        single = [p.item for p in pieces if p.partner is None]
+        notices.append(
+            f"one wrist composed: {', '.join(single)} {'has' if len(single) == 1 else 'have'} "
+            "a single wrist, so every item gives the wrist it names"
+        )
+    labels = _label(pieces, two)
+    tracks = [_sides_of(p, two) for p in pieces]
 
-    first = pieces[0]
-    t = first.times - first.times[0]
-    p = first.coords[:, :3].astype(np.float64, copy=True)
-    spans = [(0.0, float(t[-1]))]
-    gaps, rotations, joined = [], [], []
-    for piece in pieces[1:]:
-        bt = piece.times - piece.times[0] + t[-1]
-        bp = piece.coords[:, :3] - piece.coords[0, :3]
-        gaps.append(float(np.linalg.norm(piece.coords[0, :3] - p[-1])))
+    # placement: shift in time, turn and translate, rigidly for all sides of a piece
+    origin = float(tracks[0][0][1][0][0])
+    placed: list[list[_Path]] = [[(t - origin, c.copy())] for _, (t, c) in tracks[0]]
+    chains: list[_Path] = [pl[0] for pl in placed]
+    spans = [(0.0, float(placed[0][0][0][-1]))]
+    gaps: list[list[tuple[float, float]]] = [[] for _ in labels]
+    rotations = []
+    for sides in tracks[1:]:
+        end_time = spans[-1][1]
+        start = float(sides[0][1][0][0])
+        moved = [(t - start + end_time, c) for _, (t, c) in sides]
+        ends = [p[-1] for _, p in chains]
+        pivot_prev = np.mean(ends, axis=0)
+        pivot_next = np.mean([c[0] for _, c in moved], axis=0)
         angle = 0.0
         if rotate:
-            h_prev = _heading(t, p, True, up)
-            h_next = _heading(bt, bp, False, up)
+            h_prev, h_next = (
+                _facing([p[-1] for _, p in chains], up),
+                _facing([c[0] for _, c in moved], up),
+            )
+            if math.isnan(h_prev) or math.isnan(h_next):
+                h_prev, h_next = _heading(chains, True, up), _heading(moved, False, up)
             if not (math.isnan(h_prev) or math.isnan(h_next)):
-                angle = h_prev - h_next
-                bp = _turned(bp, angle, up)
+                angle = math.remainder(h_prev - h_next, 2 * math.pi)
         rotations.append(math.degrees(angle))
-        bp = bp + p[-1]
-        joined.append(float(np.linalg.norm(bp[0] - p[-1])))
-        spans.append((float(t[-1]), float(bt[-1])))
-        t, p = np.concatenate([t, bt[1:]]), np.concatenate([p, bp[1:]])
+        for s, (t, c) in enumerate(moved):
+            p = (
+                _turned(c - pivot_next, angle, up) + pivot_prev
+                if angle
+                else c - pivot_next + pivot_prev
+            )
+            gaps[s].append(
+                (float(np.linalg.norm(c[0] - ends[s])), float(np.linalg.norm(p[0] - ends[s])))
+            )
+            placed[s].append((t, p))
+            chains[s] = (
+                np.concatenate([chains[s][0], t[1:]]),
+                np.concatenate([chains[s][1], p[1:]]),
+            )
+        spans.append((end_time, float(moved[0][0][-1])))
 
-    naive_t, naive_p = t, p
-    own = [frame_derivatives(pc.times, pc.coords[:, :3], out_rate) for pc in pieces]
-    limits = [_pooled(own[i - 1], own[i]) for i in range(1, len(pieces))]
-    windows = []
-    for i in range(1, len(pieces)):
-        tj = spans[i][0]
-        ka = int(np.searchsorted(naive_t, tj) - 1)
-        corner = float(
-            np.linalg.norm(
-                _segment_velocity(naive_t, naive_p, ka + 1)
-                - _segment_velocity(naive_t, naive_p, ka)
+    out = []
+    for s, label in enumerate(labels):
+        clips = tuple(sides[s][0] for sides in tracks)
+        out.append(
+            _join_side(
+                label, clips, placed[s], tracks, s, spans, gaps[s], rotations, out_rate, smooth
             )
         )
-        spacing = 0.5 * (
-            float(np.median(np.diff(pieces[i - 1].times)))
-            + float(np.median(np.diff(pieces[i].times)))
-        )
-        limit = limits[i - 1][0]
-        want = corner * spacing / (MARGIN * limit) if limit > 0 else MAX_BLEND
-        width = float(np.clip(want, MIN_BLEND, MAX_BLEND))
-        half = min(
-            0.5 * width,
-            MAX_SHARE * (spans[i - 1][1] - spans[i - 1][0]),
-            MAX_SHARE * (spans[i][1] - spans[i][0]),
-        )
-        windows.append((tj - half, tj + half, spacing, corner))
-    if smooth:
-        for t0, t1, spacing, _ in windows:
-            t, p = _smooth_join(t, p, t0, t1, spacing)
+    return Composition(
+        items=tuple(p.item for p in pieces),
+        spans=tuple(spans),
+        sides=tuple(out),
+        rate=out_rate,
+        up=up,
+        smoothed=smooth,
+        rotated=rotate,
+        placement="midpoint" if two else "wrist",
+        notices=tuple(notices),
+    )
 
-    before = frame_derivatives(naive_t, naive_p, out_rate)
-    after = frame_derivatives(t, p, out_rate) if smooth else before
+
+def _join_side(
+    label: str,
+    clips: tuple[str, ...],
+    placed: list[_Path],
+    tracks: list[list[tuple[str, _Path]]],
+    s: int,
+    spans: list[tuple[float, float]],
+    gaps: list[tuple[float, float]],
+    rotations: list[float],
+    rate: float,
+    smooth: bool,
+) -> Side:
+    """Blend and measure the joins of one side."""
+    own = [frame_derivatives(t, c, rate) for _, (t, c) in (sides[s] for sides in tracks)]
+    limits = [_pooled(own[k - 1], own[k]) for k in range(1, len(placed))]
+    blends = []
+    for k in range(1, len(placed)):
+        spacing = 0.5 * sum(float(np.median(np.diff(tracks[i][s][1][0]))) for i in (k - 1, k))
+        blends.append(
+            choose_blend(placed[k - 1], placed[k], spans[k][0], spacing, limits[k - 1][0])
+        )
+    naive = _concatenated(placed)
+    t, p = _smoothed(placed, blends) if smooth else naive
+    if np.any(np.diff(t) <= 0):  # pragma: no cover - the windows keep the times apart
+        raise InvalidInputError(f"composition of {' '.join(clips)}: target times too close")
+    before = frame_derivatives(*naive, rate)
+    after = frame_derivatives(t, p, rate) if smooth else before
+    pad = 1.5 / rate
     joins = []
-    pad = 1.5 / out_rate
-    for i, (t0, t1, _, corner) in enumerate(windows, start=1):
-        tj = spans[i][0]
-        a0, a1 = t0 - pad, t1 + pad
+    for k, blend in enumerate(blends, start=1):
+        tj = spans[k][0]
+        gap_before, gap_after = gaps[k - 1]
+        # the plain chain crosses a gap along the next piece's first segment: measure it all
+        bridge = float(placed[k][0][1]) if gap_after > 1e-12 else tj
+        a0, a1 = blend.t0 - pad, max(blend.t1, bridge) + pad
+        corner = float(
+            np.linalg.norm(segment_velocity(*placed[k], 0) - segment_velocity(*placed[k - 1], -2))
+        )
         joins.append(
             Join(
+                index=k,
+                side=label,
                 time=tj,
-                window=(t0, t1) if smooth else (tj, tj),
-                gap_before=gaps[i - 1],
-                gap_after=joined[i - 1],
-                rotation=rotations[i - 1],
+                window=(blend.t0, blend.t1) if smooth else (tj, tj),
+                gap_before=gap_before,
+                gap_after=gap_after,
+                rotation=rotations[k - 1],
                 corner=corner,
                 velocity_jump_before=before.dv_within(a0, a1),
                 velocity_jump_after=after.dv_within(a0, a1),
                 jerk_before=before.jerk_within(a0, a1),
                 jerk_after=after.jerk_within(a0, a1),
-                clip_dv_p99=limits[i - 1][0],
-                clip_jerk_p99=limits[i - 1][1],
+                clip_dv_p99=limits[k - 1][0],
+                clip_jerk_p99=limits[k - 1][1],
+                blend_acceleration=blend.acceleration if smooth else 0.0,
+                blend_spacing=blend.spacing if smooth else 0.0,
+                capped=blend.capped and smooth,
             )
         )
-    return Composition(
-        items=tuple(pc.item for pc in pieces),
-        clips=tuple(pc.clip for pc in pieces),
-        spans=tuple(spans),
-        times=t,
-        coords=p,
-        rate=out_rate,
-        up=up,
-        joins=tuple(joins),
-        smoothed=smooth,
-        rotated=rotate,
-    )
+    return Side(label, clips, t, p, tuple(joins))
