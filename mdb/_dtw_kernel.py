@@ -31,3 +31,114 @@ def dtw_kernel(A: np.ndarray, B: np.ndarray, w: int) -> float:  # pragma: no cov
             cur[j] = d + best
         prev, cur = cur, prev
     return float(prev[m])
+
+
+@njit(cache=True, nogil=True)
+def window_dtw_kernel(
+    Q: np.ndarray,
+    times: np.ndarray,
+    X: np.ndarray,
+    starts: np.ndarray,
+    lengths: np.ndarray,
+    w: int,
+    up: int,
+    rotate: bool,
+    scale: bool,
+) -> np.ndarray:  # pragma: no cover
+    """DTW of ``Q (n, 3)`` against windows of the path through ``(times, X)``.
+
+    Window ``i`` is the path between ``starts[i]`` and ``starts[i] + lengths[i]`` sampled at
+    ``n`` times uniformly, centred on its mean; with ``rotate`` turned about axis ``up`` to
+    the angle that best fits ``Q`` (least squares, point ``j`` to point ``j``); with ``scale``
+    divided by its RMS radius. Returns the least summed squared distance of each window.
+    """
+    n = Q.shape[0]
+    K = times.shape[0]
+    nw = starts.shape[0]
+    a = 1 if up == 0 else 0
+    b = 1 if up == 2 else 2
+    out = np.empty(nw)
+    W = np.empty((n, 3))
+    prev = np.empty(n + 1)
+    cur = np.empty(n + 1)
+    for i in range(nw):
+        p = np.searchsorted(times, starts[i], side="right") - 1
+        if p < 0:
+            p = 0
+        mean0 = 0.0
+        mean1 = 0.0
+        mean2 = 0.0
+        for j in range(n):
+            t = starts[i] + lengths[i] * j / (n - 1)
+            while p < K - 2 and times[p + 1] < t:
+                p += 1
+            if p >= K - 1:
+                for d in range(3):
+                    W[j, d] = X[K - 1, d]
+            else:
+                span = times[p + 1] - times[p]
+                f = (t - times[p]) / span if span > 0 else 0.0
+                if f < 0.0:
+                    f = 0.0
+                elif f > 1.0:
+                    f = 1.0
+                for d in range(3):
+                    W[j, d] = X[p, d] + f * (X[p + 1, d] - X[p, d])
+            mean0 += W[j, 0]
+            mean1 += W[j, 1]
+            mean2 += W[j, 2]
+        mean0 /= n
+        mean1 /= n
+        mean2 /= n
+        for j in range(n):
+            W[j, 0] -= mean0
+            W[j, 1] -= mean1
+            W[j, 2] -= mean2
+        if rotate:
+            sc = 0.0
+            ss = 0.0
+            for j in range(n):
+                sc += Q[j, a] * W[j, a] + Q[j, b] * W[j, b]
+                ss += Q[j, b] * W[j, a] - Q[j, a] * W[j, b]
+            norm = np.sqrt(sc * sc + ss * ss)
+            if norm > 0:
+                c = sc / norm
+                s = ss / norm
+                for j in range(n):
+                    wa = W[j, a]
+                    wb = W[j, b]
+                    W[j, a] = c * wa - s * wb
+                    W[j, b] = s * wa + c * wb
+        if scale:
+            r = 0.0
+            for j in range(n):
+                r += W[j, 0] ** 2 + W[j, 1] ** 2 + W[j, 2] ** 2
+            r = np.sqrt(r / n)
+            if r > 0:
+                for j in range(n):
+                    for d in range(3):
+                        W[j, d] /= r
+        for m in range(n + 1):
+            prev[m] = np.inf
+        prev[0] = 0.0
+        for j in range(1, n + 1):
+            lo = max(1, j - w)
+            hi = min(n, j + w)
+            cur[lo - 1] = np.inf
+            left = np.inf
+            for m in range(lo, hi + 1):
+                e0 = Q[j - 1, 0] - W[m - 1, 0]
+                e1 = Q[j - 1, 1] - W[m - 1, 1]
+                e2 = Q[j - 1, 2] - W[m - 1, 2]
+                best = prev[m - 1]
+                if prev[m] < best:
+                    best = prev[m]
+                if left < best:
+                    best = left
+                left = e0 * e0 + e1 * e1 + e2 * e2 + best
+                cur[m] = left
+            if hi < n:
+                cur[hi + 1] = np.inf
+            prev, cur = cur, prev
+        out[i] = prev[n]
+    return out

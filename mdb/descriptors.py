@@ -73,6 +73,8 @@ def describe(
     times: NDArray[np.float64],
     coords: NDArray[np.float64],
     options: DescriptorOptions | None = None,
+    *,
+    turn: float = 0.0,
 ) -> NDArray[np.float32]:
     """The descriptor of one target sequence.
 
@@ -80,6 +82,9 @@ def describe(
         times: ``(K,)`` target times, seconds, increasing.
         coords: ``(K, p)`` target positions, metres; the first point (3 columns) is used.
         options: see :class:`DescriptorOptions`.
+        turn: with ``rotation``: radians to turn the path about the vertical axis after the
+            canonical heading (the query side of a multi-heading search; stored descriptors
+            use 0).
 
     Returns:
         ``(options.dim,)`` float32.
@@ -108,7 +113,7 @@ def describe(
             shape.append(path_at(arc[keep], X[keep], np.linspace(0, arc[-1], n_arc)))
         else:
             shape.append(np.repeat(X[:1], n_arc, axis=0))
-    P, radius = normalise(np.vstack(shape), opt)
+    P, radius = normalise(np.vstack(shape), opt, turn=turn)
     # speed of the piecewise-linear path, sampled at the middles of equal time slices: in
     # metres per slice, the same unit and size as the shape (scaled with it)
     edges = np.linspace(times[0], times[-1], opt.speed_points + 1)
@@ -121,10 +126,11 @@ def describe(
 
 
 def normalise(
-    P: NDArray[np.float64], options: DescriptorOptions | None = None
+    P: NDArray[np.float64], options: DescriptorOptions | None = None, *, turn: float = 0.0
 ) -> tuple[NDArray[np.float64], float]:
     """Remove what should not count from path points ``P (m, 3)``: the position (always),
-    the heading about the vertical axis (``rotation``) and the size (``scale``).
+    the heading about the vertical axis (``rotation``; then turned by ``turn`` radians) and
+    the size (``scale``).
 
     Returns:
         The normalised points, and the factor they were divided by (1 without ``scale``).
@@ -132,7 +138,7 @@ def normalise(
     opt = options or DescriptorOptions()
     P = P - P.mean(axis=0)
     if opt.rotation:
-        P = _canonical_heading(P, AXES[opt.vertical])
+        P = _canonical_heading(P, AXES[opt.vertical], turn)
     radius = 1.0
     if opt.scale:
         rms = math.sqrt(float(np.mean(np.sum(P**2, axis=1))))
@@ -142,8 +148,9 @@ def normalise(
     return P, radius
 
 
-def _canonical_heading(P: NDArray[np.float64], up: int) -> NDArray[np.float64]:
-    """Turn ``P`` about axis ``up`` so that its main horizontal direction is +x."""
+def _canonical_heading(P: NDArray[np.float64], up: int, turn: float = 0.0) -> NDArray[np.float64]:
+    """Turn ``P`` about axis ``up`` so that its main horizontal direction is +x (then on by
+    ``turn`` radians)."""
     h = [a for a in range(3) if a != up]
     H = P[:, h]
     cov = H.T @ H
@@ -154,6 +161,9 @@ def _canonical_heading(P: NDArray[np.float64], up: int) -> NDArray[np.float64]:
         main = -main
     c, s = main
     R = np.array([[c, s], [-s, c]])
+    if turn:
+        ct, st = math.cos(turn), math.sin(turn)
+        R = np.array([[ct, -st], [st, ct]]) @ R
     out = P.copy()
     out[:, h] = H @ R.T
     return out

@@ -2,7 +2,9 @@
 
 ``query`` takes a stored clip (``name``), a part of one (``name:START-END``, seconds) or a
 capture file not in the database, finds candidates in the faiss index, and optionally
-re-ranks them by dynamic time warping between target paths.
+re-ranks them by dynamic time warping between target paths. A part is searched in the
+segment index (the whole part, and its sub-windows as long as the stored segments) and then
+placed precisely in the best candidate clips by windowed DTW (``mdb.localise``).
 """
 
 from __future__ import annotations
@@ -14,17 +16,16 @@ from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import minimize
 
 from mdb import index as mindex
-from mdb.descriptors import DescriptorOptions, describe, excerpt, normalise, path_at
+from mdb.descriptors import describe, excerpt
 from mdb.errors import InvalidInputError
 from mdb.store import Store
 
 Rerank = Literal["dtw"] | None
 #: Candidates fetched from the index per result wanted, before filtering and re-ranking.
 OVERFETCH = 5
-#: Points of the resampled target path that DTW compares.
+#: Points of the resampled target path that DTW compares (``mdb.localise.POINTS``).
 DTW_POINTS = 64
 
 _PART = re.compile(r"^(?P<name>.+):(?P<start>[0-9.]+)-(?P<end>[0-9.]+)$")
@@ -74,15 +75,6 @@ def parse_item(text: str) -> tuple[str, float | None, float | None]:
     if not end > start:
         raise InvalidInputError(f"{text}: the part must end after it starts")
     return m["name"], start, end
-
-
-def _shape(
-    times: NDArray[np.float64], coords: NDArray[np.float64], options: DescriptorOptions
-) -> NDArray[np.float64]:
-    """What DTW compares: the target path resampled uniformly in time and normalised as the
-    descriptors are (position; heading and size when the store's options ask for it)."""
-    P = path_at(times, coords[:, :3], np.linspace(times[0], times[-1], DTW_POINTS))
-    return normalise(P, options)[0]
 
 
 def query(
@@ -143,7 +135,9 @@ def search_targets(
         exclude: a clip name left out of the results (the query's own clip).
 
     Returns:
-        The matches, nearest first, and why any index file was rebuilt.
+        The matches, nearest first, and why any index file was rebuilt. Whole clips: L2
+        distances between descriptors (DTW RMS metres with ``rerank="dtw"``). Parts: spans
+        placed by ``mdb.localise``, DTW RMS metres (``rerank="dtw"`` changes nothing there).
     """
     if k < 1:
         raise InvalidInputError(f"k must be at least 1; got {k}")
@@ -156,113 +150,124 @@ def search_targets(
         fetch = max(k * OVERFETCH, REFINE_CANDIDATES)
     if rerank:
         fetch = max(fetch, k * OVERFETCH, 50)
-    dists, ids = mindex.search(loaded, describe(times, coords, options), fetch)
-    rows = store.descriptor_rows([int(i) for i in ids[0] if i >= 0])
+    turns = PROBE_TURNS if part and options.rotation else (0.0,)
+    vectors = np.stack([describe(times, coords, options, turn=a) for a in turns])
+    dists, ids = mindex.search(loaded, vectors, fetch)
+    nearest: dict[int, float] = {}  # the nearest of the query's headings per descriptor
+    for d, i in zip(dists.ravel(), ids.ravel(), strict=True):
+        if i >= 0 and float(d) < nearest.get(int(i), np.inf):
+            nearest[int(i)] = float(d)
+    ranked = sorted(nearest, key=lambda i: nearest[i])[:fetch]
+    rows = store.descriptor_rows(ranked)
     found = [
-        Match(0, row.name, float(np.sqrt(max(d, 0.0))), row.start, row.end)
-        for d, i in zip(dists[0], ids[0], strict=True)
-        if (row := rows.get(int(i))) is not None and row.name != exclude
+        Match(0, row.name, float(np.sqrt(max(nearest[i], 0.0))), row.start, row.end)
+        for i in ranked
+        if (row := rows.get(i)) is not None and row.name != exclude
     ]
     if part:
-        found = _refine(store, times, coords, found[:REFINE_CANDIDATES])
-    if rerank == "dtw":
+        clips: list[str] = []
+        for m in found[:REFINE_CANDIDATES]:
+            if m.name not in clips and len(clips) < max(LOCALISE_CLIPS, k):
+                clips.append(m.name)
+        found = [m for m in found[:REFINE_CANDIDATES] if m.name in clips]
+        if SUB_CLIPS:
+            found += _sub_probes(store, loaded, times, coords, found, exclude)
+        found = _localise(store, times, coords, found, k)
+    if rerank == "dtw" and not part:  # parts are already ranked by this DTW
         found = _rerank_dtw(store, times, coords, found)
     results = [Match(r + 1, m.name, m.distance, m.start, m.end) for r, m in enumerate(found[:k])]
     rebuilt = [f"{loaded.kind} index: {loaded.rebuilt}"] if loaded.rebuilt else []
     return results, rebuilt
 
 
-#: Part queries: index candidates refined by a local search over start and length.
+#: Part queries with rotation-invariant descriptors: the query is also described turned by
+#: these angles (radians) after its canonical heading, since a stored segment window (other
+#: start, other length) may have settled on another heading than the query part.
+PROBE_TURNS = tuple(2 * np.pi * i / 8 for i in range(8))
+#: Part queries: sub-windows of the query as long as the stored segments (1, 2, 4 s) that
+#: fit in it, SUB_STEP of their length apart, are searched too (SUB_FETCH nearest each); the
+#: clips found by the most of them (at most SUB_CLIPS, beyond the whole query's) are
+#: localised as well, around the places those sub-windows imply.
+SUB_STEP = 0.25
+SUB_MAX = 16  # sub-windows per duration at most
+SUB_FETCH = 10
+SUB_CLIPS = 5
+#: Part queries: index candidates (segments) handed to the localisation ...
 REFINE_CANDIDATES = 40
-REFINE_SHIFTS = np.linspace(-0.5, 0.5, 9)  # of the candidate window's length
-REFINE_SCALES = (0.8, 0.9, 1.0, 1.1, 1.25)  # of the query's duration (tempo changes)
-REFINE_POLISH = 10  # candidates polished by a local search
+#: ... which searches the first this many distinct clips among them (at least k).
+LOCALISE_CLIPS = 10
 
 
-def _simplex(start: float, span: float, length: float) -> NDArray[np.float64]:
-    step = 0.05 * length
-    return np.array([[start, span], [start + step, span], [start, span + step]])
+def _sub_probes(
+    store: Store,
+    loaded: mindex.LoadedIndex,
+    times: NDArray[np.float64],
+    coords: NDArray[np.float64],
+    found: list[Match],
+    exclude: str | None,
+) -> list[Match]:
+    """Candidates from the query's sub-windows (see SUB_CLIPS): implied spans of the whole
+    query in the clips that the most sub-windows find, nearest sub-window first."""
+    from mdb.descriptors import SEGMENT_DURATIONS
+
+    options = store.descriptor_options()
+    t0, length = float(times[0]), float(times[-1] - times[0])
+    offsets: list[float] = []
+    vectors = []
+    for d in SEGMENT_DURATIONS:
+        if d > 0.8 * length:
+            continue
+        grid = np.unique(np.append(np.arange(0.0, length - d, SUB_STEP * d), length - d))
+        if len(grid) > SUB_MAX:  # a long part: SUB_MAX of them, evenly spread
+            grid = np.linspace(0.0, length - d, SUB_MAX)
+        for o in grid:
+            st, sc = excerpt(times, coords, t0 + float(o), t0 + float(o) + d)
+            vectors.append(describe(st, sc, options))
+            offsets.append(float(o))
+    if not vectors:
+        return []
+    dists, ids = mindex.search(loaded, np.stack(vectors), SUB_FETCH)
+    rows = store.descriptor_rows(sorted({int(i) for i in ids.ravel() if i >= 0}))
+    seen = {m.name for m in found}
+    votes: dict[str, set[int]] = {}
+    spans: dict[str, list[tuple[float, float, float]]] = {}
+    for p, (drow, irow) in enumerate(zip(dists, ids, strict=True)):
+        for d_, i in zip(drow, irow, strict=True):
+            row = rows.get(int(i))
+            if row is None or row.name == exclude or row.name in seen:
+                continue
+            votes.setdefault(row.name, set()).add(p)
+            s = row.start - offsets[p]
+            spans.setdefault(row.name, []).append((float(d_), s, s + length))
+    best = sorted(votes, key=lambda n: (-len(votes[n]), min(spans[n])[0]))[:SUB_CLIPS]
+    out = []
+    for n in best:
+        for d_, s, e in sorted(spans[n]):
+            out.append(Match(0, n, float(np.sqrt(max(d_, 0.0))), s, e))
+    return out
 
 
-def _refine(
+def _localise(
     store: Store,
     times: NDArray[np.float64],
     coords: NDArray[np.float64],
     candidates: list[Match],
+    k: int,
 ) -> list[Match]:
-    """Re-score segment candidates on windows of the query's own duration.
+    """Place the query part precisely in the best candidate clips (``mdb.localise``):
+    windowed DTW around the index's candidate segments; distances are RMS metres."""
+    from mdb.localise import localise
 
-    The index holds windows of a few fixed durations; a part of another length is matched to
-    the nearest of them, then each candidate is re-described over windows of the query's
-    length (times a few tempo factors), shifted around the candidate's start, and keeps its
-    best. Overlapping results of one clip are folded into the best of them.
-    """
-    options = store.descriptor_options()
-    q = describe(times, coords, options)
-    length = float(times[-1] - times[0])
-    cache: dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
-    refined: list[Match] = []
-
-    def window(
-        t: NDArray[np.float64], c: NDArray[np.float64], s0: float, span: float
-    ) -> tuple[float, float] | None:
-        if span > t[-1] - t[0]:
-            return None
-        s0 = min(max(s0, t[0]), t[-1] - span)
-        et, ec = excerpt(t, c, s0, s0 + span)
-        return float(np.linalg.norm(describe(et, ec, options) - q)), s0
-
-    for m in candidates:
-        if m.name not in cache:
-            cache[m.name] = store.targets_of(m.name)
-        t, c = cache[m.name]
-        best = (np.inf, m.start, length)
-        for scale in REFINE_SCALES:  # a coarse grid around the candidate ...
-            for shift in REFINE_SHIFTS:
-                got = window(t, c, m.start + shift * (m.end - m.start), length * scale)
-                if got is not None and got[0] < best[0]:
-                    best = (got[0], got[1], length * scale)
-        if np.isfinite(best[0]):
-            refined.append(Match(0, m.name, best[0], best[1], best[1] + best[2]))
-    refined.sort(key=lambda m: m.distance)
-    # ... then a local search over (start, length) for the best few
-    for i, m in enumerate(refined[:REFINE_POLISH]):
-        t, c = cache[m.name]
-
-        def cost(
-            x: NDArray[np.float64], t: NDArray[np.float64] = t, c: NDArray[np.float64] = c
-        ) -> float:
-            if not REFINE_SCALES[0] <= x[1] / length <= REFINE_SCALES[-1]:
-                return np.inf  # tempo changes beyond the grid's are not matches
-            got = window(t, c, float(x[0]), float(x[1]))
-            return np.inf if got is None else got[0]
-
-        res = minimize(
-            cost,
-            [m.start, m.end - m.start],
-            method="Nelder-Mead",
-            options={
-                "xatol": 1e-3 * length,
-                "fatol": 1e-9,
-                "initial_simplex": _simplex(m.start, m.end - m.start, length),
-            },
-        )
-        if res.fun < m.distance:
-            got = window(t, c, float(res.x[0]), float(res.x[1]))
-            if got is not None:
-                refined[i] = Match(0, m.name, got[0], got[1], got[1] + float(res.x[1]))
-    refined.sort(key=lambda m: m.distance)
-    kept: list[Match] = []
-    for m in refined:
-        if not any(c.name == m.name and _overlap(c, m.start, m.end) for c in kept):
-            kept.append(m)
-    return kept
-
-
-def _overlap(m: Match, start: float, end: float) -> bool:
-    """More than half of the shorter of two spans is shared."""
-    shared = min(m.end, end) - max(m.start, start)
-    return shared > 0.5 * min(m.end - m.start, end - start)
+    places = localise(
+        times,
+        coords,
+        [(m.name, m.start, m.end) for m in candidates],
+        store.targets_of,
+        store.descriptor_options(),
+        clips=max(LOCALISE_CLIPS, k) + SUB_CLIPS,
+        polish=max(10, k),
+    )
+    return [Match(0, p.name, p.distance, p.start, p.end) for p in places]
 
 
 def _rerank_dtw(
@@ -271,27 +276,24 @@ def _rerank_dtw(
     coords: NDArray[np.float64],
     candidates: list[Match],
 ) -> list[Match]:
-    from mdb.dtw import dtw
+    """Re-score candidates by DTW between the query's target path and each candidate's span,
+    compared as the localisation compares them (``mdb.localise.window_distances``: 64 points
+    uniform in time, centred, heading fitted with ``rotation``, RMS-scaled with ``scale``)."""
+    from mdb.localise import query_path, window_distances
 
     options = store.descriptor_options()
-    q = _shape(times, coords, options)
-    cache: dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
-    scored = []
-    for m in candidates:
-        if m.name not in cache:
-            cache[m.name] = store.targets_of(m.name)
-        t, c = cache[m.name]
-        if m.start > t[0] + 1e-9 or m.end < t[-1] - 1e-9:
-            t, c = excerpt(t, c, m.start, m.end)
-        scored.append(
-            Match(
-                0,
-                m.name,
-                float(dtw(q, _shape(t, c, options)) / np.sqrt(DTW_POINTS)),
-                m.start,
-                m.end,
-            )
-        )
+    q = query_path(times, coords, options)
+    by_clip: dict[str, list[int]] = {}
+    for j, m in enumerate(candidates):
+        by_clip.setdefault(m.name, []).append(j)
+    scored = list(candidates)
+    for name, js in by_clip.items():
+        t, c = store.targets_of(name)
+        starts = np.array([candidates[j].start for j in js])
+        lengths = np.array([candidates[j].end - candidates[j].start for j in js])
+        for j, d in zip(js, window_distances(q, t, c, starts, lengths, options), strict=True):
+            m = candidates[j]
+            scored[j] = Match(0, m.name, float(d), m.start, m.end)
     return sorted(scored, key=lambda m: m.distance)
 
 

@@ -50,6 +50,7 @@ from mdb.dppla import approximate  # noqa: E402
 from mdb.dtw import dtw  # noqa: E402
 from mdb.index import reindex  # noqa: E402
 from mdb.ingest import IngestOptions, ingest  # noqa: E402
+from mdb.localise import distance_near  # noqa: E402
 from mdb.query import Match, query, search_targets  # noqa: E402
 from mdb.store import Store  # noqa: E402
 
@@ -131,6 +132,8 @@ class Score:
     seconds: list[float] = field(default_factory=list)
     misses: list[str] = field(default_factory=list)
     names: list[str] = field(default_factory=list)
+    #: (b) hits: |found - true| of the start and of the end, seconds
+    errors: list[tuple[float, float]] = field(default_factory=list)
 
     def add(self, hit: bool, ap: float, seconds: float, miss: str = "", name: str = "") -> None:
         self.names.append(name)
@@ -146,6 +149,7 @@ class Score:
         self.seconds += other.seconds
         self.misses += other.misses
         self.names += other.names
+        self.errors += other.errors
 
     def subset(self, keep: Callable[[str], bool]) -> Score:
         """The queries whose name passes ``keep``."""
@@ -452,13 +456,19 @@ def duplicate_classes(store: Store) -> dict[str, set[str]]:
 def span_hit(m: Match, ex: Excerpt, copies: Copies) -> bool:
     """``m`` is on the source (or a copy of it) and shares >= 50 % of the longer span with
     the true span (moved to the copy's time line)."""
+    return span_errors(m, ex, copies) is not None
+
+
+def span_errors(m: Match, ex: Excerpt, copies: Copies) -> tuple[float, float] | None:
+    """For a hit (see :func:`span_hit`): how far the found start and end are from the true
+    ones, seconds; None for a miss."""
     for name, off in [(ex.source, 0.0), *copies.get(ex.source, [])]:
         if m.name == name:
             s, e = ex.start + off, ex.end + off
             shared = min(m.end, e) - max(m.start, s)
             if shared >= 0.5 * max(m.end - m.start, e - s):
-                return True
-    return False
+                return abs(m.start - s), abs(m.end - e)
+    return None
 
 
 def same_clip(name: str, ex: Excerpt, copies: Copies) -> bool:
@@ -480,7 +490,23 @@ def eval_excerpts(
             rr = next((1.0 / m.rank for m in res if same_clip(m.name, ex, copies)), 0.0)
             got = f"{res[0].name} {res[0].start:.2f}-{res[0].end:.2f}" if res else "-"
             miss = f"{ex.source} {ex.start:.2f}-{ex.end:.2f} -> {got}"
-            place.add(bool(res) and span_hit(res[0], ex, copies), rr, dt, miss, ex.source)
+            errors = span_errors(res[0], ex, copies) if res else None
+            if errors is not None:
+                place.errors.append(errors)
+            elif res:  # the localisation's distance at the true span, against the found one
+                true = distance_near(
+                    ex.times,
+                    ex.coords,
+                    store.targets_of(ex.source),
+                    ex.start,
+                    ex.end,
+                    store.descriptor_options(),
+                )
+                miss += (
+                    f" (DTW {1e3 * res[0].distance:.1f} mm there, "
+                    f"{1e3 * true.distance:.1f} mm at the true span)"
+                )
+            place.add(errors is not None, rr, dt, miss, ex.source)
             clip.add(bool(res) and same_clip(res[0].name, ex, copies), rr, dt, "", ex.source)
     return place, clip
 
@@ -741,10 +767,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "brute-force DTW (raw, 64 pts)",
                 *base_a.subset(lambda n: n not in probing).cells(),
             ],
-            ["(b) excerpts, clip + place", "mdb index + refine", *d["b"].cells()],
+            ["(b) excerpts, clip + place", "mdb index + localise", *d["b"].cells()],
             ["(b) excerpts, clip + place", 'mdb + rerank="dtw"', *d["b_d"].cells()],
             ["(b) excerpts, clip + place", "brute-force subsequence DTW", *base_b.cells()],
-            ["(b) excerpts, clip only", "mdb index + refine", *d["b_clip"].cells()],
+            ["(b) excerpts, clip only", "mdb index + localise", *d["b_clip"].cells()],
             ["(b) excerpts, clip only", 'mdb + rerank="dtw"', *d["b_d_clip"].cells()],
             ["(b) excerpts, clip only", "brute-force subsequence DTW", *base_b_clip.cells()],
             ["(c) synthetic families", "mdb index", *d["c"].cells()],
@@ -752,10 +778,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             ["(c) synthetic families", "brute-force DTW (raw, 64 pts)", *base_c.cells()],
         ],
     )
+    err = np.array(d["b"].errors) if d["b"].errors else np.zeros((1, 2))
     lines += [
         "",
         "(b): excerpts not rotated; its mAP column is the mean reciprocal rank of the first "
-        "result on the right clip (MRR).",
+        "result on the right clip (MRR). Where the hits are placed (mdb index + localise): "
+        f"start off by {1e3 * np.median(err[:, 0]):.0f} ms median "
+        f"({1e3 * np.percentile(err[:, 0], 90):.0f} ms at the 90th percentile), end by "
+        f"{1e3 * np.median(err[:, 1]):.0f} ms ({1e3 * np.percentile(err[:, 1], 90):.0f} ms); "
+        'rerank="dtw" does not change part results (they are already ranked by the same DTW).',
         "",
         "### Descriptor variants",
         "",

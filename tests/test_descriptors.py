@@ -102,3 +102,20 @@ def test_degenerate_input_is_an_error():
         describe(np.array([0.0]), np.zeros((1, 3)))
     with pytest.raises(InvalidInputError):
         describe(np.array([0.0, 0.0]), np.zeros((2, 3)))
+
+
+def test_turn_turns_the_canonical_heading_only_with_rotation():
+    t, X = circle()
+    X = X + np.column_stack([0.1 * t**2, np.zeros_like(t), np.zeros_like(t)])  # a main axis
+    rot = DescriptorOptions(rotation=True)
+    base = describe(t, X, rot)
+    assert np.array_equal(describe(t, X, rot, turn=0.0), base)
+    # turning the canonical path by 90 degrees: the shape's (x, y) become (-y, x)
+    P = base[:48].reshape(16, 3)
+    Pt = describe(t, X, rot, turn=math.pi / 2)[:48].reshape(16, 3)
+    np.testing.assert_allclose(Pt[:, 0], -P[:, 1], atol=1e-6)
+    np.testing.assert_allclose(Pt[:, 1], P[:, 0], atol=1e-6)
+    np.testing.assert_allclose(Pt[:, 2], P[:, 2], atol=1e-6)
+    np.testing.assert_array_equal(describe(t, X, rot, turn=1.0)[48:], base[48:])  # speed
+    plain = DescriptorOptions()
+    assert np.array_equal(describe(t, X, plain, turn=1.0), describe(t, X, plain))

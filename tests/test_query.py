@@ -223,3 +223,133 @@ def test_index_of_another_database_is_not_trusted(db, tmp_path):
         loaded = load(s, "clip")
         assert loaded.rebuilt == "index file belongs to another database"
         assert loaded.count == 0
+
+
+# -- localisation of a part (mdb.localise) ---------------------------------------------------
+
+
+def cycles(amplitudes=(0.10, 0.14, 0.18, 0.22, 0.26), period: float = 1.0, rate: float = 100.0):
+    """A repeated motion whose cycles differ only in size (continuous: every coordinate is
+    back at its start at the end of a cycle): ``(times, positions)``."""
+    t = np.arange(int(len(amplitudes) * period * rate) + 1) / rate
+    amp = np.asarray(amplitudes)[np.minimum((t / period).astype(int), len(amplitudes) - 1)]
+    w = 2 * np.pi * t / period
+    X = np.column_stack([amp * np.sin(w), 0.5 * amp * np.sin(2 * w), 1.05 - 0.05 * np.cos(w)])
+    return t, X
+
+
+def warped_excerpt(t, X, start, end, *, tempo=1.1, warp=0.15, noise=1e-3, seed=0):
+    """``[start, end]`` of the path, played at ``tempo`` with a smooth monotone warp, noised,
+    then compressed by DPPLA like an ingested clip: target times (from 0) and positions."""
+    from mdb.descriptors import path_at
+
+    rng = np.random.default_rng(seed)
+    m = int(round((end - start) / tempo * 100))
+    x = np.linspace(0.0, 1.0, m)
+    tau = start + (end - start) * (x + warp * np.sin(2 * np.pi * x) / (2 * np.pi))
+    Y = path_at(t, X, tau) + rng.normal(scale=noise, size=(m, 3))
+    a = approximate(Y, rate=0.85)
+    return a.indices / 100.0, a.points
+
+
+def rot_z(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def test_localise_finds_the_right_cycle_translation_invariant():
+    from mdb.descriptors import DescriptorOptions
+    from mdb.localise import localise
+
+    t, X = cycles()
+    qt, qc = warped_excerpt(t, X, 2.0, 3.0)  # the third cycle, amplitude 0.18
+    options = DescriptorOptions()
+
+    def run(coords):
+        # the index's candidate: a wrong cycle; the clip is short, so it is searched whole
+        return localise(qt, coords, [("c", 0.0, 1.0)], lambda name: (t, X), options)
+
+    best = run(qc)[0]
+    assert best.name == "c"
+    assert best.start == pytest.approx(2.0, abs=0.05) and best.end == pytest.approx(3.0, abs=0.05)
+    # RMS metres: mostly the query's DPPLA polygon (~14 targets a cycle) against the dense path
+    assert best.distance < 0.012
+    moved = run(qc + [0.7, -1.2, 0.4])[0]
+    assert (moved.start, moved.end) == (best.start, best.end)
+    assert moved.distance == pytest.approx(best.distance, abs=1e-9)
+    # the neighbouring cycles are the next best places, clearly further
+    others = [p for p in run(qc)[1:] if p.name == "c"]
+    assert others and min(p.distance for p in others) > 3 * best.distance
+
+
+def test_localise_in_a_long_clip_searches_around_the_candidates():
+    from mdb.descriptors import DescriptorOptions
+    from mdb.localise import WHOLE_CLIP_WINDOWS, localise
+
+    amplitudes = 0.1 + 0.2 * np.random.default_rng(3).random(150)
+    t, X = cycles(tuple(amplitudes))  # 150 s: too long to search whole for a 1 s part
+    assert WHOLE_CLIP_WINDOWS < 150 / 0.1 * 5  # coarse windows of the whole clip
+    qt, qc = warped_excerpt(t, X, 97.0, 98.0, tempo=0.9, seed=1)
+    options = DescriptorOptions()
+    # the index's segments (2 s windows) overlapping the part, and one far away
+    got = localise(qt, qc, [("c", 10.0, 12.0), ("c", 96.5, 98.5)], lambda name: (t, X), options)
+    assert got[0].start == pytest.approx(97.0, abs=0.05)
+    assert got[0].end == pytest.approx(98.0, abs=0.05)
+    # the far candidate alone: the part is not found there (only a cycle of similar size)
+    far = localise(qt, qc, [("c", 10.0, 12.0)], lambda name: (t, X), options)
+    assert not 96.5 < far[0].start < 97.5
+    assert far[0].distance > got[0].distance
+
+
+@pytest.mark.parametrize("rotation", [False, True])
+def test_localise_respects_the_rotation_option(rotation):
+    from mdb.descriptors import DescriptorOptions
+    from mdb.localise import localise
+
+    t, X = cycles()
+    qt, qc = warped_excerpt(t, X, 1.0, 2.0, seed=2)
+    turned = (qc - qc.mean(axis=0)) @ rot_z(1.9).T + qc.mean(axis=0)
+    options = DescriptorOptions(rotation=rotation, vertical="z")
+    straight = localise(qt, qc, [("c", 0.0, 1.0)], lambda name: (t, X), options)[0]
+    best = localise(qt, turned, [("c", 0.0, 1.0)], lambda name: (t, X), options)[0]
+    if rotation:
+        assert best.start == pytest.approx(1.0, abs=0.05)
+        assert best.end == pytest.approx(2.0, abs=0.05)
+        assert best.distance == pytest.approx(straight.distance, abs=2e-4)
+    else:  # heading counts: the turned part is far from every window
+        assert best.distance > 10 * straight.distance
+
+
+def test_part_query_places_a_repeated_motion_end_to_end(tmp_path):
+    """Through the index: a cycle of a repeated motion among distractor clips."""
+    from mdb.datasets import gesture
+    from tests.reliability.conftest import write_csv
+
+    folder = tmp_path / "c"
+    folder.mkdir()
+    t, X = cycles((0.10, 0.13, 0.16, 0.19, 0.22, 0.25, 0.28, 0.31))
+    write_csv(folder / "cycles.csv", X)
+    for i, kind in enumerate(("circle", "figure8", "zigzag", "reach", "spiral")):
+        write_csv(folder / f"{kind}.csv", gesture(kind, n=500, size=0.3, seed=i) + [0, 0, 1])
+    with Store(tmp_path / "db.sqlite") as s:
+        ingest(s, [folder], IngestOptions(workers=1))
+        qt, qc = warped_excerpt(t, X, 4.0, 6.0, tempo=0.85, seed=4)
+        matches, _ = search_targets(s, qt, qc + [1.5, 0.2, -0.3], part=True, k=3)
+    assert matches[0].name == "cycles"
+    assert matches[0].start == pytest.approx(4.0, abs=0.05)
+    assert matches[0].end == pytest.approx(6.0, abs=0.05)
+    assert [m.rank for m in matches] == [1, 2, 3]
+    assert [m.distance for m in matches] == sorted(m.distance for m in matches)
+
+
+def test_part_query_finds_the_right_serve_of_the_tennis_take(db):
+    """Real data: a warped, noised, moved excerpt of one serve of the take lands on that
+    serve, not on the next one (the 38-clip evaluation once placed this span on 18.14-19.28;
+    in this smaller database the old refinement found it too, so this guards, not proves)."""
+    with Store(db) as s:
+        t, X = s.targets_of("tennis_serve")
+        qt, qc = warped_excerpt(t, X[:, :3], 14.45, 15.62, tempo=1.1, warp=0.2, seed=5)
+        matches, _ = search_targets(s, qt, qc + [0.6, -0.8, 0.2], part=True, k=3)
+    best = matches[0]
+    assert best.name in ("tennis_serve", "kinematics_tennis_serve")
+    assert best.start == pytest.approx(14.45, abs=0.1) and best.end == pytest.approx(15.62, abs=0.1)

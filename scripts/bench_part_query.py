@@ -1,0 +1,226 @@
+"""Part-query latency and hit rate on the corpus database and on a much larger one.
+
+A part query (``search_targets(..., part=True)``) is a segment-index search followed by the
+localisation (``mdb.localise``) inside the best candidate clips. This script times both, per
+query, on
+
+* the corpus database of ``scripts/eval_retrieval.py`` (``/tmp/mdb_eval/corpus.sqlite``, 38
+  clips; run that script once first), and
+* the same database plus ``--clips`` (default 10 000) synthetic distractor clips (seeded
+  ``mdb.datasets`` paths and gesture chains, 3-10 s at 100 Hz, DPPLA rate 0.85, written with
+  ``Store.write_capture``; cached in ``/tmp/mdb_bench_part/``),
+
+with the (b) excerpts of ``eval_retrieval`` (cut, time-warped, noised, translated) as the
+queries, so that the hit rate (source clip and place) is measured on both. Writes its table
+between the ``bench_part_query`` markers of ``docs/retrieval.md`` (``--no-write``: print only).
+
+    .venv/bin/python scripts/bench_part_query.py [--clips 10000] [--excerpts 150] [--no-write]
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import hashlib
+import os
+import platform
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "scripts"))
+
+import eval_retrieval as ev  # noqa: E402
+
+from mdb import index as mindex  # noqa: E402
+from mdb import query as mquery  # noqa: E402
+from mdb.datasets import gesture, smooth_3d  # noqa: E402
+from mdb.datasets.trajectories import GESTURES  # noqa: E402
+from mdb.descriptors import describe, track_descriptors  # noqa: E402
+from mdb.dppla import approximate  # noqa: E402
+from mdb.query import search_targets  # noqa: E402
+from mdb.store import CaptureInfo, Store, TrackRecord  # noqa: E402
+
+START, END = "<!-- bench_part_query:start -->", "<!-- bench_part_query:end -->"
+DOC = ROOT / "docs" / "retrieval.md"
+WORK = Path("/tmp/mdb_bench_part")
+RATE = 100.0
+SEED = 20261213
+
+
+def distractor(i: int, rng: np.random.Generator) -> np.ndarray:
+    """A 3-10 s synthetic wrist path: a smooth random path, or a chain of gestures."""
+    n = int(rng.uniform(3.0, 10.0) * RATE)
+    if i % 2 == 0:
+        return smooth_3d(n, rate=RATE, seed=SEED + i, noise=float(rng.uniform(0, 0.002)))
+    parts, pos = [], np.zeros(3)
+    while sum(len(p) for p in parts) < n:
+        kind = GESTURES[int(rng.integers(len(GESTURES)))]
+        g = gesture(
+            kind,
+            n=int(rng.uniform(1.0, 3.0) * RATE),
+            size=float(rng.uniform(0.1, 0.4)),
+            seed=SEED + 7 * i + len(parts),
+            noise=float(rng.uniform(0, 0.002)),
+        )
+        g = g - g[0] + pos
+        pos = g[-1]
+        parts.append(g)
+    return np.vstack(parts)[:n]
+
+
+def build_big(clips: int) -> Path:
+    """The corpus database plus ``clips`` distractors (cached)."""
+    src = ev.WORK / "corpus.sqlite"
+    if not src.exists():
+        raise SystemExit(f"{src} is missing: run scripts/eval_retrieval.py once first")
+    db = WORK / f"big-{clips}.sqlite"
+    done = db.with_suffix(".done")
+    if db.exists() and done.exists():
+        return db
+    WORK.mkdir(parents=True, exist_ok=True)
+    for f in WORK.glob(db.name + "*"):
+        f.unlink()
+    shutil.copy(src, db)
+    rng = np.random.default_rng(SEED)
+    t0 = time.perf_counter()
+    with Store(db) as store:
+        options = store.keep_descriptor_options()
+        for i in range(clips):
+            X = distractor(i, rng) + rng.uniform(-1.0, 1.0, 3) + [0.0, 0.0, 1.0]
+            a = approximate(X, rate=0.85)
+            times = a.indices / RATE
+            record = TrackRecord(
+                suffix="",
+                points=("W",),
+                start_frame=0,
+                rate=RATE,
+                start_time=0.0,
+                samples=X,
+                filled=np.zeros(len(X), dtype=bool),
+                indices=a.indices,
+                compression=0.85,
+                tolerance=None,
+                band=a.band,
+                sse=a.sse,
+                solver=a.solver,
+                descriptors=track_descriptors(times, a.points, options),
+            )
+            path = f"synthetic/distractor_{i:06d}.csv"
+            info = CaptureInfo(
+                path=path,
+                sha256=hashlib.sha256(path.encode()).hexdigest(),
+                size=0,
+                format="csv",
+                rate=RATE,
+                frames=len(X),
+                points=1,
+                units="m",
+            )
+            store.write_capture(info, f"distractor_{i:06d}", [record])
+            if (i + 1) % 1000 == 0:
+                ev.log(f"{i + 1} distractors written ({time.perf_counter() - t0:.0f} s)")
+        mindex.refresh(store)
+    done.write_text("ok\n")
+    return db
+
+
+def run(db: Path, excerpts: list[ev.Excerpt], copies: ev.Copies) -> dict[str, float]:
+    """Median / p99 ms of the whole part query and of its index stage; P@1 clip + place."""
+    total, stage, sub, hits = [], [], [], 0
+    with Store(db) as store:
+        options = store.descriptor_options()
+        loaded = mindex.load(store, "segment")
+        n_clips, n_segments = len(store.clips()), loaded.count
+        search_targets(store, excerpts[0].times, excerpts[0].coords, part=True)  # compile
+        for ex in excerpts:
+            t0 = time.perf_counter()
+            vec = describe(ex.times, ex.coords, options)
+            _, ids = mindex.search(mindex.load(store, "segment"), vec, 50)
+            store.descriptor_rows([int(i) for i in ids[0] if i >= 0])
+            t1 = time.perf_counter()
+            mquery._sub_probes(store, mindex.load(store, "segment"), ex.times, ex.coords, [], None)
+            t2 = time.perf_counter()
+            res, _ = search_targets(store, ex.times, ex.coords, part=True, k=10)
+            t3 = time.perf_counter()
+            stage.append(t1 - t0)
+            sub.append(t2 - t1)
+            total.append(t3 - t2)
+            hits += bool(res) and ev.span_hit(res[0], ex, copies)
+    rest = np.array(total) - np.array(stage) - np.array(sub)
+    return {
+        "clips": n_clips,
+        "segments": n_segments,
+        "median": 1e3 * float(np.median(total)),
+        "p99": 1e3 * float(np.percentile(total, 99)),
+        "index_median": 1e3 * float(np.median(stage)),
+        "sub_median": 1e3 * float(np.median(sub)),
+        "rest_median": 1e3 * float(np.median(rest)),
+        "p1": hits / len(excerpts),
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    ap.add_argument("--clips", type=int, default=10_000, help="synthetic distractor clips")
+    ap.add_argument("--excerpts", type=int, default=150, help="(b) excerpts as queries")
+    ap.add_argument("--no-write", action="store_true", help="do not update docs/retrieval.md")
+    args = ap.parse_args()
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    ev.log("building / checking the databases")
+    big = build_big(args.clips)
+    with Store(ev.WORK / "corpus.sqlite") as store:
+        copies = ev.find_copies(store, [c.name for c in store.clips()])
+        sources = ev.moving_sources(store, copies)
+        excerpts = ev.make_excerpts(store, sources, args.excerpts, rotated=False)
+    rows = []
+    for label, db in (("corpus", ev.WORK / "corpus.sqlite"), (f"corpus + {args.clips}", big)):
+        r = run(db, excerpts, copies)
+        ev.log(f"{label}: {r}")
+        rows.append((label, r))
+    load = os.getloadavg()
+    now = datetime.datetime.now().strftime("%Y-%m-%d %H:%M")
+    lines = [
+        START,
+        "",
+        f"Measured {now} on {platform.node()} ({os.cpu_count()} cores, Python "
+        f"{platform.python_version()}, load average {load[0]:.2f} at the end; a shared "
+        f"machine), `.venv/bin/python scripts/bench_part_query.py --clips {args.clips} "
+        f"--excerpts {args.excerpts}`: {args.excerpts} (b) excerpts (not rotated) queried one "
+        "at a time, k = 10. The stages are timed separately, repeating the work the query "
+        "does: *whole part*: describing it, the segment-index search and the candidates' "
+        "rows; *sub-windows*: describing and searching its sub-windows (`_sub_probes`); "
+        "*localisation*: the rest (the candidate clips' targets from SQLite, windowed DTW, "
+        "polish), as the median of the total minus the two.",
+        "",
+        "| database | clips | segment vectors | median ms | p99 ms | whole part, median ms "
+        "| sub-windows, median ms | localisation, median ms | P@1 clip + place |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for label, r in rows:
+        lines.append(
+            f"| {label} | {r['clips']:,} | {r['segments']:,} | {r['median']:.1f} | "
+            f"{r['p99']:.1f} | {r['index_median']:.1f} | {r['sub_median']:.1f} | "
+            f"{r['rest_median']:.1f} | {r['p1']:.3f} |".replace(",", " ")
+        )
+    lines += ["", END]
+    text = "\n".join(lines) + "\n"
+    print(text)
+    if not args.no_write:
+        old = DOC.read_text()
+        if START in old and END in old:
+            old = old[: old.index(START)] + text + old[old.index(END) + len(END) + 1 :]
+        else:
+            old = old + "\n" + text
+        DOC.write_text(old)
+        ev.log(f"wrote {DOC}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
