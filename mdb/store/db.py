@@ -469,9 +469,8 @@ class Store:
             (clip.track_id,),
         ).fetchall()
         times = np.array([r[0] for r in rows], dtype=np.float64)
-        coords = np.array([np.frombuffer(r[1], dtype="<f8") for r in rows]).reshape(
-            len(rows), clip.dims
-        )
+        blob = b"".join(r[1] for r in rows)  # one copy, not one array per target
+        coords = np.frombuffer(blob, dtype="<f8").astype(np.float64).reshape(len(rows), clip.dims)
         return times, coords
 
     def replace_descriptors(
