@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 
-.PHONY: install test lint typecheck pytest demo bench clean
+.PHONY: install test lint typecheck pytest demo serve bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -39,6 +39,10 @@ demo: install
 	$(BIN)/mdb --db $(DEMO_DB) query --like 131_03:2-4 -k 3
 	$(BIN)/mdb --db $(DEMO_DB) compose 131_01 like:131_01 tennis_serve:1-5 \
 	    --out demo-out/composed.c3d --plot demo-out/composed.png --render demo-out/composed.mp4
+
+# After `make demo`: look at the demo database in a browser (http://127.0.0.1:8765/clips).
+serve: install
+	$(BIN)/mdb --db $(DEMO_DB) serve
 
 bench: install
 	$(BIN)/python scripts/bench_dppla.py
