@@ -450,15 +450,13 @@ class Store:
     def descriptor_rows(self, ids: Sequence[int]) -> dict[int, DescriptorRow]:
         """Clip name and span of each descriptor id (unknown ids are left out)."""
         out: dict[int, DescriptorRow] = {}
-        for chunk in range(0, len(ids), 500):
-            part = [int(i) for i in ids[chunk : chunk + 500]]
-            marks = ",".join("?" * len(part))
-            for r in self.conn.execute(
-                f"SELECT d.id, t.name, d.kind, d.start, d.end FROM descriptors d "
-                f"JOIN tracks t ON t.id = d.track_id WHERE d.id IN ({marks})",
-                part,
-            ):
-                out[int(r[0])] = DescriptorRow(int(r[0]), from_db(r[1]), r[2], r[3], r[4])
+        for r in _select_in(
+            self.conn,
+            "SELECT d.id, t.name, d.kind, d.start, d.end FROM descriptors d "
+            "JOIN tracks t ON t.id = d.track_id WHERE d.id IN ({marks})",
+            [int(i) for i in ids],
+        ):
+            out[int(r[0])] = DescriptorRow(int(r[0]), from_db(r[1]), r[2], r[3], r[4])
         return out
 
     def targets_of(self, name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -590,17 +588,25 @@ def catalogue(store: Store) -> list[tuple[str, str, float, str]]:
 def clips_named(store: Store, names: Sequence[str]) -> list[Clip]:
     """The clips of ``names`` that exist, in the order given."""
     found: dict[str, Clip] = {}
-    for chunk in range(0, len(names), 500):
-        part = [to_db(n) for n in names[chunk : chunk + 500]]
-        marks = ",".join("?" * len(part))
-        for r in store.conn.execute(
-            f"SELECT {_CLIP_COLUMNS} FROM tracks t JOIN captures c ON c.id = t.capture_id "
-            f"WHERE t.name IN ({marks})",
-            part,
-        ):
-            clip = _clip(r)
-            found[clip.name] = clip
+    for r in _select_in(
+        store.conn,
+        f"SELECT {_CLIP_COLUMNS} FROM tracks t JOIN captures c ON c.id = t.capture_id "
+        "WHERE t.name IN ({marks})",
+        [to_db(n) for n in names],
+    ):
+        clip = _clip(r)
+        found[clip.name] = clip
     return [found[n] for n in names if n in found]
+
+
+def _select_in(
+    conn: sqlite3.Connection, sql: str, values: Sequence[object], chunk: int = 500
+) -> Iterator[sqlite3.Row]:
+    """Rows of ``sql`` whose ``{marks}`` is filled with placeholders for ``values``, queried
+    ``chunk`` values at a time (SQLite bounds the number of parameters)."""
+    for at in range(0, len(values), chunk):
+        part = values[at : at + chunk]
+        yield from conn.execute(sql.replace("{marks}", ",".join("?" * len(part))), part)
 
 
 def has_clip(store: Store, name: str) -> bool:
