@@ -14,16 +14,17 @@ frame-to-frame velocity change, and the peak jerk; then each composition, smooth
 played on the SMM arms (learned inverse, ``controller="knn"``, seed 0), with each arm's
 tracking error within ``NEAR`` seconds of a join against its error elsewhere.
 
-``--solo`` adds what the join itself costs: each piece of each composition is also played
-alone (its own placed targets, on the same frames, with the composition's retargeting, so
-the same scale and place in the workspace), every piece after the first with a warm start:
-``LEAD`` seconds of its own first motion point-reflected about its first target before it
-(C1, so the arm arrives moving as the clip moves, not from rest). The error within ``NEAR`` s
-of each join in the composition, against the solo plays' error over the same stretches of
-the same clips, is what the join adds; elsewhere the two play the same path, so their
-difference there is the playback's own noise (the learned inverse's experience differs).
-``--seeds`` repeats the solo comparison for several babbling seeds of the knn controller,
-``--dls`` also with the exact-Jacobian controller (smoothed compositions only).
+``--solo`` prints, instead, what the join itself costs: each piece of each composition is
+also played alone (its own placed targets, on the same frames, with the composition's
+retargeting, so the same scale and place in the workspace), every piece after the first
+with a warm start: up to ``LEAD`` seconds of its own first motion point-reflected about its
+first target before it (C1, so the arm arrives moving as the clip moves, not from rest; cut
+where it would leave the arm's workspace ball). The error within ``NEAR`` s of each join in
+the composition, against the solo plays' error over the same stretches of the same clips,
+is what the join adds; away from the joins and the blend windows the two play the same
+path, so their difference there is the playback's own noise (the learned inverse's
+experience differs). ``--seeds`` adds the comparison for several babbling seeds of the knn
+controller, ``--dls`` with the exact-Jacobian controller (smoothed compositions only).
 """
 
 from __future__ import annotations
@@ -50,8 +51,9 @@ EXAMPLES = ROOT / "examples" / "captures"
 CORPUS = Path(os.environ.get("MDB_CORPUS", ROOT.parent / "shared" / "data" / "captures"))
 #: Seconds either side of a join that count as "across the join".
 NEAR = 0.5
-#: Seconds of a piece's own first motion, point-reflected, played before it alone.
-LEAD = 1.0
+#: Seconds of a piece's own first motion, point-reflected, played before it alone (less
+#: where the reflection would leave the arm's workspace ball).
+LEAD = 0.5
 
 ONE = [
     ["131_01", "131_03"],
@@ -155,22 +157,29 @@ def play_joined(
     (options of :func:`mdb.smm.play_tracks`)."""
     from mdb.compose.figure import play_composition
     from mdb.smm import ArmTrack, player
+    from mdb.smm.model import find_arms, humanoid_xml, load_model
 
     comp = compose_items(s, items, smooth=smooth, rotate=rotate)
     plain = compose_items(s, items, smooth=False, rotate=rotate)
     result = play_composition(comp, **options)
     fixed = [a.retargeting for a in result.arms]
+    arms = find_arms(load_model(humanoid_xml()))
     alone = [np.full(len(a.times), np.nan) for a in result.arms]
     names = set(s.names())
     for k, (start, end) in enumerate(comp.spans):
         pieces = _placed_piece(s, plain, items[k], k, names)
         tracks = []
-        for side in comp.sides:
+        for i, side in enumerate(comp.sides):
             t, c = pieces[side.side]
-            if k:  # a warm start: the piece's own first motion, point-reflected, before it
-                lead = (t[1:] - t[0] <= LEAD + 1e-9).nonzero()[0][::-1] + 1
-                t = np.concatenate([2 * t[0] - t[lead], t])
-                c = np.concatenate([2 * c[0] - c[lead], c])
+            if k:  # a warm start: the piece's own first motion, point-reflected, before it,
+                # cut where it would leave the arm's workspace ball
+                ball = arms[side.side.lower()]
+                n = int(np.sum(t[1:] - t[0] <= LEAD + 1e-9))
+                back = 2 * c[0] - c[1 : n + 1]
+                out = np.linalg.norm(fixed[i].apply(back) - ball.centre, axis=1) > ball.radius
+                n = int(np.argmax(out)) if out.any() else n
+                t = np.concatenate([2 * t[0] - t[n:0:-1], t])
+                c = np.concatenate([back[:n][::-1], c])
             frames = np.rint(t * comp.rate).astype(np.int64)
             keep = np.concatenate([[True], np.diff(frames) > 0])
             frames, c = frames[keep], c[keep]
@@ -233,7 +242,8 @@ def _placed_piece(
 def solo_table(s: Store, combos: list[tuple[list[str], bool]]) -> None:
     """Per join and arm: the error within ``NEAR`` s of the join, composed against the
     pieces played alone over the same stretches (knn, seed 0), smoothed and plain; then
-    per arm over all joins, with the difference elsewhere (the playback's own noise)."""
+    per arm over all joins, with the composed and alone plays' difference away from the
+    joins and every blend window, where both play the same path (the playback's own noise)."""
     rows: list[str] = []
     summary: list[str] = []
     costs: dict[bool, list[float]] = {True: [], False: []}
@@ -254,12 +264,13 @@ def solo_table(s: Store, combos: list[tuple[list[str], bool]]) -> None:
                     )
                 near = _near(comp, j.times)
                 c, a = _rms(j.composed[near]), _rms(j.alone[near])
-                ce, ae = _rms(j.composed[~near]), _rms(j.alone[~near])
+                away = ~near & ~_windows(comp, j.times)
+                diff = _rms(j.composed[away]) - _rms(j.alone[away])
                 if smooth:
-                    noise.append(abs(ce - ae))
+                    noise.append(abs(diff))
                 summary.append(
                     f"{label}| {how} | {j.side} | {j.scale:.3f} | {c:.3f} | {a:.3f} "
-                    f"| {c - a:+.3f} | {ce:.3f} | {ae:.3f} | {ce - ae:+.3f} |"
+                    f"| {c - a:+.3f} | {_rms(j.composed[~near]):.3f} | {diff:+.3f} |"
                 )
     print(
         "| items | join | smoothing | arm | RMS near, composed (mm) | RMS near, alone (mm) "
@@ -269,9 +280,9 @@ def solo_table(s: Store, combos: list[tuple[list[str], bool]]) -> None:
     print("\n".join(rows))
     print(
         "\n| items | smoothing | arm | scale | RMS near, composed | RMS near, alone "
-        "| join cost | RMS elsewhere, composed | RMS elsewhere, alone | difference elsewhere |"
+        "| join cost | RMS elsewhere, composed | composed - alone, away from joins and windows |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     print("\n".join(summary))
     for smooth, cs in costs.items():
         arr = np.array(cs)
@@ -282,8 +293,8 @@ def solo_table(s: Store, combos: list[tuple[list[str], bool]]) -> None:
             end="",
         )
     print(
-        f"\nsmoothed: |difference elsewhere| up to {max(noise):.3f} mm (median "
-        f"{np.median(noise):.3f})\n"
+        f"\nsmoothed: |composed - alone| away from the joins and windows up to "
+        f"{max(noise):.3f} mm (median {np.median(noise):.3f})\n"
     )
 
 
@@ -322,6 +333,15 @@ def seeds_table(s: Store, combos: list[tuple[list[str], bool]], runs: list[dict[
     print("\n")
 
 
+def _windows(comp: Composition, times: np.ndarray) -> np.ndarray:
+    """Times inside any side's blend window."""
+    inside = np.zeros(len(times), bool)
+    for side in comp.sides:
+        for j in side.joins:
+            inside |= (times >= j.window[0] - 1e-9) & (times <= j.window[1] + 1e-9)
+    return inside
+
+
 def _rms(e: np.ndarray) -> float:
     return float(np.sqrt(np.mean(e**2)))
 
@@ -346,9 +366,11 @@ def main() -> None:
         "--solo", action="store_true", help="only the join cost: pieces played alone"
     )
     parser.add_argument(
-        "--seeds", default="", help="with --solo: knn babbling seeds to compare, e.g. 0,1,2"
+        "--seeds", default="", help="(implies --solo) knn babbling seeds to compare, e.g. 0,1,2"
     )
-    parser.add_argument("--dls", action="store_true", help="with --solo: also controller dls")
+    parser.add_argument(
+        "--dls", action="store_true", help="(implies --solo) also the dls controller"
+    )
     args = parser.parse_args()
     both = not (args.one or args.two)
     runs: list[dict[str, Any]] = [
@@ -356,7 +378,7 @@ def main() -> None:
     ] + ([{"controller": "dls"}] if args.dls else [])
 
     def tables(s: Store, combos: list[tuple[list[str], bool]]) -> None:
-        if args.solo:
+        if args.solo or runs:
             solo_table(s, combos)
             if runs:
                 seeds_table(s, combos, runs)
