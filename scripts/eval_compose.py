@@ -35,7 +35,6 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
-from unittest import mock
 
 import numpy as np
 
@@ -192,8 +191,7 @@ def play_joined(
                     frames - frames[0],
                 )
             )
-        with mock.patch.object(player, "_retarget", lambda tracks, arms, up: list(fixed)):
-            solo = player.play_tracks(tracks, up=comp.up, **options)
+        solo = player.play_tracks(tracks, up=comp.up, retargeting=fixed, **options)
         for i, (arm, arm_alone) in enumerate(zip(result.arms, solo.arms, strict=True)):
             mine = (arm.times <= end + 1e-9) & ((arm.times > start + 1e-9) if k else True)
             alone[i][mine] = np.interp(arm.times[mine], arm_alone.times, arm_alone.error * 1000)

@@ -233,6 +233,7 @@ def play_tracks(
     gains: KinematicGains | None = None,
     xml: str | None = None,
     cache_dir: Path | None = None,
+    retargeting: Sequence[Retargeting] | None = None,
 ) -> PlayResult:
     """Simulate arms following their tracks.
 
@@ -255,6 +256,9 @@ def play_tracks(
         gains: the kinematic constants (default :class:`KinematicGains`).
         xml: the MJCF text (default: the packaged humanoid).
         cache_dir: the babbling cache folder.
+        retargeting: one per track, in the order of ``tracks``: use these maps into the
+            arms' space instead of fitting them to the tracks (to replay part of a motion
+            exactly where the whole was played).
 
     Raises:
         InvalidInputError: a bad option or track.
@@ -274,7 +278,11 @@ def play_tracks(
     model = load_model(xml)
     arms_by_side = find_arms(model)
     arms, tracks = _check_tracks(tracks, arms_by_side)
-    targeting = _retarget(tracks, arms, up)
+    if retargeting is not None and len(retargeting) != len(tracks):
+        raise InvalidInputError(
+            f"give one retargeting per track: {len(retargeting)} for {len(tracks)} tracks"
+        )
+    targeting = _retarget(tracks, arms, up) if retargeting is None else list(retargeting)
     dt = float(model.opt.timestep)
     steps = max(1, round(1.0 / (control_rate * dt)))
     h = steps * dt

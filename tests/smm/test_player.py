@@ -41,6 +41,18 @@ def test_simulation_is_deterministic_for_a_seed(knn, cache_dir):
     np.testing.assert_array_equal(again.arms[0].simulated, knn.arms[0].simulated)
 
 
+def test_a_given_retargeting_replays_a_part_where_the_whole_was_played(knn, cache_dir):
+    from dataclasses import replace
+
+    t, x = ellipse_track()
+    fixed = replace(knn.arms[0].retargeting, offset=knn.arms[0].retargeting.offset + 0.01)
+    again = play(t, x, xml=TINY_ARM, cache_dir=cache_dir, retargeting=[fixed], **SMALL)
+    assert again.arms[0].retargeting is fixed  # used as given, not fitted again
+    np.testing.assert_allclose(again.arms[0].desired - knn.arms[0].desired, 0.01, atol=1e-12)
+    with pytest.raises(InvalidInputError, match="one retargeting per track"):
+        play(t, x, xml=TINY_ARM, cache_dir=cache_dir, retargeting=[fixed, fixed], **SMALL)
+
+
 def test_joint_and_torque_limits_hold(cache_dir):
     import mujoco
 
