@@ -12,7 +12,7 @@ query, on
 
 with the (b) excerpts of ``eval_retrieval`` (cut, time-warped, noised, translated) as the
 queries, so that the hit rate (source clip and place) is measured on both. Writes its table
-between the ``bench_part_query`` markers of ``docs/retrieval.md`` (``--no-write``: print only).
+between the ``bench_part_query`` markers of ``docs/benchmarks.md`` (``--no-write``: print only).
 
     .venv/bin/python scripts/bench_part_query.py [--clips 10000] [--excerpts 150] [--no-write]
 """
@@ -47,7 +47,7 @@ from mdb.query import search_targets  # noqa: E402
 from mdb.store import CaptureInfo, Store, TrackRecord  # noqa: E402
 
 START, END = "<!-- bench_part_query:start -->", "<!-- bench_part_query:end -->"
-DOC = ROOT / "docs" / "retrieval.md"
+DOC = ROOT / "docs" / "benchmarks.md"
 WORK = Path("/tmp/mdb_bench_part")
 RATE = 100.0
 SEED = 20261213
@@ -169,7 +169,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     ap.add_argument("--clips", type=int, default=10_000, help="synthetic distractor clips")
     ap.add_argument("--excerpts", type=int, default=150, help="(b) excerpts as queries")
-    ap.add_argument("--no-write", action="store_true", help="do not update docs/retrieval.md")
+    ap.add_argument("--no-write", action="store_true", help="do not update docs/benchmarks.md")
     args = ap.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     ev.log("building / checking the databases")
@@ -187,10 +187,10 @@ def main() -> int:
     now = datetime.datetime.now().strftime("%Y-%m-%d %H:%M")
     lines = [
         START,
+        "## Part-query latency (`scripts/bench_part_query.py`)",
         "",
         f"Measured {now} on {platform.node()} ({os.cpu_count()} cores, Python "
-        f"{platform.python_version()}, load average {load[0]:.2f} at the end; a shared "
-        f"machine), `.venv/bin/python scripts/bench_part_query.py --clips {args.clips} "
+        f"{platform.python_version()}, load average {load[0]:.2f} at the end), `.venv/bin/python scripts/bench_part_query.py --clips {args.clips} "
         f"--excerpts {args.excerpts}`: {args.excerpts} (b) excerpts (not rotated) queried one "
         "at a time, k = 10. The stages are timed separately, repeating the work the query "
         "does: *whole part*: describing it, the segment-index search and the candidates' "
