@@ -190,7 +190,8 @@ def main() -> int:
         "## Part-query latency (`scripts/bench_part_query.py`)",
         "",
         f"Measured {now} on {platform.node()} ({os.cpu_count()} cores, Python "
-        f"{platform.python_version()}, load average {load[0]:.2f} at the end), `.venv/bin/python scripts/bench_part_query.py --clips {args.clips} "
+        f"{platform.python_version()}, load average {load[0]:.2f} at the end), "
+        f"`.venv/bin/python scripts/bench_part_query.py --clips {args.clips} "
         f"--excerpts {args.excerpts}`: {args.excerpts} (b) excerpts (not rotated) queried one "
         "at a time, k = 10. The stages are timed separately, repeating the work the query "
         "does: *whole part*: describing it, the segment-index search and the candidates' "
