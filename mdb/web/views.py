@@ -42,12 +42,16 @@ def check_clip(store: Store, name: str) -> None:
 
 
 def check_item(store: Store, item: str) -> None:
-    """:func:`check_clip` of the clip a composition item names."""
+    """:func:`check_clip` of the clip a composition item names (``X`` also stands for a
+    capture stored as ``X.R`` and ``X.L``, as in ``mdb compose``)."""
     from mdb.compose.items import LIKE
     from mdb.query import parse_item
 
     inner = item[len(LIKE) :] if item.startswith(LIKE) else item
-    check_clip(store, parse_item(inner)[0])
+    name = parse_item(inner)[0]
+    if not has_clip(store, name) and has_clip(store, f"{name}.R") and has_clip(store, f"{name}.L"):
+        return  # a capture stored with both wrists: the composer takes the pair
+    check_clip(store, name)
 
 
 def vertical_of(store: Store, clip: Clip) -> str:
@@ -182,7 +186,7 @@ def segments(
 
 def composition_json(comp: Any) -> dict[str, Any]:
     """``/compose.json``: ``mdb compose --json`` plus the composed path (times s from 0,
-    points m)."""
+    points m) of the first wrist (``path``) and of every wrist (``paths``)."""
     out: dict[str, Any] = comp.to_json()
     out["items"] = [display(i) for i in comp.items]
     for p in out["pieces"]:
@@ -190,6 +194,10 @@ def composition_json(comp: Any) -> dict[str, Any]:
     for p, clip in zip(out["pieces"], comp.clips, strict=True):
         p["key"] = key_of(clip)
     out["path"] = {"times": comp.times.tolist(), "points": comp.coords[:, :3].tolist()}
+    out["paths"] = [  # every wrist's, the first being "path" (two-wrist compositions)
+        {"side": s.side, "times": s.times.tolist(), "points": s.coords[:, :3].tolist()}
+        for s in comp.sides
+    ]
     return out
 
 

@@ -276,6 +276,8 @@ def test_compose_json_is_the_cli_summary_plus_the_path(client, schemas, web_db):
     assert body["duration"] == pytest.approx(comp.duration)
     assert body["targets"] == len(body["path"]["times"]) == len(comp.times)
     np.testing.assert_allclose(body["path"]["points"], comp.coords[:, :3])
+    assert [p["side"] for p in body["paths"]] == [s.side for s in comp.sides] == ["R"]
+    assert body["paths"][0]["points"] == body["path"]["points"]
     assert [p["key"] for p in body["pieces"]] == ["gait", "pig_motion"]
 
 
@@ -774,3 +776,32 @@ def test_fingerprint_covers_every_field():
         Outer((Inner(np.zeros(3, np.float32)), Inner(np.ones(2)))),
     ):
         assert fingerprint(changed) != fingerprint(base)
+
+
+def test_compose_json_gives_both_wrists_of_two_wrist_captures(tmp_path, schemas, web_static):
+    from starlette.testclient import TestClient
+
+    from mdb.compose import compose_items
+    from mdb.ingest import IngestOptions, ingest
+    from mdb.web.app import create_app
+
+    db = tmp_path / "both.sqlite"
+    captures = Path(__file__).resolve().parents[2] / "examples" / "captures"
+    with Store(db) as store:
+        ingest(
+            store,
+            [captures / "131_01.bvh", captures / "131_03.bvh"],
+            IngestOptions(workers=1, effector="both"),
+        )
+        comp = compose_items(store, ["131_01", "131_03"])
+    app = create_app(db, cache_dir=tmp_path / "cache", static_dir=web_static)
+    with TestClient(app) as client:
+        r = client.get("/compose.json?item=131_01&item=131_03")
+    assert r.status_code == 200, r.text
+    body = r.json()
+    validate(body, schemas["compose"])
+    assert [p["side"] for p in body["paths"]] == ["R", "L"]
+    for got, side in zip(body["paths"], comp.sides, strict=True):
+        np.testing.assert_allclose(got["points"], side.coords[:, :3])
+        np.testing.assert_allclose(got["times"], side.times)
+    assert body["paths"][0]["points"] == body["path"]["points"]

@@ -91,6 +91,7 @@ function summarise(answer) {
   const rows = [
     ["duration", `${Number(answer.duration).toFixed(2)} s`],
     ["targets", answer.targets],
+    ["wrists", (answer.sides || ["R"]).map((s) => (s === "L" ? "left" : "right")).join(" + ")],
     ["joins", answer.joins.length],
   ];
   // What each item resolved to (like:NAME names the neighbour the index chose).
@@ -100,7 +101,7 @@ function summarise(answer) {
       {},
       el("span", { class: "swatch", style: `background:${css(PALETTE[i % PALETTE.length])}` }),
       `${p.item}`,
-      p.item !== p.clip ? ` → ${p.clip}` : "",
+      p.clips && p.clips.length > 1 ? ` → ${p.clips.join(" + ")}` : p.item !== p.clip ? ` → ${p.clip}` : "",
       el("span", { class: "muted" }, ` at ${Number(p.start).toFixed(2)}–${Number(p.end).toFixed(2)} s`),
     ),
   );
@@ -108,7 +109,7 @@ function summarise(answer) {
     el(
       "li",
       {},
-      `join ${i + 1} at ${Number(j.time).toFixed(2)} s: next piece moved ${(1000 * Number(j.gap_before)).toFixed(0)} mm to meet, `,
+      `join ${j.index ?? i + 1}${j.side ? ` (${j.side === "L" ? "left" : "right"} wrist)` : ""} at ${Number(j.time).toFixed(2)} s: next piece moved ${(1000 * Number(j.gap_before)).toFixed(0)} mm to meet, `,
       `velocity jump ${Number(j.corner).toFixed(2)} m/s smoothed over `,
       `${Number(j.window[0]).toFixed(2)}–${Number(j.window[1]).toFixed(2)} s`,
     ),
@@ -127,16 +128,22 @@ async function preview() {
   }
   const answer = await getJSON(`/compose.json?${itemQuery()}`);
   clearError();
-  const { times, points } = answer.path;
   const pieces = answer.pieces || [];
-  const colours = times.map((t) => {
-    let index = pieces.findIndex((p) => t >= p.start - 1e-9 && t <= p.end + 1e-9);
-    if (index < 0) index = 0;
-    return PALETTE[index % PALETTE.length];
-  });
+  const colouring = (times) =>
+    times.map((t) => {
+      let index = pieces.findIndex((p) => t >= p.start - 1e-9 && t <= p.end + 1e-9);
+      if (index < 0) index = 0;
+      return PALETTE[index % PALETTE.length];
+    });
   if (!view) view = new PathView($("compose-view"), { vertical: answer.up || "z" });
-  view.setPath(points, { colours });
-  view.setTargets(points, { colours, line: false });
+  // one path per wrist: two-wrist captures compose both (answer.paths, right first)
+  const paths = answer.paths && answer.paths.length ? answer.paths : [answer.path];
+  paths.forEach(({ times, points }, i) => {
+    const colours = colouring(times);
+    if (i === 0) view.setPath(points, { colours });
+    else view.addPath(points, { colours });
+    view.setTargets(points, { colours, line: false });
+  });
   summarise(answer);
   document.body.dataset.preview = String(Number(document.body.dataset.preview || 0) + 1);
 }

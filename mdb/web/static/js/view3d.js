@@ -94,6 +94,35 @@ export class PathView {
   }
 
   /**
+   * Another path over the first (e.g. the other wrist), same colouring rules as setPath; the
+   * view is framed again on everything drawn.
+   */
+  addPath(points, { colours = null } = {}) {
+    if (!points.length) return;
+    const geometry = lineGeometry(points);
+    let material;
+    if (colours) {
+      geometry.setAttribute("color", new THREE.Float32BufferAttribute(linear(colours), 3));
+      material = new THREE.LineBasicMaterial({ vertexColors: true });
+    } else {
+      material = new THREE.LineBasicMaterial({ color: PATH_COLOUR });
+    }
+    this.inner.add(new THREE.Line(geometry, material));
+    const box = new THREE.Box3();
+    for (const child of this.inner.children) {
+      // the paths and targets, in data coordinates (not the floor grid, a group)
+      if (child.isLine || child.isPoints) {
+        child.geometry.computeBoundingBox();
+        box.union(child.geometry.boundingBox);
+      }
+    }
+    const centre = box.getCenter(new THREE.Vector3());
+    this.radius = Math.max(box.getSize(new THREE.Vector3()).length() / 2, 0.05);
+    this.inner.position.copy(centre).negate();
+    this.frame();
+  }
+
+  /**
    * Targets (k, 3) metres as points joined by their polyline (the DPPLA approximation);
    * colours: optional (k, 3) sRGB in 0..1 per target (else red).
    */
