@@ -55,6 +55,11 @@ class KinematicGains:
         hand_damping: of the hand-direction pseudo-inverse (dimensionless, a unit vector's
             change per radian).
         hand_speed: the forearm and wrist joints' reference speed limit, rad/s.
+        correction_speed: the wrist-error correction's speed limit, m/s (the correction
+            ``k_task (x_des - x)`` is scaled down to it, an error over 25 mm at the defaults):
+            a large error, after a jump of the path or a push, is closed at about a fast human
+            reach's speed instead of in one period (the loop assumes small errors; at 0.2 m it
+            drove the arm at its torque limits and never recovered).
     """
 
     task: float = 80.0
@@ -64,6 +69,7 @@ class KinematicGains:
     hand: float = 50.0
     hand_damping: float = 0.05
     hand_speed: float = 20.0
+    correction_speed: float = 2.0
 
 
 @dataclass(frozen=True)
@@ -193,7 +199,11 @@ class ArmController:
         _, pinv, null = self._fit
         ref = self.q_ref
         new = ref.copy()
-        dx = x_next - x_now + (h * g.task) * (x_now - x)
+        correction = (h * g.task) * (x_now - x)
+        size = float(np.sqrt(correction @ correction))
+        if size > h * g.correction_speed:  # a large error is closed at a bounded speed
+            correction *= h * g.correction_speed / size
+        dx = x_next - x_now + correction
         dqp = pinv @ dx + null @ ((h * g.null) * (self._rest[pos] - ref[pos]))
         dqp_next = np.zeros_like(dqp) if x_after is None else pinv @ (x_after - x_next)
         new[pos] = ref[pos] + dqp

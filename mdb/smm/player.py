@@ -7,7 +7,8 @@ cubic Hermite segment), then at every physics step let the PID turn the referenc
 torques, plus by default the model's inverse dynamics of the reference,
 ``M(q) qdd_ref + qfrc_bias + damping qd_ref`` (feed-forward: the PID only corrects). The arm
 starts from rest at the first target. The other arm, if the model has one, holds its rest
-posture."""
+posture. Each arm is steered along the desired path's nearest points it can reach
+(:mod:`mdb.smm.reach`); what lies beyond is reported (:attr:`ArmResult.unreachable`)."""
 
 from __future__ import annotations
 
@@ -23,12 +24,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mdb.errors import InvalidInputError
+from mdb.smm.babbling import MARGIN as BABBLE_MARGIN
 from mdb.smm.controllers import CONTROLLERS, ArmController, HandSense, KinematicGains, Learning
 from mdb.smm.errors import SmmError
 from mdb.smm.inverse import KnnInverse, damped_pinv, solve_posture
 from mdb.smm.model import Arm, find_arms, humanoid_xml, load_model, model_hash
 from mdb.smm.path import PROFILES, desired_path
 from mdb.smm.pid import Pid, PidGains
+from mdb.smm.reach import arm_reach
 from mdb.smm.retarget import Retargeting, centred, from_shoulder
 
 if TYPE_CHECKING:
@@ -38,7 +41,7 @@ if TYPE_CHECKING:
 
 
 #: changes whenever the same track and options play differently (a key for caches of renders)
-PLAYER_VERSION = "2026-12-12.2"
+PLAYER_VERSION = "2026-12-12.3"
 
 
 @dataclass(frozen=True, eq=False)
@@ -82,6 +85,9 @@ class ArmResult:
         hand_desired: ``(n, 3)`` unit vectors, the hand direction of the targets'
             reconstruction (wrist to hand), or None when the track has no hand marker.
         hand_simulated: ``(n, 3)`` unit vectors, the model's wrist-to-hand direction, or None.
+        reachable: ``(n, 3)`` the desired path's nearest points the arm can reach (its
+            :class:`~mdb.smm.reach.Reach` shell), what the arm was steered along; None: the
+            desired path itself.
     """
 
     side: str
@@ -95,6 +101,32 @@ class ArmResult:
     retargeting: Retargeting
     hand_desired: NDArray[np.float64] | None = None
     hand_simulated: NDArray[np.float64] | None = None
+    reachable: NDArray[np.float64] | None = None
+
+    @property
+    def unreachable(self) -> NDArray[np.float64]:
+        """``(n,)`` metres: how far each desired point lies beyond what the arm can reach (0
+        where it is reachable). Where it is not, the error is at least this."""
+        if self.reachable is None:
+            return np.zeros(self.times.shape[0])
+        return np.asarray(np.linalg.norm(self.desired - self.reachable, axis=1))
+
+    @property
+    def unreachable_fraction(self) -> float:
+        """The fraction of the samples whose desired point is out of reach (by over 0.1 mm)."""
+        return float(np.mean(self.unreachable > 1e-4))
+
+    @property
+    def unreachable_max(self) -> float:
+        """The largest distance of the desired path beyond reach, metres."""
+        return float(np.max(self.unreachable))
+
+    @property
+    def reach_error(self) -> NDArray[np.float64]:
+        """``(n,)`` distance from the reachable path (:attr:`reachable`), metres: the tracking
+        error with what is out of reach taken away."""
+        target = self.desired if self.reachable is None else self.reachable
+        return np.asarray(np.linalg.norm(self.simulated - target, axis=1))
 
     @property
     def hand_error(self) -> NDArray[np.float64] | None:
@@ -258,7 +290,11 @@ def play_tracks(
         cache_dir: the babbling cache folder.
         retargeting: one per track, in the order of ``tracks``: use these maps into the
             arms' space instead of fitting them to the tracks (to replay part of a motion
-            exactly where the whole was played).
+            exactly where the whole was played). The path may then leave what the arm
+            reaches: the arm tracks the nearest reachable point (the shell of
+            :func:`mdb.smm.reach.arm_reach`, for ``knn`` also the babbled region) and each
+            :class:`ArmResult` reports how much was out of reach (``unreachable``,
+            ``unreachable_fraction``, ``unreachable_max``, ``reach_error``).
 
     Raises:
         InvalidInputError: a bad option or track.
@@ -308,8 +344,18 @@ def play_tracks(
     n_ticks = max(1, math.ceil((t1 - t0) / h - 1e-9))
     ticks: NDArray[np.float64] = t0 + h * np.arange(n_ticks + 3, dtype=np.float64)
     wanted, target_sets = [], []
+    # what each arm can reach: the shell about its shoulder, and for the learned inverse the
+    # babbled region too (far from every babbled posture its local fits are wrong)
+    reaches = [
+        arm_reach(
+            model,
+            arm,
+            learned=arm.radius + BABBLE_MARGIN if isinstance(c.inverse, KnnInverse) else None,
+        )
+        for arm, c in zip(arms, controllers, strict=True)
+    ]
     hand_wanted: list[NDArray[np.float64] | None] = []
-    for tr, rt in zip(tracks, targeting, strict=True):
+    for tr, rt, reach in zip(tracks, targeting, reaches, strict=True):
         frames = _frames(tr)
         tt = tr.times[frames]
         tx, capture = (
@@ -317,12 +363,13 @@ def play_tracks(
             rt.apply(_relative(tr, tr.samples)),
         )
         target_sets.append((tt, tx, capture))
-        wanted.append(desired_path(tt, tx, ticks, profile=profile))
+        path = desired_path(tt, tx, ticks, profile=profile)
         if tr.hand is None:
             hand_wanted.append(None)
         else:
             hx = rt.apply(_relative(tr, tr.hand)[frames])
-            hand_wanted.append(_unit(desired_path(tt, hx, ticks, profile=profile) - wanted[-1]))
+            hand_wanted.append(_unit(desired_path(tt, hx, ticks, profile=profile) - path))
+        wanted.append(reach.project(path))  # the arm is steered along what it can reach
 
     data = mujoco.MjData(model)
     all_arms = list(arms_by_side.values())
@@ -449,6 +496,7 @@ def play_tracks(
                 retargeting=rt,
                 hand_desired=hand_dir,
                 hand_simulated=hand_sim,
+                reachable=reaches[i].project(desired),
             )
         )
     return PlayResult(

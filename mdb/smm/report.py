@@ -60,7 +60,10 @@ def result_dict(result: PlayResult, clip: str) -> dict[str, Any]:
 
     ``hand_mean_deg`` and ``hand_max_deg`` (overall and per arm) are the angle between the
     simulated and the desired hand direction (wrist to hand marker), None for an arm whose
-    track has no hand marker.
+    track has no hand marker. Per arm, ``unreachable_fraction`` is the fraction of the samples
+    whose desired point the arm cannot reach (:mod:`mdb.smm.reach`), ``unreachable_max_mm``
+    how far beyond reach the desired path goes, and ``reach_rms_mm`` the RMS distance from the
+    reachable path the arm was steered along (``rms_mm`` minus what is out of reach).
     """
     return {
         "clip": clip,
@@ -86,6 +89,9 @@ def result_dict(result: PlayResult, clip: str) -> dict[str, Any]:
                 "rms_capture_mm": a.rms_capture * 1000,
                 "hand_mean_deg": _degrees(a.hand_error, "mean"),
                 "hand_max_deg": _degrees(a.hand_error, "max"),
+                "unreachable_fraction": a.unreachable_fraction,
+                "unreachable_max_mm": a.unreachable_max * 1000,
+                "reach_rms_mm": float(np.sqrt(np.mean(a.reach_error**2))) * 1000,
             }
             for a in result.arms
         ],
@@ -108,6 +114,13 @@ def text_lines(report: dict[str, Any]) -> list[str]:
                 if a.get("hand_mean_deg") is None
                 else f", hand direction mean {a['hand_mean_deg']:.1f} deg, "
                 f"max {a['hand_max_deg']:.1f} deg"
+            )
+            + (
+                ""
+                if not a.get("unreachable_fraction")
+                else f"; {a['unreachable_fraction'] * 100:.0f} % of the path out of reach, "
+                f"by up to {a['unreachable_max_mm']:.1f} mm (rms {a['reach_rms_mm']:.3f} mm "
+                "from the reachable path)"
             )
         )
     if "video" in report:

@@ -3,8 +3,9 @@
 Two ways, reported as :attr:`Retargeting.kind`:
 
 * ``"shoulder"``: with a shoulder marker on the same side, the wrist relative to the shoulder,
-  scaled by the arm-length ratio (the model's straight-arm length over the subject's, taken
-  as the longest shoulder-wrist distance in the capture), is placed at the model's shoulder.
+  scaled by the arm-length ratio (the model's reach, 1 % inside its straight-arm length, over
+  the subject's, taken as the longest shoulder-wrist distance in the capture), is placed at
+  the model's shoulder.
 * ``"centred"``: otherwise (stored clips hold the wrist only) the path's bounding-box centre
   goes to the centre of the arm's workspace ball and the path is scaled down, never up, to
   fit in the ball. Arms played together share the smallest scale.
@@ -23,6 +24,7 @@ from numpy.typing import NDArray
 
 from mdb.errors import InvalidInputError
 from mdb.smm.model import Arm
+from mdb.smm.reach import OUTER_MARGIN
 
 #: capture axes -> model axes, as a matrix applied to column vectors
 AXES: dict[str, NDArray[np.float64]] = {
@@ -95,4 +97,6 @@ def from_shoulder(
     if not reach > 0.0:
         raise InvalidInputError("the shoulder marker coincides with the wrist")
     rot = _axes(up)
-    return Retargeting("shoulder", arm.length / reach, rot, np.zeros(3), arm.shoulder.copy())
+    # to the arm's trackable reach: the straight arm is singular (mdb.smm.reach)
+    scale = arm.length * (1.0 - OUTER_MARGIN) / reach
+    return Retargeting("shoulder", scale, rot, np.zeros(3), arm.shoulder.copy())

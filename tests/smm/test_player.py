@@ -91,7 +91,7 @@ def test_shoulder_retargeting_scales_by_arm_length(cache_dir):
     arm = result.arms[0]
     assert result.retargeting == "shoulder"
     reach = np.max(np.linalg.norm(wrist - shoulder, axis=1))
-    assert arm.retargeting.scale == pytest.approx(0.57 / reach, rel=1e-3)
+    assert arm.retargeting.scale == pytest.approx(0.99 * 0.57 / reach, rel=1e-3)  # trackable reach
 
 
 def test_minimum_jerk_profile_passes_targets_at_rest():
