@@ -28,17 +28,27 @@ from mdb.store import Store
 log = logging.getLogger(__name__)
 
 KINDS = ("clip", "segment")
-#: Up to this many vectors the index is exact (a flat L2 scan); above, HNSW. Measured in
+#: Up to this many vectors the index is exact (a flat L2 scan); above, IVF-Flat. Measured in
 #: docs/benchmarks.md (bench_query): a flat scan costs ~20 ns per 64-d vector here.
 EXACT_LIMIT = 100_000
 #: From this many vectors an exact flat index is searched through a PCA-prefix bound.
 PREFIX_MIN = 20_000
 PREFIX_DIMS = 16
 PREFIX_CANDIDATES = 128
-#: HNSW parameters (docs/benchmarks.md: recall@10 0.993 at 1M, 0.15 ms per query).
-HNSW_M = 32
-HNSW_EF_CONSTRUCTION = 80
-HNSW_EF_SEARCH = 128
+#: Above EXACT_LIMIT: IVF-Flat with ``round(IVF_LISTS_PER_ROOT * sqrt(N))`` lists, k-means
+#: trained on IVF_TRAIN_PER_LIST seeded samples per list (IVF_TRAIN_ITERATIONS iterations).
+#: A search for k neighbours probes ``IVF_PROBES_PER_K * k`` lists, clamped to
+#: [IVF_PROBES_MIN, IVF_PROBES_MAX]: the k-th neighbour lies farther out as k grows, so more
+#: lists can hold the k nearest. Chosen in docs/retrieval.md ("Index recall"): on the 333 000
+#: real segment vectors of the 10 000-clip database the part queries' 40 exact nearest are
+#: found 0.99 of the time in 0.4 ms, where HNSW32 (efSearch 128) found 0.92.
+IVF_LISTS_PER_ROOT = 8
+IVF_TRAIN_PER_LIST = 40
+IVF_TRAIN_ITERATIONS = 10
+IVF_SEED = 20261212
+IVF_PROBES_PER_K = 4
+IVF_PROBES_MIN = 32
+IVF_PROBES_MAX = 256
 
 
 @dataclass
@@ -52,10 +62,16 @@ class LoadedIndex:
     factory: str
     rebuilt: str | None  # why it was rebuilt, or None if the file was current
     prefix: PrefixBound | None = None  # the exact fast path of large flat indexes
+    nlist: int = 0  # IVF lists, 0 for a flat index
 
     def __post_init__(self) -> None:
         if self.prefix is None and self.factory == "Flat" and self.count >= PREFIX_MIN:
             self.prefix = PrefixBound.of(self.index)
+        if self.factory.startswith("IVF"):
+            import faiss
+
+            inner: Any = faiss.downcast_index(self.index.index)
+            self.nlist = int(inner.nlist)
 
 
 class PrefixBound:
@@ -112,23 +128,63 @@ def index_path(db: Path, kind: str) -> Path:
     return db.with_name(f"{db.name}.{kind}.faiss")
 
 
+def ivf_lists(count: int) -> int:
+    """The number of IVF lists for an index of ``count`` vectors (above EXACT_LIMIT)."""
+    return max(1, round(IVF_LISTS_PER_ROOT * float(np.sqrt(count))))
+
+
+def factory_for(count: int) -> str:
+    """The index ``build`` makes for ``count`` vectors, as its sidecar records it."""
+    if count <= EXACT_LIMIT:
+        return "Flat"
+    return (
+        f"IVF{ivf_lists(count)},Flat,nprobe={IVF_PROBES_PER_K}k[{IVF_PROBES_MIN},"
+        f"{IVF_PROBES_MAX}],train={IVF_TRAIN_PER_LIST}x{IVF_TRAIN_ITERATIONS},seed={IVF_SEED}"
+    )
+
+
+def probes(nlist: int, k: int) -> int:
+    """The IVF lists a search for ``k`` neighbours probes in an index of ``nlist`` lists."""
+    return min(nlist, max(IVF_PROBES_MIN, min(IVF_PROBES_MAX, IVF_PROBES_PER_K * k)))
+
+
+def _configure(index: Any) -> None:
+    """Set the default search-time parameter of a built or loaded IVF index (the probes for
+    k = 10; ``search`` passes its own for each call)."""
+    import faiss
+
+    inner = faiss.downcast_index(index.index)
+    if isinstance(inner, faiss.IndexIVF):
+        inner.nprobe = probes(inner.nlist, 10)
+
+
 def build(vectors: NDArray[np.float32], ids: NDArray[np.int64]) -> tuple[Any, str]:
-    """An index over ``vectors (N, dim)`` with ``ids (N,)``; exact up to EXACT_LIMIT."""
+    """An index over ``vectors (N, dim)`` with ``ids (N,)``; exact up to EXACT_LIMIT, then
+    IVF-Flat (``factory_for``). Deterministic: the k-means sample and seed are fixed."""
     import faiss
 
     dim = vectors.shape[1]
-    inner: Any
-    if len(vectors) <= EXACT_LIMIT:
-        inner, factory = faiss.IndexFlatL2(dim), "Flat"
-    else:
-        inner = faiss.IndexHNSWFlat(dim, HNSW_M)
-        inner.hnsw.efConstruction = HNSW_EF_CONSTRUCTION
-        inner.hnsw.efSearch = HNSW_EF_SEARCH
-        factory = f"HNSW{HNSW_M},efConstruction={HNSW_EF_CONSTRUCTION},efSearch={HNSW_EF_SEARCH}"
-    index = faiss.IndexIDMap2(inner)
+    x = np.ascontiguousarray(vectors, dtype=np.float32)
+    factory = factory_for(len(x))
     faiss.omp_set_num_threads(os.cpu_count() or 1)
-    if len(vectors):
-        index.add_with_ids(np.ascontiguousarray(vectors, dtype=np.float32), ids)
+    inner: Any
+    if factory == "Flat":
+        inner = faiss.IndexFlatL2(dim)
+        index = faiss.IndexIDMap2(inner)
+    else:
+        nlist = ivf_lists(len(x))
+        quantizer = faiss.IndexFlatL2(dim)
+        inner = faiss.IndexIVFFlat(quantizer, dim, nlist)
+        inner.cp.seed = IVF_SEED
+        inner.cp.niter = IVF_TRAIN_ITERATIONS
+        inner.cp.max_points_per_centroid = IVF_TRAIN_PER_LIST
+        n_train = min(len(x), IVF_TRAIN_PER_LIST * nlist)
+        sample = np.random.default_rng(IVF_SEED).choice(len(x), n_train, replace=False)
+        inner.train(x[np.sort(sample)])
+        index = faiss.IndexIDMap2(inner)  # the wrappers keep inner and quantizer alive
+        _configure(index)
+    if len(x):
+        index.add_with_ids(x, ids)
     return index, factory
 
 
@@ -169,12 +225,17 @@ def _read(
         return f"index holds generation {meta.get('generation')}, database {generation}"
     if dim and meta.get("dim") != dim:
         return f"index holds {meta.get('dim')}-d vectors, the descriptors are {dim}-d"
+    count = meta.get("count")
+    want = factory_for(count) if isinstance(count, int) else None
+    if meta.get("factory") != want:  # other parameters (or an older mdb's HNSW): rebuild
+        return f"index built as {meta.get('factory')}, this mdb builds {want}"
     try:
         index = faiss.read_index(str(path))
     except Exception:  # faiss raises RuntimeError on any corrupt file
         return "index file unreadable"
     if index.ntotal != meta.get("count"):
         return "index size does not match its metadata"
+    _configure(index)
     return index, meta
 
 
@@ -276,7 +337,9 @@ def held_ids(index: Any) -> NDArray[np.int64]:
 def search(
     loaded: LoadedIndex, queries: NDArray[np.float32], k: int
 ) -> tuple[NDArray[np.float32], NDArray[np.int64]]:
-    """Squared L2 distances and ids ``(n_queries, k)``, nearest first; id -1 pads."""
+    """Squared L2 distances and ids ``(n_queries, k)``, nearest first; id -1 pads.
+
+    Exact for a flat index; an IVF index probes ``probes(nlist, k)`` lists per query."""
     q = np.ascontiguousarray(np.atleast_2d(queries), dtype=np.float32)
     k = max(1, min(k, loaded.count)) if loaded.count else 1
     if loaded.count == 0:
@@ -288,5 +351,10 @@ def search(
         found = loaded.prefix.search(q[0], k)
         if found is not None:
             return found[0][None, :], found[1][None, :]
-    distances, ids = loaded.index.search(q, k)
+    if loaded.nlist:
+        params = faiss.SearchParametersIVF()
+        params.nprobe = probes(loaded.nlist, k)
+        distances, ids = loaded.index.search(q, k, params=params)
+    else:
+        distances, ids = loaded.index.search(q, k)
     return distances, ids

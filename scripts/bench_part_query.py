@@ -28,6 +28,7 @@ import shutil
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -41,7 +42,7 @@ from mdb import index as mindex  # noqa: E402
 from mdb import query as mquery  # noqa: E402
 from mdb.datasets import gesture, smooth_3d  # noqa: E402
 from mdb.datasets.trajectories import GESTURES  # noqa: E402
-from mdb.descriptors import describe, track_descriptors  # noqa: E402
+from mdb.descriptors import describe, excerpt, track_descriptors  # noqa: E402
 from mdb.dppla import approximate  # noqa: E402
 from mdb.query import search_targets  # noqa: E402
 from mdb.store import CaptureInfo, Store, TrackRecord  # noqa: E402
@@ -58,7 +59,8 @@ def distractor(i: int, rng: np.random.Generator) -> np.ndarray:
     n = int(rng.uniform(3.0, 10.0) * RATE)
     if i % 2 == 0:
         return smooth_3d(n, rate=RATE, seed=SEED + i, noise=float(rng.uniform(0, 0.002)))
-    parts, pos = [], np.zeros(3)
+    parts: list[np.ndarray] = []
+    pos = np.zeros(3)
     while sum(len(p) for p in parts) < n:
         kind = GESTURES[int(rng.integers(len(GESTURES)))]
         g = gesture(
@@ -130,9 +132,9 @@ def build_big(clips: int) -> Path:
     return db
 
 
-def run(db: Path, excerpts: list[ev.Excerpt], copies: ev.Copies) -> dict[str, float]:
+def run(db: Path, excerpts: list[ev.Excerpt], copies: ev.Copies) -> dict[str, Any]:
     """Median / p99 ms of the whole part query and of its index stage; P@1 clip + place."""
-    total, stage, sub, hits = [], [], [], 0
+    total, stage, sub, hits, hits_whole = [], [], [], 0, 0
     with Store(db) as store:
         options = store.descriptor_options()
         loaded = mindex.load(store, "segment")
@@ -152,17 +154,71 @@ def run(db: Path, excerpts: list[ev.Excerpt], copies: ev.Copies) -> dict[str, fl
             sub.append(t2 - t1)
             total.append(t3 - t2)
             hits += bool(res) and ev.span_hit(res[0], ex, copies)
+        # the same queries with the sub-window search switched off (this run only): what
+        # the whole part's REFINE_CANDIDATES nearest segments alone find
+        saved, mquery.SUB_CLIPS = mquery.SUB_CLIPS, 0
+        try:
+            for ex in excerpts:
+                res, _ = search_targets(store, ex.times, ex.coords, part=True, k=10)
+                hits_whole += bool(res) and ev.span_hit(res[0], ex, copies)
+        finally:
+            mquery.SUB_CLIPS = saved
+        recall = index_recall(loaded, store, excerpts)
     rest = np.array(total) - np.array(stage) - np.array(sub)
     return {
         "clips": n_clips,
         "segments": n_segments,
+        "factory": loaded.factory,
         "median": 1e3 * float(np.median(total)),
         "p99": 1e3 * float(np.percentile(total, 99)),
         "index_median": 1e3 * float(np.median(stage)),
         "sub_median": 1e3 * float(np.median(sub)),
         "rest_median": 1e3 * float(np.median(rest)),
         "p1": hits / len(excerpts),
+        "p1_whole": hits_whole / len(excerpts),
+        **recall,
     }
+
+
+def index_recall(
+    loaded: mindex.LoadedIndex, store: Store, excerpts: list[ev.Excerpt]
+) -> dict[str, float]:
+    """Recall@40 and @10 of the segment index against an exact flat scan of the same
+    vectors, for the excerpts' whole-part descriptors and their sub-window descriptors
+    (the vectors ``search_targets`` and ``_sub_probes`` search with)."""
+    import faiss
+
+    from mdb.descriptors import SEGMENT_DURATIONS
+
+    options = store.descriptor_options()
+    ids, vectors = store.vectors("segment")
+    flat = faiss.IndexIDMap2(faiss.IndexFlatL2(vectors.shape[1]))
+    flat.add_with_ids(np.ascontiguousarray(vectors, dtype=np.float32), ids)
+    whole, subs = [], []
+    for ex in excerpts:
+        whole.append(describe(ex.times, ex.coords, options))
+        t0, length = float(ex.times[0]), float(ex.times[-1] - ex.times[0])
+        for d in SEGMENT_DURATIONS:  # the sub-windows of _sub_probes
+            if d > 0.8 * length:
+                continue
+            grid = np.unique(np.append(np.arange(0.0, length - d, mquery.SUB_STEP * d), length - d))
+            if len(grid) > mquery.SUB_MAX:
+                grid = np.linspace(0.0, length - d, mquery.SUB_MAX)
+            for o in grid:
+                st, sc = excerpt(ex.times, ex.coords, t0 + float(o), t0 + float(o) + d)
+                subs.append(describe(st, sc, options))
+    out: dict[str, float] = {}
+    for name, q in (("whole", np.stack(whole)), ("sub", np.stack(subs))):
+        _, truth = flat.search(np.ascontiguousarray(q, dtype=np.float32), 40)
+        found = np.stack([mindex.search(loaded, v, 40)[1][0] for v in q])
+        for k in (10, 40):
+            out[f"recall{k}_{name}"] = float(
+                np.mean(
+                    [len(set(f[:k]) & set(t[:k])) / k for f, t in zip(found, truth, strict=True)]
+                )
+            )
+    out["recall_n_sub"] = len(subs)
+    return out
 
 
 def main() -> int:
@@ -197,17 +253,27 @@ def main() -> int:
         "does: *whole part*: describing it, the segment-index search and the candidates' "
         "rows; *sub-windows*: describing and searching its sub-windows (`_sub_probes`); "
         "*localisation*: the rest (the candidate clips' targets from SQLite, windowed DTW, "
-        "polish), as the median of the total minus the two.",
+        "polish), as the median of the total minus the two. *Without sub-windows*: the same "
+        "queries again with `mdb.query.SUB_CLIPS` set to 0 for that pass (only the whole "
+        "part's 40 nearest segments are localised). *Recall*: the share of the exact 40 (10) "
+        "nearest segment vectors (a flat scan) that `mdb.index.search` returns for k = 40, for the "
+        "excerpts' whole-part descriptors and for their sub-window descriptors "
+        f"({rows[-1][1]['recall_n_sub']:.0f} vectors); segment index: "
+        f"`{rows[-1][1]['factory']}`.",
         "",
         "| database | clips | segment vectors | median ms | p99 ms | whole part, median ms "
-        "| sub-windows, median ms | localisation, median ms | P@1 clip + place |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| sub-windows, median ms | localisation, median ms | P@1 clip + place "
+        "| P@1 without sub-windows | segment index recall@40 (@10), whole part "
+        "| recall@40 (@10), sub-windows |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for label, r in rows:
         lines.append(
             f"| {label} | {r['clips']:,} | {r['segments']:,} | {r['median']:.1f} | "
             f"{r['p99']:.1f} | {r['index_median']:.1f} | {r['sub_median']:.1f} | "
-            f"{r['rest_median']:.1f} | {r['p1']:.3f} |".replace(",", " ")
+            f"{r['rest_median']:.1f} | {r['p1']:.3f} | {r['p1_whole']:.3f} | "
+            f"{r['recall40_whole']:.3f} ({r['recall10_whole']:.3f}) | "
+            f"{r['recall40_sub']:.3f} ({r['recall10_sub']:.3f}) |".replace(",", " ")
         )
     lines += ["", END]
     text = "\n".join(lines) + "\n"

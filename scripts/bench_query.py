@@ -11,9 +11,10 @@ k = 10, as the CLI does. Measures:
   single-query paths at 100 000 (numpy matvec, ``IndexFlatIP`` over norm-augmented vectors, a
   PCA-prefix lower bound with exact re-ranking) plus float16 storage (not exact);
 * HNSW at 100 000 (would the approximate index be needed there?);
-* HNSW (M 16/32, efConstruction 40/80, efSearch 32-256) and IVF-Flat (nlist = 4 sqrt(N),
-  nprobe 8-64) at 1 000 000: build time, median / p99 latency, recall at 10 against the exact
-  index, serialized size.
+* HNSW (M 16/32, efConstruction 40/80, efSearch 32-256), IVF-Flat (nlist = 4 sqrt(N),
+  nprobe 8-64) and the index ``mdb.index.build`` ships (IVF-Flat, ``factory_for``) at
+  1 000 000: build time, median / p99 latency, recall at 10 against the exact index,
+  serialized size.
 
 The full run writes its section of ``docs/benchmarks.md``; ``--quick`` stops at 100 000 and
 writes nothing.
@@ -536,6 +537,7 @@ def main() -> None:
             for m, efc in ((16, 40), (32, 80)):  # each M built once; efSearch swept
                 ann_rows += hnsw_rows(n, X, ids, m, efc, queries, truth, threads_default)
             ann_rows += ivf_rows(n, X, ids, queries, truth, threads_default)
+            ann_rows.append(shipped_row(n, X, ids, queries, truth, threads_default))
 
     wall = time.perf_counter() - t_start
     lines = report(
@@ -585,11 +587,10 @@ def hnsw_rows(
     index.add_with_ids(X, ids)
     t_build = time.perf_counter() - t0
     size = nbytes(index)
-    current = (m, efc) == (mdb_index.HNSW_M, mdb_index.HNSW_EF_CONSTRUCTION)
     rows = []
     for ef in (32, 64, 128, 256):
         inner.hnsw.efSearch = ef
-        note = "mdb.index default" if current and ef == mdb_index.HNSW_EF_SEARCH else ""
+        note = "the HNSW mdb shipped before" if (m, efc, ef) == (32, 80, 128) else ""
         rows.append(
             measure(
                 n,
@@ -604,6 +605,28 @@ def hnsw_rows(
             )
         )
     return rows
+
+
+def shipped_row(
+    n: int, X: Array, ids: NDArray[np.int64], queries: Array, truth: NDArray[np.int64], threads: int
+) -> Row:
+    """The index ``mdb.index.build`` makes for ``n`` vectors, timed like the others."""
+    faiss.omp_set_num_threads(threads)
+    t0 = time.perf_counter()
+    index, factory = mdb_index.build(X, ids)
+    t_build = time.perf_counter() - t0
+    return measure(
+        n,
+        f"**mdb.index.build as shipped** ({factory}; k = {K}: "
+        f"{mdb_index.probes(mdb_index.ivf_lists(n), K)} probes)",
+        "no",
+        t_build,
+        faiss_search(index),
+        queries,
+        truth,
+        nbytes(index),
+        note="mdb.index default",
+    )
 
 
 def ivf_rows(
@@ -745,7 +768,7 @@ def report(
         cur = next((r for r in ann_rows if r.note == "mdb.index default"), None)
         if cur:
             goal_lines.append(
-                f"| (current `mdb.index` HNSW at 1,000,000) | {cur.method}: "
+                f"| (`mdb.index` as shipped at 1,000,000) | {cur.method}: "
                 f"{ms(cur.t1.median)} ms (p99 {ms(cur.t1.p99)} ms), recall {cur.rec:.4f} | "
                 f"{'met' if cur in ok else 'not met'} |"
             )
@@ -783,9 +806,12 @@ def report(
     if ann_rows:
         lines += ["### Approximate indexes at 1,000,000", ""] + table(ann_rows) + [""]
         lines.append(
-            "HNSW was built once per M (efConstruction 40 for M = 16, the current 80 for "
-            "M = 32) and efSearch swept at query time; IVF trained k-means on 64 points per "
-            "list. The 2-thread columns show what a busy second core does to a single query."
+            "HNSW was built once per M (efConstruction 40 for M = 16, 80 for M = 32, the "
+            "index mdb shipped before) and efSearch swept at query time; IVF trained k-means "
+            "on 64 points per list; the shipped IVF as `mdb.index.build` does it "
+            f"({mdb_index.IVF_TRAIN_PER_LIST} seeded points per list, "
+            f"{mdb_index.IVF_TRAIN_ITERATIONS} iterations). The 2-thread columns show what a "
+            "busy second core does to a single query."
         )
         lines.append("")
     lines += ["### Recommendation", ""]
