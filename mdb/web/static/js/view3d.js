@@ -9,6 +9,14 @@ const TARGET_COLOUR = 0xd62728;
 const MARKER_COLOUR = 0x2ca02c;
 const SPAN_COLOUR = 0x9467bd;
 
+/** A path as a line: (n, 3) metres, optional (n, 3) sRGB colours in 0..1 per vertex. */
+function pathLine(points, colours) {
+  const geometry = lineGeometry(points);
+  if (!colours) return new THREE.Line(geometry, new THREE.LineBasicMaterial({ color: PATH_COLOUR }));
+  geometry.setAttribute("color", new THREE.Float32BufferAttribute(linear(colours), 3));
+  return new THREE.Line(geometry, new THREE.LineBasicMaterial({ vertexColors: true }));
+}
+
 export class PathView {
   /**
    * canvas: the <canvas> to draw into (its CSS size is kept).
@@ -68,15 +76,7 @@ export class PathView {
     this.radius = Math.max(size.length() / 2, 0.05);
     this.inner.position.copy(centre).negate();
 
-    const geometry = lineGeometry(points);
-    let material;
-    if (colours) {
-      geometry.setAttribute("color", new THREE.Float32BufferAttribute(linear(colours), 3));
-      material = new THREE.LineBasicMaterial({ vertexColors: true });
-    } else {
-      material = new THREE.LineBasicMaterial({ color: PATH_COLOUR });
-    }
-    this.inner.add(new THREE.Line(geometry, material));
+    this.inner.add(pathLine(points, colours));
 
     // A floor grid under the path, in the data's horizontal plane.
     const grid = new THREE.GridHelper(this.radius * 4, 20, 0xcccccc, 0xe4e4e0);
@@ -99,15 +99,7 @@ export class PathView {
    */
   addPath(points, { colours = null } = {}) {
     if (!points.length) return;
-    const geometry = lineGeometry(points);
-    let material;
-    if (colours) {
-      geometry.setAttribute("color", new THREE.Float32BufferAttribute(linear(colours), 3));
-      material = new THREE.LineBasicMaterial({ vertexColors: true });
-    } else {
-      material = new THREE.LineBasicMaterial({ color: PATH_COLOUR });
-    }
-    this.inner.add(new THREE.Line(geometry, material));
+    this.inner.add(pathLine(points, colours));
     const box = new THREE.Box3();
     for (const child of this.inner.children) {
       // the paths and targets, in data coordinates (not the floor grid, a group)
