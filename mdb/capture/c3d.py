@@ -29,7 +29,7 @@ from mdb.capture._common import (
     unique_labels,
 )
 from mdb.capture.base import Capture
-from mdb.capture.registry import Reader, register
+from mdb.capture.registry import FunctionReader, register
 
 # POINT parameters whose labels name model outputs rather than markers.
 _MODEL_OUTPUT_GROUPS = ("ANGLES", "FORCES", "MOMENTS", "POWERS", "SCALARS", "REACTIONS")
@@ -231,25 +231,4 @@ def read_c3d(
     )
 
 
-class C3DReader(Reader):
-    """C3D via ezc3d (see :func:`read_c3d`)."""
-
-    name = "c3d"
-    suffixes = (".c3d",)
-
-    def read(
-        self,
-        path: Path,
-        *,
-        display: str,
-        units: str | None = None,
-        rate: float | None = None,
-        max_frames: int = MAX_FRAMES,
-        lenient: bool = False,
-    ) -> Capture:
-        return read_c3d(
-            path, display=display, units=units, rate=rate, max_frames=max_frames, lenient=lenient
-        )
-
-
-register(C3DReader())
+register(FunctionReader("c3d", (".c3d",), read_c3d, lenient=True))

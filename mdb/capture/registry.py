@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from pathlib import Path
-from typing import Protocol
+from typing import Any, Protocol
 
 from mdb.capture._common import MAX_FRAMES, fail
 from mdb.capture.base import Capture
@@ -57,12 +57,21 @@ class ReadFunction(Protocol):
 
 
 class FunctionReader(Reader):
-    """A format whose reader is one function; ``lenient`` does not apply to it."""
+    """A format whose reader is one function. ``lenient=True``: the function also takes the
+    ``lenient`` keyword (C3D); otherwise ``lenient`` does not apply to it."""
 
-    def __init__(self, name: str, suffixes: tuple[str, ...], function: ReadFunction) -> None:
+    def __init__(
+        self,
+        name: str,
+        suffixes: tuple[str, ...],
+        function: ReadFunction,
+        *,
+        lenient: bool = False,
+    ) -> None:
         self.name = name
         self.suffixes = suffixes
         self.function = function
+        self.takes_lenient = lenient
 
     def read(
         self,
@@ -74,7 +83,10 @@ class FunctionReader(Reader):
         max_frames: int = MAX_FRAMES,
         lenient: bool = False,
     ) -> Capture:
-        return self.function(path, display=display, units=units, rate=rate, max_frames=max_frames)
+        extra: dict[str, Any] = {"lenient": lenient} if self.takes_lenient else {}
+        return self.function(
+            path, display=display, units=units, rate=rate, max_frames=max_frames, **extra
+        )
 
 
 #: Reader instances by lower-case suffix (with the dot).

@@ -96,10 +96,8 @@ class Pid:
         self.dt = dt
         self.integral = np.zeros_like(self.limit)
         self._bound = gains.windup * self.limit
-        self._neg = -self.limit
         self._tau = np.zeros_like(self.limit)
         self._kernel: Callable[..., None] | None = None
-        self._neg_bound = -self._bound
         self._kidt = gains.ki * dt
 
     def step(
@@ -111,7 +109,10 @@ class Pid:
         feedforward: NDArray[np.float64],
         bias: NDArray[np.float64],
     ) -> NDArray[np.float64]:
-        """As calling it with ``feedforward + bias``, compiled (one call per physics step).
+        """Torques for references and measurements ``(d,)`` rad and rad/s: ``clip(Kp e +
+        Kd (qd_ref - qd) + I + feedforward + bias, +-limit)``, the integral ``I`` advancing by
+        ``Ki dt e`` only while the output does not saturate (conditional anti-windup), within
+        ``+-windup limit``. Compiled (one call per physics step; ``mdb.smm._kernels``).
 
         Returns:
             The torques ``(d,)`` N m, in an array reused by the next call.
@@ -134,27 +135,3 @@ class Pid:
             if integral is None
             else np.clip(integral, -self._bound, self._bound)
         )
-
-    def __call__(
-        self,
-        q_ref: NDArray[np.float64],
-        qd_ref: NDArray[np.float64],
-        q: NDArray[np.float64],
-        qd: NDArray[np.float64],
-        feedforward: NDArray[np.float64] | None = None,
-    ) -> NDArray[np.float64]:
-        """Torques ``(d,)`` N m for references and measurements ``(d,)`` rad and rad/s."""
-        g = self.gains
-        e = q_ref - q
-        raw = g.kp * e
-        raw += g.kd * (qd_ref - qd)
-        raw += self.integral
-        if feedforward is not None:
-            raw += feedforward
-        tau = np.minimum(np.maximum(raw, self._neg), self.limit)
-        # conditional integration: the integral holds while the output saturates
-        e *= self._kidt
-        e *= tau == raw
-        e += self.integral
-        self.integral = np.minimum(np.maximum(e, self._neg_bound), self._bound)
-        return tau

@@ -42,16 +42,16 @@ def check_clip(store: Store, name: str) -> None:
 
 
 def check_item(store: Store, item: str) -> None:
-    """:func:`check_clip` of the clip a composition item names (``X`` also stands for a
-    capture stored as ``X.R`` and ``X.L``, as in ``mdb compose``)."""
+    """:func:`check_clip` of the clip a composition item names; ``X`` also stands for ``X.R``
+    or ``X.L`` (a capture stored with both wrists), as :func:`mdb.compose.items.wrists` takes
+    it."""
     from mdb.compose.items import LIKE
     from mdb.query import parse_item
 
     inner = item[len(LIKE) :] if item.startswith(LIKE) else item
     name = parse_item(inner)[0]
-    if not has_clip(store, name) and has_clip(store, f"{name}.R") and has_clip(store, f"{name}.L"):
-        return  # a capture stored with both wrists: the composer takes the pair
-    check_clip(store, name)
+    if not any(has_clip(store, n) for n in (name, f"{name}.R", f"{name}.L")):
+        check_clip(store, name)  # raises, suggesting close names
 
 
 def vertical_of(store: Store, clip: Clip) -> str:
