@@ -20,7 +20,7 @@ lint: install
 	$(BIN)/ruff format --check .
 
 typecheck: install
-	$(BIN)/mypy mdb
+	$(BIN)/mypy mdb scripts tests
 
 pytest: install
 	$(BIN)/pytest -q
@@ -44,10 +44,12 @@ demo: install
 serve: install
 	$(BIN)/mdb --db $(DEMO_DB) serve
 
+# Every benchmark (scripts/bench_*.py), each rewriting its section of docs/; slow (tens of
+# minutes on 2 cores). The evaluations (scripts/eval_*.py, reproduce_paper.py) run the same way.
+BENCHMARKS := $(sort $(wildcard scripts/bench_*.py))
+
 bench: install
-	$(BIN)/python scripts/bench_dppla.py
-	$(BIN)/python scripts/bench_ingest.py
-	$(BIN)/python scripts/bench_query.py
+	set -e; for b in $(BENCHMARKS); do echo "== $$b"; $(BIN)/python $$b; done
 
 clean:
 	rm -rf $(VENV) .mypy_cache .ruff_cache .pytest_cache .hypothesis

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from mdb.retrieval.descriptors import stored_options
 from mdb.store import SCHEMA_VERSION, Store
 
 
@@ -46,9 +47,17 @@ class CheckReport:
 
 def check(store: Store, *, repair: bool = False) -> CheckReport:
     """Verify ``store``; with ``repair``, rebuild descriptors and index files as needed."""
-    from mdb import index as mindex
-
     report = CheckReport()
+    _check_sqlite(store, report)
+    broken, stale = _check_clips(store, report)
+    index_ok = _check_indexes(store, report)
+    if repair and (report.problems or not all(index_ok.values())):
+        _repair(store, report, broken, stale, index_ok)
+    return report
+
+
+def _check_sqlite(store: Store, report: CheckReport) -> None:
+    """SQLite's integrity and foreign-key checks, and the schema version."""
     conn = store.conn
     for (line,) in conn.execute("PRAGMA integrity_check"):
         if line != "ok":
@@ -59,8 +68,17 @@ def check(store: Store, *, repair: bool = False) -> CheckReport:
     if version != SCHEMA_VERSION:
         report.problems.append(f"schema version {version}, expected {SCHEMA_VERSION}")
 
-    broken: list[str] = []  # clips whose own data is damaged: not rebuildable
-    stale = False  # descriptors missing or inconsistent: rebuildable from targets
+
+def _check_clips(store: Store, report: CheckReport) -> tuple[list[str], bool]:
+    """Every clip's targets, samples and descriptors against its row.
+
+    Returns:
+        The clips whose own data is damaged (not rebuildable), and whether descriptors are
+        missing or inconsistent (rebuildable from the targets).
+    """
+    conn = store.conn
+    broken: list[str] = []
+    stale = False
     rows = conn.execute(
         """SELECT t.id, t.name, t.frames, t.dims, t.n_targets,
                   (SELECT COUNT(*) FROM targets g WHERE g.track_id = t.id),
@@ -83,25 +101,34 @@ def check(store: Store, *, repair: bool = False) -> CheckReport:
         if n_clip != 1:
             stale = True
             report.problems.append(f"{name}: {n_clip} clip descriptors, expected 1")
-    dim = store.descriptor_options().dim
+    dim = stored_options(store).dim
     bad_dim = conn.execute(
         "SELECT COUNT(*) FROM descriptors WHERE LENGTH(vector) != ?", (4 * dim,)
     ).fetchone()[0]
     if bad_dim:
         stale = True
         report.problems.append(f"{bad_dim} descriptors of the wrong length (expected {dim})")
+    return broken, stale
 
+
+def _check_indexes(store: Store, report: CheckReport) -> dict[str, bool]:
+    """Whether each index file beside the database holds exactly the stored descriptors."""
+    from mdb.retrieval import index as mindex
+
+    dim = stored_options(store).dim
     generation = store.generation()
     index_ok: dict[str, bool] = {}
     for kind in mindex.KINDS:
-        got = mindex._read(mindex.index_path(store.path, kind), generation, store.identity(), dim)
+        got = mindex.read_index(
+            mindex.index_path(store.path, kind), generation, store.identity(), dim
+        )
         if isinstance(got, str):
             # a cache behind the database (e.g. after a crash): queries rebuild it
             index_ok[kind] = False
             report.notes.append(f"{kind} index: {got}; the next query rebuilds it")
             continue
         index, _ = got
-        ids, _ = store.vectors(kind)
+        ids, _ = store.vectors(kind, dim)
         held = mindex.held_ids(index)
         index_ok[kind] = np.array_equal(np.sort(held), ids)
         if not index_ok[kind]:
@@ -109,22 +136,27 @@ def check(store: Store, *, repair: bool = False) -> CheckReport:
                 f"{kind} index: holds {len(held)} vectors, the database {len(ids)}"
                 + ("" if len(held) != len(ids) else ", with other ids")
             )
+    return index_ok
 
-    if repair and (report.problems or not all(index_ok.values())):
-        if broken:
-            report.unrepaired += [
-                f"{n}: targets or samples damaged; ingest its file again"
-                for n in sorted(set(broken))
-            ]
-        if stale:
-            mindex.reindex(store)
-            report.repaired.append("descriptors recomputed from the stored targets")
-            report.repaired.append("index files rebuilt")
-        elif not all(index_ok.values()):
-            for kind, ok in index_ok.items():
-                if not ok:
-                    mindex.load(store, kind, rebuild=True)
-                    report.repaired.append(f"{kind} index rebuilt")
-        integrity = [p for p in report.problems if p.startswith(("sqlite", "foreign", "schema"))]
-        report.unrepaired += [f"{p} (restore a backup)" for p in integrity]
-    return report
+
+def _repair(
+    store: Store, report: CheckReport, broken: list[str], stale: bool, index_ok: dict[str, bool]
+) -> None:
+    """Rebuild what can be rebuilt; report what cannot."""
+    from mdb.retrieval import index as mindex
+
+    if broken:
+        report.unrepaired += [
+            f"{n}: targets or samples damaged; ingest its file again" for n in sorted(set(broken))
+        ]
+    if stale:
+        mindex.reindex(store)
+        report.repaired.append("descriptors recomputed from the stored targets")
+        report.repaired.append("index files rebuilt")
+    elif not all(index_ok.values()):
+        for kind, ok in index_ok.items():
+            if not ok:
+                mindex.load(store, kind, rebuild=True)
+                report.repaired.append(f"{kind} index rebuilt")
+    integrity = [p for p in report.problems if p.startswith(("sqlite", "foreign", "schema"))]
+    report.unrepaired += [f"{p} (restore a backup)" for p in integrity]

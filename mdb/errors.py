@@ -32,3 +32,10 @@ class UnknownClipError(StoreError, KeyError):
 
     def __str__(self) -> str:  # KeyError would quote the message
         return str(self.args[0]) if self.args else ""
+
+
+def one_line(exc: BaseException) -> str:
+    """The first line of an exception's message (its type's name when it has none): what a
+    user is shown of a failure."""
+    text = str(exc).strip().splitlines()
+    return text[0] if text else type(exc).__name__

@@ -33,7 +33,6 @@ from __future__ import annotations
 import argparse
 import datetime as dt
 import functools
-import importlib.metadata
 import math
 import multiprocessing as mp
 import os
@@ -51,6 +50,16 @@ from typing import Any, Generic, Literal, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
+from harness import (
+    BENCHMARKS,
+    ROOT,
+    available_bytes,
+    cpu_model,
+    memory_gib,
+    table,
+    version,
+    write_section,
+)
 from mdb.datasets import smooth_3d
 from mdb.dppla import (
     Approximation,
@@ -63,10 +72,7 @@ from mdb.dppla import (
 )
 from mdb.dppla.solve import AUTO_BAND_FACTOR
 
-ROOT = Path(__file__).resolve().parent.parent
-DOCS = ROOT / "docs" / "benchmarks.md"
-START_MARK = "<!-- bench_dppla:start -->"
-END_MARK = "<!-- bench_dppla:end -->"
+DOCS = BENCHMARKS
 
 SIZES_FULL = (330, 2_000, 10_000, 100_000)
 SIZES_QUICK = (330, 2_000)
@@ -161,52 +167,7 @@ def fmt_x(r: float) -> str:
     return f"{r:,.0f}×" if r >= 10 else f"{r:.2f}×"
 
 
-def table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    """A markdown table."""
-    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
-    lines += ["| " + " | ".join(row) + " |" for row in rows]
-    return "\n".join(lines)
-
-
 # --------------------------------------------------------------------------- machine
-
-
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
-def _mem_gib() -> str:
-    try:
-        for line in Path("/proc/meminfo").read_text().splitlines():
-            if line.startswith("MemTotal"):
-                return f"{int(line.split()[1]) / 2**20:.0f} GiB"
-    except OSError:
-        pass
-    return "unknown"
-
-
-def mem_available_bytes() -> float:
-    """MemAvailable from /proc/meminfo (inf where unknown)."""
-    try:
-        for line in Path("/proc/meminfo").read_text().splitlines():
-            if line.startswith("MemAvailable"):
-                return int(line.split()[1]) * 1024.0
-    except OSError:
-        pass
-    return math.inf
-
-
-def _version(package: str) -> str:
-    try:
-        return importlib.metadata.version(package)
-    except importlib.metadata.PackageNotFoundError:
-        return "not installed"
 
 
 def pin_one_core(cpu: int) -> str:
@@ -273,12 +234,12 @@ def machine_info(pinning: str, cores: int) -> Machine:
         script_s = str(script)
     versions = {"python": platform.python_version()}
     for pkg in ("numpy", "numba", "ruptures", "rdp", "simplification"):
-        versions[pkg] = _version(pkg)
+        versions[pkg] = version(pkg)
     return Machine(
-        cpu=_cpu_model(),
+        cpu=cpu_model(),
         cores=cores,
         pinning=pinning,
-        memory=_mem_gib(),
+        memory=f"{memory_gib():.0f} GiB",
         versions=versions,
         command=" ".join([exe_s, script_s, *sys.argv[1:]]),
         date=dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
@@ -355,7 +316,7 @@ def bench_exact(sizes: Sequence[int]) -> list[ExactRow]:
         ref: Timed[Approximation] | None = None
         if est > LAYERED_LIMIT_S:
             note = f"skipped: estimated {est:.0f} s > {LAYERED_LIMIT_S:.0f} s"
-        elif need > 0.7 * mem_available_bytes():
+        elif need > 0.7 * available_bytes():
             note = f"skipped: needs {need / 2**30:.1f} GiB of back-pointers"
         else:
             ref = timed(functools.partial(layered_reference, X, rate=RATE))
@@ -402,7 +363,7 @@ def equal_k(X: Array, idx: Index) -> EqualK:
     gap = int(np.diff(idx).max())
     band = max(paper_band(n, K), gap)
     other = squared_error(X, idx)
-    if n * band * 8 > 0.5 * mem_available_bytes():
+    if n * band * 8 > 0.5 * available_bytes():
         return EqualK(K, gap, band, other, None, f"skipped: band {band} too wide")
     res = timed(lambda: approximate(X, n_targets=K, band=band))
     check_indices(res.value.indices, n, "mdb")
@@ -790,7 +751,7 @@ def goals(r: Results) -> list[tuple[str, str, bool]]:
     return out
 
 
-def render(r: Results) -> str:
+def render(r: Results) -> str:  # noqa: C901, PLR0915 - a report: one section after another
     """The markdown section (without the markers)."""
     out: list[str] = ["## DPPLA solver (`scripts/bench_dppla.py`)", ""]
     out.append(
@@ -1081,26 +1042,6 @@ def render(r: Results) -> str:
     return "\n".join(out) + "\n"
 
 
-def write_docs(section: str) -> None:
-    """Replace this script's section of docs/benchmarks.md (or create the file)."""
-    block = f"{START_MARK}\n{section}{END_MARK}\n"
-    if DOCS.exists():
-        text = DOCS.read_text()
-        if START_MARK in text and END_MARK in text:
-            head, rest = text.split(START_MARK, 1)
-            tail = rest.split(END_MARK, 1)[1].lstrip("\n")
-            text = head + block + ("\n" + tail if tail else "")
-        else:
-            text = text.rstrip("\n") + "\n\n" + block
-    else:
-        DOCS.parent.mkdir(parents=True, exist_ok=True)
-        text = "# Benchmarks\n\n" + block
-    DOCS.write_text(text)
-
-
-# --------------------------------------------------------------------------- main
-
-
 def retime_mdb(r: Results) -> None:
     """Time mdb again at the end of the run; keep the better median of the two passes."""
     for e in r.exact:
@@ -1160,7 +1101,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(section)
     write = args.write or not (args.quick or args.no_write)
     if write:
-        write_docs(section)
+        write_section(DOCS, "bench_dppla", section)
         print(f"wrote {DOCS.relative_to(ROOT)}")
     return 0
 

@@ -29,7 +29,7 @@ sys.path.insert(0, str(ROOT))
 from mdb.capture import extract_tracks, read_capture, read_capture_isolated  # noqa: E402
 from mdb.dppla import approximate  # noqa: E402
 from mdb.errors import MdbError  # noqa: E402
-from mdb.ingest import IngestOptions, _safe_process, file_hash, ingest, walk  # noqa: E402
+from mdb.ingest import IngestOptions, file_hash, ingest, safe_process, walk  # noqa: E402
 from mdb.store import Store  # noqa: E402
 
 START, END = "<!-- bench_ingest:start -->", "<!-- bench_ingest:end -->"
@@ -80,7 +80,7 @@ def stages(corpus: Path) -> dict[str, float]:
             for tr in tracks:
                 approximate(tr.samples, rate=0.85)
             totals["dppla"] += time.perf_counter() - t0
-            result = _safe_process(str(path), sha, size, IngestOptions())
+            result = safe_process(str(path), sha, size, IngestOptions())
             if isinstance(result, str):
                 continue
             t0 = time.perf_counter()

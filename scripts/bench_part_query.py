@@ -1,8 +1,8 @@
 """Part-query latency and hit rate on the corpus database and on a much larger one.
 
 A part query (``search_targets(..., part=True)``) is a segment-index search followed by the
-localisation (``mdb.localise``) inside the best candidate clips. This script times both, per
-query, on
+localisation (``mdb.retrieval.localise``) inside the best candidate clips. This script times
+both, per query, on
 
 * the corpus database of ``scripts/eval_retrieval.py`` (``/tmp/mdb_eval/corpus.sqlite``, 38
   clips; run that script once first), and
@@ -38,14 +38,20 @@ sys.path.insert(0, str(ROOT / "scripts"))
 
 import eval_retrieval as ev  # noqa: E402
 
-from mdb import index as mindex  # noqa: E402
-from mdb import query as mquery  # noqa: E402
 from mdb.datasets import gesture, smooth_3d  # noqa: E402
 from mdb.datasets.trajectories import GESTURES  # noqa: E402
-from mdb.descriptors import describe, excerpt, track_descriptors  # noqa: E402
 from mdb.dppla import approximate  # noqa: E402
-from mdb.query import search_targets  # noqa: E402
+from mdb.retrieval import index as mindex  # noqa: E402
+from mdb.retrieval import query as mquery  # noqa: E402
+from mdb.retrieval.descriptors import (  # noqa: E402
+    describe,
+    keep_options,
+    stored_options,
+    track_descriptors,
+)
+from mdb.retrieval.query import search_targets  # noqa: E402
 from mdb.store import CaptureInfo, Store, TrackRecord  # noqa: E402
+from mdb.targets import excerpt  # noqa: E402
 
 START, END = "<!-- bench_part_query:start -->", "<!-- bench_part_query:end -->"
 DOC = ROOT / "docs" / "benchmarks.md"
@@ -92,7 +98,7 @@ def build_big(clips: int) -> Path:
     rng = np.random.default_rng(SEED)
     t0 = time.perf_counter()
     with Store(db) as store:
-        options = store.keep_descriptor_options()
+        options = keep_options(store)
         for i in range(clips):
             X = distractor(i, rng) + rng.uniform(-1.0, 1.0, 3) + [0.0, 0.0, 1.0]
             a = approximate(X, rate=0.85)
@@ -136,7 +142,7 @@ def run(db: Path, excerpts: list[ev.Excerpt], copies: ev.Copies) -> dict[str, An
     """Median / p99 ms of the whole part query and of its index stage; P@1 clip + place."""
     total, stage, sub, hits, hits_whole = [], [], [], 0, 0
     with Store(db) as store:
-        options = store.descriptor_options()
+        options = stored_options(store)
         loaded = mindex.load(store, "segment")
         n_clips, n_segments = len(store.clips()), loaded.count
         search_targets(store, excerpts[0].times, excerpts[0].coords, part=True)  # compile
@@ -188,10 +194,10 @@ def index_recall(
     (the vectors ``search_targets`` and ``_sub_probes`` search with)."""
     import faiss
 
-    from mdb.descriptors import SEGMENT_DURATIONS
+    from mdb.retrieval.descriptors import SEGMENT_DURATIONS
 
-    options = store.descriptor_options()
-    ids, vectors = store.vectors("segment")
+    options = stored_options(store)
+    ids, vectors = store.vectors("segment", options.dim)
     flat = faiss.IndexIDMap2(faiss.IndexFlatL2(vectors.shape[1]))
     flat.add_with_ids(np.ascontiguousarray(vectors, dtype=np.float32), ids)
     whole, subs = [], []
@@ -254,9 +260,10 @@ def main() -> int:
         "rows; *sub-windows*: describing and searching its sub-windows (`_sub_probes`); "
         "*localisation*: the rest (the candidate clips' targets from SQLite, windowed DTW, "
         "polish), as the median of the total minus the two. *Without sub-windows*: the same "
-        "queries again with `mdb.query.SUB_CLIPS` set to 0 for that pass (only the whole "
+        "queries again with `mdb.retrieval.query.SUB_CLIPS` set to 0 for that pass (only the whole "
         "part's 40 nearest segments are localised). *Recall*: the share of the exact 40 (10) "
-        "nearest segment vectors (a flat scan) that `mdb.index.search` returns for k = 40, for the "
+        "nearest segment vectors (a flat scan) that `mdb.retrieval.index.search` returns for "
+        "k = 40, for the "
         "excerpts' whole-part descriptors and for their sub-window descriptors "
         f"({rows[-1][1]['recall_n_sub']:.0f} vectors); segment index: "
         f"`{rows[-1][1]['factory']}`.",

@@ -1,18 +1,18 @@
 """Query latency, build time and recall of the descriptor index at 10 000 to 1 000 000 vectors.
 
 Descriptors are realistic, not uniform noise: a few thousand real descriptors (clip and
-segment, ``mdb.descriptors.track_descriptors`` of DPPLA targets) of seeded synthetic gestures
-and smooth paths, grown to 1 000 000 by mixing each with a near neighbour and adding a little
-Gaussian noise; the queries are 1 000 more such vectors, held out of the index. Every index is
-wrapped in ``IndexIDMap2`` as ``mdb.index.build`` does and queried one vector at a time with
-k = 10, as the CLI does. Measures:
+segment, ``mdb.retrieval.descriptors.track_descriptors`` of DPPLA targets) of seeded synthetic
+gestures and smooth paths, grown to 1 000 000 by mixing each with a near neighbour and adding a
+little Gaussian noise; the queries are 1 000 more such vectors, held out of the index. Every index
+is wrapped in ``IndexIDMap2`` as ``mdb.retrieval.index.build`` does and queried one vector at a time
+with k = 10, as the CLI does. Measures:
 
 * the exact ``IndexFlatL2`` at each size with 1 and 2 faiss threads, and other exact
   single-query paths at 100 000 (numpy matvec, ``IndexFlatIP`` over norm-augmented vectors, a
   PCA-prefix lower bound with exact re-ranking) plus float16 storage (not exact);
 * HNSW at 100 000 (would the approximate index be needed there?);
 * HNSW (M 16/32, efConstruction 40/80, efSearch 32-256), IVF-Flat (nlist = 4 sqrt(N),
-  nprobe 8-64) and the index ``mdb.index.build`` ships (IVF-Flat, ``factory_for``) at
+  nprobe 8-64) and the index ``mdb.retrieval.index.build`` ships (IVF-Flat, ``factory_for``) at
   1 000 000: build time, median / p99 latency, recall at 10 against the exact index,
   serialized size.
 
@@ -44,11 +44,11 @@ from numpy.typing import NDArray
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from mdb import index as mdb_index  # noqa: E402
 from mdb.datasets import gesture, smooth_3d  # noqa: E402
 from mdb.datasets.trajectories import GESTURES  # noqa: E402
-from mdb.descriptors import DescriptorOptions, track_descriptors  # noqa: E402
 from mdb.dppla import approximate  # noqa: E402
+from mdb.retrieval import index as mdb_index  # noqa: E402
+from mdb.retrieval.descriptors import DescriptorOptions, track_descriptors  # noqa: E402
 
 START, END = "<!-- bench_query:start -->", "<!-- bench_query:end -->"
 K = 10
@@ -381,7 +381,7 @@ def load_average() -> str:
 # ------------------------------------------------------------------------------- main
 
 
-def main() -> None:
+def main() -> None:  # noqa: PLR0915 - a report: one section after another
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="10k and 100k only, write nothing")
     args = parser.parse_args()
@@ -468,11 +468,11 @@ def main() -> None:
             alt_rows.append(
                 measure(
                     n,
-                    "**mdb.index.search as shipped** (Flat + PrefixBound, "
+                    "**mdb.retrieval.index.search as shipped** (Flat + PrefixBound, "
                     f"{mdb_index.PREFIX_DIMS} dims, {mdb_index.PREFIX_CANDIDATES} candidates)",
                     "yes (proven bound, flat fallback)",
                     t_shipped,
-                    lambda q, shipped=shipped: mdb_index.search(shipped, q, K),
+                    lambda q, shipped=shipped: mdb_index.search(shipped, q, K),  # type: ignore[misc]
                     queries,
                     truth,
                     None,
@@ -610,14 +610,14 @@ def hnsw_rows(
 def shipped_row(
     n: int, X: Array, ids: NDArray[np.int64], queries: Array, truth: NDArray[np.int64], threads: int
 ) -> Row:
-    """The index ``mdb.index.build`` makes for ``n`` vectors, timed like the others."""
+    """The index ``mdb.retrieval.index.build`` makes for ``n`` vectors, timed like the others."""
     faiss.omp_set_num_threads(threads)
     t0 = time.perf_counter()
     index, factory = mdb_index.build(X, ids)
     t_build = time.perf_counter() - t0
     return measure(
         n,
-        f"**mdb.index.build as shipped** ({factory}; k = {K}: "
+        f"**mdb.retrieval.index.build as shipped** ({factory}; k = {K}: "
         f"{mdb_index.probes(mdb_index.ivf_lists(n), K)} probes)",
         "no",
         t_build,
@@ -625,7 +625,7 @@ def shipped_row(
         queries,
         truth,
         nbytes(index),
-        note="mdb.index default",
+        note="mdb.retrieval.index default",
     )
 
 
@@ -765,10 +765,10 @@ def report(
             goal_lines.append(
                 "| median <= 2 ms at 1,000,000 with recall@10 >= 0.95 | none | not met |"
             )
-        cur = next((r for r in ann_rows if r.note == "mdb.index default"), None)
+        cur = next((r for r in ann_rows if r.note == "mdb.retrieval.index default"), None)
         if cur:
             goal_lines.append(
-                f"| (`mdb.index` as shipped at 1,000,000) | {cur.method}: "
+                f"| (`mdb.retrieval.index` as shipped at 1,000,000) | {cur.method}: "
                 f"{ms(cur.t1.median)} ms (p99 {ms(cur.t1.p99)} ms), recall {cur.rec:.4f} | "
                 f"{'met' if cur in ok else 'not met'} |"
             )
@@ -789,7 +789,8 @@ def report(
     lines += [
         "### Other single-query paths (exact unless stated)",
         "",
-        "The PCA-prefix bound is not in faiss: it would be a change to `mdb.index`. It is "
+        "The PCA-prefix bound is not in faiss: it would be a change to `mdb.retrieval.index`. "
+        "It is "
         "exact by construction (a rotation keeps distances; the distance over a prefix of "
         "coordinates is a lower bound; a relative slack of "
         f"{BOUND_SLACK:g} covers float32 rounding; unproven queries fall back to the full "
@@ -808,7 +809,7 @@ def report(
         lines.append(
             "HNSW was built once per M (efConstruction 40 for M = 16, 80 for M = 32, the "
             "index mdb shipped before) and efSearch swept at query time; IVF trained k-means "
-            "on 64 points per list; the shipped IVF as `mdb.index.build` does it "
+            "on 64 points per list; the shipped IVF as `mdb.retrieval.index.build` does it "
             f"({mdb_index.IVF_TRAIN_PER_LIST} seeded points per list, "
             f"{mdb_index.IVF_TRAIN_ITERATIONS} iterations). The 2-thread columns show what a "
             "busy second core does to a single query."

@@ -14,12 +14,8 @@ task, and of a batch of one small file, on the cluster. Replaces the measured se
 from __future__ import annotations
 
 import argparse
-import datetime
-import os
-import platform
 import shutil
 import statistics
-import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -27,15 +23,12 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from mdb.datasets import gesture, smooth_3d  # noqa: E402
-from mdb.distributed import DaskRunner, connect, process_batch  # noqa: E402
-from mdb.ingest import IngestOptions, Runner, file_hash, ingest, walk  # noqa: E402
-from mdb.store import Store  # noqa: E402
-
-START, END = "<!-- bench_scale:start -->", "<!-- bench_scale:end -->"
+from harness import ROOT, stamp, write_section
+from mdb.datasets import gesture, smooth_3d
+from mdb.ingest import IngestOptions, Runner, file_hash, ingest, walk
+from mdb.ingest.distributed import DaskRunner, connect, process_batch
+from mdb.retrieval.descriptors import stored_options
+from mdb.store import Store
 
 
 def build_folder(folder: Path, n_csv: int) -> None:
@@ -138,7 +131,7 @@ def main() -> None:
                 runner = DaskRunner(client, batch=args.batch, ship=ship)
                 rows.append((label, *timed_ingest(folder, IngestOptions(), runner, args.repeats)))
             store = Store(":memory:")
-            describe = store.descriptor_options()
+            describe = stored_options(store)
             small = folder / "real" / "131_01.bvh"
             sha, size = file_hash(small)
             empty = round_trip(
@@ -154,29 +147,20 @@ def main() -> None:
                 10,
             )
             store.close()
-            from mdb.ingest import _safe_process
+            from mdb.ingest import safe_process
 
             in_process = round_trip(
-                lambda: _safe_process(str(small), sha, size, IngestOptions(), describe), 10
+                lambda: safe_process(str(small), sha, size, IngestOptions(), describe), 10
             )
 
-    cpu = next(
-        (
-            ln.split(":", 1)[1].strip()
-            for ln in Path("/proc/cpuinfo").read_text().splitlines()
-            if ln.startswith("model name")
-        ),
-        platform.processor(),
-    )
     import dask
 
-    load = os.getloadavg()[0]
+    command = (
+        f".venv/bin/python scripts/bench_scale.py --repeats {args.repeats} --workers "
+        f"{args.workers} --csv {args.csv} --batch {args.batch}"
+    )
     lines = [
-        START,
-        f"{datetime.date.today()}, {cpu}, {os.cpu_count()} cores (shared with other work: load "
-        f"average {load:.1f} at the end), Python {platform.python_version()}, dask "
-        f"{dask.__version__}; command `.venv/bin/python scripts/bench_scale.py --repeats "
-        f"{args.repeats} --workers {args.workers} --csv {args.csv} --batch {args.batch}`. "
+        f"{stamp(command)} dask {dask.__version__}. "
         f"{n_files} files: `examples/captures` and {args.csv} synthetic CSVs from "
         f"`mdb.datasets`; median of {args.repeats} ingests into a fresh database, rate 0.85. "
         "The process pool is started by each ingest, as `mdb ingest` does; a LocalCluster "
@@ -196,16 +180,11 @@ def main() -> None:
         f"{one * 1000:.0f} ms, against {in_process * 1000:.0f} ms to process that file in "
         f"this process; so a batch of {args.batch} files pays about "
         f"{empty * 1000 / args.batch:.1f} ms of task overhead per file.",
-        END,
     ]
     text = "\n".join(lines)
     print(text)
     if not args.no_write:
-        doc = ROOT / "docs" / "scale.md"
-        old = doc.read_text()
-        if START not in old:
-            raise SystemExit(f"{doc} has no {START} marker")
-        doc.write_text(old[: old.index(START)] + text + old[old.index(END) + len(END) :])
+        write_section(ROOT / "docs" / "scale.md", "bench_scale", text)
 
 
 if __name__ == "__main__":

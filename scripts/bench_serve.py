@@ -26,10 +26,8 @@ It prints a Markdown table (median and 99th percentile, ms) and the full run (no
 from __future__ import annotations
 
 import argparse
-import datetime
 import hashlib
 import os
-import platform
 import random
 import socket
 import statistics
@@ -41,16 +39,13 @@ from urllib.parse import quote
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from harness import BENCHMARKS, stamp, write_section
+from mdb.datasets import gesture, smooth_3d
+from mdb.datasets.trajectories import GESTURES
+from mdb.dppla import approximate
+from mdb.retrieval.descriptors import keep_options, track_descriptors
+from mdb.store import CaptureInfo, Store, TrackRecord
 
-from mdb.datasets import gesture, smooth_3d  # noqa: E402
-from mdb.datasets.trajectories import GESTURES  # noqa: E402
-from mdb.descriptors import track_descriptors  # noqa: E402
-from mdb.dppla import approximate  # noqa: E402
-from mdb.store import CaptureInfo, Store, TrackRecord  # noqa: E402
-
-START, END = "<!-- bench_serve -->", "<!-- /bench_serve -->"
 SEED = 20261212
 FORMATS = ("csv", "c3d", "trc", "bvh")
 RATES = (100.0, 120.0)
@@ -59,7 +54,7 @@ KINDS = (*GESTURES, "smooth")
 
 def build(db: Path, n: int, *, seed: int = SEED) -> None:
     """Write ``n`` synthetic clips into a new database ``db`` (then build its indexes)."""
-    from mdb import index
+    from mdb.retrieval import index
 
     tmp = db.with_name(db.name + ".part")
     for p in tmp.parent.glob(tmp.name + "*"):
@@ -67,7 +62,7 @@ def build(db: Path, n: int, *, seed: int = SEED) -> None:
     rng = np.random.default_rng(seed)
     began = time.perf_counter()
     with Store(tmp) as store:
-        options = store.keep_descriptor_options()
+        options = keep_options(store)
         for i in range(n):
             kind = KINDS[i % len(KINDS)]
             rate = RATES[int(rng.integers(len(RATES)))]
@@ -241,7 +236,6 @@ def main() -> None:
     finally:
         proc.terminate()
         proc.wait(timeout=30)
-    load = os.getloadavg()
     table = [
         "| route | requests | warm-up (ms) | median (ms) | p99 (ms) |",
         "|---|---:|---:|---:|---:|",
@@ -252,13 +246,10 @@ def main() -> None:
         command += f" --segment-requests {args.segment_requests}"
     text = "\n".join(
         [
-            START,
             f"## mdb serve: route latency on {n:,} synthetic clips",
             "",
-            f"{datetime.date.today().isoformat()}, {platform.processor() or platform.machine()}, "
-            f"{os.cpu_count()} cores, Python {platform.python_version()}, load average "
-            f"{load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f}; `.venv/bin/python {command} "
-            f"--requests {args.requests}`. One uvicorn worker on loopback, one keep-alive "
+            stamp(f".venv/bin/python {command} --requests {args.requests}"),
+            "One uvicorn worker on loopback, one keep-alive "
             "client, requests one after another; the warm-up is each route's first request "
             "(the first list request reads the clip catalogue, the first similar and segment "
             "requests load the faiss index files). The clips: seeded gestures and smooth "
@@ -267,20 +258,13 @@ def main() -> None:
             *table,
             "",
             *goal_lines(rows),
-            END,
         ]
     )
     print("\n" + text)
     if args.no_write or args.quick or args.clips:
         return
-    doc = ROOT / "docs" / "benchmarks.md"
-    old = doc.read_text()
-    if START in old and END in old:
-        new = old[: old.index(START)] + text + old[old.index(END) + len(END) :]
-    else:
-        new = old.rstrip("\n") + "\n\n" + text + "\n"
-    doc.write_text(new)
-    print(f"wrote {doc}")
+    write_section(BENCHMARKS, "bench_serve", text)
+    print(f"wrote {BENCHMARKS}")
 
 
 if __name__ == "__main__":

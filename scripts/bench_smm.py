@@ -16,13 +16,14 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from harness import ROOT, load_average, machine, today
 from mdb.capture import extract_tracks, read_capture
 from mdb.dppla import approximate
 from mdb.smm import ArmTrack, PlayResult, play_tracks
@@ -87,7 +88,7 @@ def _deg(r: PlayResult) -> str:
     return "-" if e is None else f"{np.degrees(e.mean()):.1f} | {np.degrees(e.max()):.1f}"
 
 
-def main() -> None:
+def main() -> None:  # noqa: C901, PLR0915 - one table after another
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true", help="shorter clips, fewer settings")
     args = parser.parse_args()
@@ -95,18 +96,14 @@ def main() -> None:
     seconds = 4.0 if args.quick else 10.0
     clips = tracks(seconds)
     began = time.perf_counter()
-    print(
-        f"machine: {platform.node()} {platform.processor() or platform.machine()}, "
-        f"{os.cpu_count()} cores, python {platform.python_version()}, "
-        f"date {time.strftime('%Y-%m-%d %H:%M')}, load average {os.getloadavg()}"
-    )
+    print(f"machine: {machine()}, {today()}, load average {load_average()}")
 
     print(
         "\n| clip | s | K | controller | dynamics | rms mm | max mm | rms capture mm |"
         " x real time (wall) | x real time (CPU) |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|")
-    settings = [
+    settings: list[tuple[str, str, dict[str, Any]]] = [
         ("knn", "inverse dynamics", {}),
         ("dls", "inverse dynamics", {}),
         ("knn", "inverse dynamics, soft gains", {"feedforward": True}),
@@ -253,17 +250,18 @@ def main() -> None:
     et, ep = ellipse(150, rate=100.0)
     ex = np.column_stack([np.zeros(150), ep[:, 0], ep[:, 1]])
     ellipse_track = ArmTrack("r", et, ex, np.r_[np.arange(0, 150, 10), 149])
-    tiny = (Path(__file__).resolve().parents[1] / "tests" / "smm" / "conftest.py").read_text()
+    tiny = (ROOT / "tests" / "smm" / "conftest.py").read_text()
     tiny_xml = tiny.split('TINY_ARM = """', 1)[1].split('"""', 1)[0]
-    for label, track, opts in (
+    paths: list[tuple[str, ArmTrack, dict[str, Any]]] = [
         ("ellipse, 16 targets", ellipse_track, {"xml": tiny_xml, "controller": "dls"}),
         (name, tr, {"up": up}),
-    ):
+    ]
+    for label, arm_track, opts in paths:
         for profile in ("linear", "minjerk"):
             for dyn in (True, False):
                 r = play_tracks(
-                    [track], profile=profile, inverse_dynamics=dyn, cache_dir=cache, **opts
-                )  # type: ignore[arg-type]
+                    [arm_track], profile=profile, inverse_dynamics=dyn, cache_dir=cache, **opts
+                )
                 _row(
                     label,
                     profile,

@@ -41,9 +41,10 @@ import numpy as np
 from mdb.compose import Composition, compose_items
 from mdb.compose.core import compose_pieces
 from mdb.compose.items import resolve
-from mdb.descriptors import path_at
 from mdb.ingest import IngestOptions, ingest
+from mdb.items import parse_item
 from mdb.store import Store
+from mdb.targets import path_at
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples" / "captures"
@@ -87,7 +88,7 @@ def join_table(s: Store, combos: list[tuple[list[str], bool]]) -> None:
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     worst = 0.0
     for items, rotate in combos:
-        comp = compose_items(s, items, rotate=rotate)
+        comp = compose_items(s, [parse_item(i) for i in items], rotate=rotate)
         for j in sorted((j for side in comp.sides for j in side.joins), key=lambda j: j.index):
             worst = max(worst, j.velocity_jump_after / j.clip_dv_p99)
             print(
@@ -113,7 +114,7 @@ def smm_table(s: Store, combos: list[tuple[list[str], bool]]) -> None:
     held = {True: [0, 0], False: [0, 0]}  # arms whose RMS near joins <= elsewhere, of all
     for items, rotate in combos:
         for smooth in (True, False):
-            comp = compose_items(s, items, smooth=smooth, rotate=rotate)
+            comp = compose_items(s, [parse_item(i) for i in items], smooth=smooth, rotate=rotate)
             result = play_composition(comp, controller="knn")
             for arm in result.arms:
                 near = _near(comp, arm.times)
@@ -158,8 +159,8 @@ def play_joined(
     from mdb.smm import ArmTrack, player
     from mdb.smm.model import find_arms, humanoid_xml, load_model
 
-    comp = compose_items(s, items, smooth=smooth, rotate=rotate)
-    plain = compose_items(s, items, smooth=False, rotate=rotate)
+    comp = compose_items(s, [parse_item(i) for i in items], smooth=smooth, rotate=rotate)
+    plain = compose_items(s, [parse_item(i) for i in items], smooth=False, rotate=rotate)
     result = play_composition(comp, **options)
     fixed = [a.retargeting for a in result.arms]
     arms = find_arms(load_model(humanoid_xml()))
@@ -208,7 +209,7 @@ def _placed_piece(
     with the first target the plain chain drops (the placement's rigid motion, fitted on the
     rest of the piece, applied to the piece's own first target)."""
     start, end = plain.spans[k]
-    own = compose_pieces([resolve(s, item, names=names)], smooth=False, up=plain.up)
+    own = compose_pieces([resolve(s, parse_item(item), names=names)], smooth=False, up=plain.up)
     src, dst, out = [], [], {}
     for side in plain.sides:
         t, c = side.times, side.coords

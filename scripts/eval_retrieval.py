@@ -45,13 +45,13 @@ sys.path.insert(0, str(ROOT))
 
 from mdb.datasets import gesture  # noqa: E402
 from mdb.datasets.trajectories import GESTURES  # noqa: E402
-from mdb.descriptors import DescriptorOptions  # noqa: E402
 from mdb.dppla import approximate  # noqa: E402
-from mdb.dtw import dtw  # noqa: E402
-from mdb.index import reindex  # noqa: E402
 from mdb.ingest import IngestOptions, ingest  # noqa: E402
-from mdb.localise import distance_near  # noqa: E402
-from mdb.query import Match, query, search_targets  # noqa: E402
+from mdb.retrieval.descriptors import DescriptorOptions, stored_options  # noqa: E402
+from mdb.retrieval.dtw import dtw  # noqa: E402
+from mdb.retrieval.index import reindex  # noqa: E402
+from mdb.retrieval.localise import distance_near  # noqa: E402
+from mdb.retrieval.query import Match, query, search_targets  # noqa: E402
 from mdb.store import Store  # noqa: E402
 
 START, END = "<!-- eval_retrieval:start -->", "<!-- eval_retrieval:end -->"
@@ -500,7 +500,7 @@ def eval_excerpts(
                     store.targets_of(ex.source),
                     ex.start,
                     ex.end,
-                    store.descriptor_options(),
+                    stored_options(store),
                 )
                 miss += (
                     f" (DTW {1e3 * res[0].distance:.1f} mm there, "
@@ -601,7 +601,7 @@ def log(msg: str) -> None:
     print(f"[{time.strftime('%H:%M:%S')}] {msg}", file=sys.stderr, flush=True)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:  # noqa: PLR0915 - one table after another
     ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="few queries, two variants; no docs")
     ap.add_argument("--fresh", action="store_true", help="re-ingest the cached databases")

@@ -8,15 +8,10 @@ examples/captures/), the first 300 frames (6 s at 50 Hz), at rate 0.85 with the 
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from mdb.capture import extract_tracks, read_capture  # noqa: E402
-from mdb.dppla import approximate  # noqa: E402
-from mdb.figures import plot_approximation  # noqa: E402
+from harness import ROOT
+from mdb.capture import extract_tracks, read_capture
+from mdb.dppla import approximate
+from mdb.dppla.figure import plot_approximation
 
 
 def main() -> None:

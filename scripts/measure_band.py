@@ -12,26 +12,21 @@ section of docs/dppla.md.
 from __future__ import annotations
 
 import argparse
-import datetime
 import os
 import statistics
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from mdb.capture import extract_tracks, read_capture_isolated  # noqa: E402
-from mdb.dppla import approximate, paper_band  # noqa: E402
-from mdb.errors import MdbError  # noqa: E402
-from mdb.ingest import walk  # noqa: E402
+from harness import ROOT, stamp, write_section
+from mdb.capture import extract_tracks, read_capture_isolated
+from mdb.dppla import approximate, paper_band
+from mdb.errors import MdbError
+from mdb.ingest import walk
 
 FACTORS = (1, 2, 4, 8, None)  # None: no band
 MAX_UNBANDED = 6000
-START, END = "<!-- measure_band:start -->", "<!-- measure_band:end -->"
 
 
 def tracks(corpus: Path) -> list[tuple[str, np.ndarray]]:
@@ -78,8 +73,7 @@ def main() -> None:
 
     head = " | ".join("no band" if f is None else f"x{f}" for f in FACTORS)
     lines = [
-        START,
-        f"Measured by `scripts/measure_band.py` on {datetime.date.today()}: {len(data)} right-"
+        f"{stamp('.venv/bin/python scripts/measure_band.py')} {len(data)} right-"
         "wrist tracks of the real corpus (every readable capture with a wrist, at least 50 "
         "frames), solved exactly with the paper's band (x1), wider bands, and no band "
         f"(clips of at most {MAX_UNBANDED} frames). SSE relative to the paper's band: median, "
@@ -107,17 +101,10 @@ def main() -> None:
             + " | ".join(f"{statistics.median(t):.2f}" if t else "-" for t in times.values())
             + " |"
         )
-    lines.append(END)
     text = "\n".join(lines)
     print(text)
     if not args.no_write:
-        doc = ROOT / "docs" / "dppla.md"
-        old = doc.read_text()
-        if START in old:
-            old = old[: old.index(START)] + text + old[old.index(END) + len(END) :]
-        else:
-            old = old.replace("BAND_MEASUREMENTS", text)
-        doc.write_text(old)
+        write_section(ROOT / "docs" / "dppla.md", "measure_band", text)
 
 
 if __name__ == "__main__":

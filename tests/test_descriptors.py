@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 
 from mdb import InvalidInputError
-from mdb.descriptors import (
+from mdb.retrieval.descriptors import (
     SEGMENT_DURATIONS,
     DescriptorOptions,
     describe,
-    excerpt,
     segments,
     track_descriptors,
 )
+from mdb.targets import excerpt
 
 
 def circle(n: int = 80, duration: float = 2.0, radius: float = 0.2):

@@ -20,8 +20,8 @@ pytest.importorskip(
 )
 
 from mdb.cli import main  # noqa: E402
-from mdb.distributed import CrashHook, DaskRunner, DistributedError, connect  # noqa: E402
 from mdb.ingest import IngestOptions, IngestSummary, ingest  # noqa: E402
+from mdb.ingest.distributed import CrashHook, DaskRunner, DistributedError, connect  # noqa: E402
 from mdb.store import Store  # noqa: E402
 
 BAD = (

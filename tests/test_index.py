@@ -9,7 +9,7 @@ import faiss
 import numpy as np
 import pytest
 
-import mdb.index as mi
+import mdb.retrieval.index as mi
 from mdb.ingest import IngestOptions, ingest
 from mdb.store import Store
 

@@ -13,9 +13,11 @@ import pytest
 from mdb import InvalidInputError, UnknownClipError
 from mdb.cli import main
 from mdb.dppla import approximate
-from mdb.index import index_path, load
 from mdb.ingest import IngestOptions, ingest
-from mdb.query import parse_item, query, search_targets
+from mdb.items import Part, parse_clip
+from mdb.retrieval.descriptors import stored_options
+from mdb.retrieval.index import index_path, load
+from mdb.retrieval.query import query, search_targets
 from mdb.store import Store
 from tests.conftest import ROOT
 
@@ -53,7 +55,7 @@ def test_near_duplicate_ranks_first_and_query_clip_is_left_out(db):
 
 def test_part_query_finds_the_same_span_in_the_copy(db):
     with Store(db) as s:
-        result = query(s, "tennis_serve:3-6", k=3)
+        result = query(s, Part("tennis_serve", 3, 6), k=3)
     best = result.results[0]
     assert best.name == "kinematics_tennis_serve"
     assert best.start == pytest.approx(3.0, abs=0.05) and best.end == pytest.approx(6.0, abs=0.05)
@@ -124,10 +126,10 @@ def test_unknown_clip_suggests_names(db):
 
 
 def test_parse_item():
-    assert parse_item("clip42") == ("clip42", None, None)
-    assert parse_item("a:b:1.5-3") == ("a:b", 1.5, 3.0)
+    assert parse_clip("clip42") == "clip42"
+    assert parse_clip("a:b:1.5-3") == Part("a:b", 1.5, 3.0)
     with pytest.raises(InvalidInputError, match="must end after"):
-        parse_item("clip:3-1")
+        parse_clip("clip:3-1")
 
 
 def test_cli_query_json_matches_schema(db, runner):
@@ -155,12 +157,12 @@ def test_reindex_with_new_options(db, tmp_path, runner):
     assert result.exit_code == 0, result.output
     assert "clip index: 6 vectors (Flat)" in result.output
     with Store(path) as s:
-        assert s.descriptor_options().scale is True
+        assert stored_options(s).scale is True
         assert query(s, "tennis_serve", k=1).results[0].name == "kinematics_tennis_serve"
 
 
 def test_prefix_bound_is_exact_and_falls_back(monkeypatch):
-    import mdb.index as mi
+    import mdb.retrieval.index as mi
 
     rng = np.random.default_rng(1)
     base = rng.normal(size=(300, 64)).astype(np.float32) * np.linspace(2, 0.05, 64).astype(
@@ -191,8 +193,8 @@ def test_prefix_bound_is_exact_and_falls_back(monkeypatch):
 def test_dtw_rerank_normalises_as_the_descriptors_do(tmp_path):
     """With rotation-invariant descriptors, re-ranking must not undo the invariance."""
     from mdb.datasets import gesture
-    from mdb.descriptors import DescriptorOptions
-    from mdb.index import reindex
+    from mdb.retrieval.descriptors import DescriptorOptions
+    from mdb.retrieval.index import reindex
     from tests.reliability.conftest import write_csv
 
     folder = tmp_path / "g"
@@ -225,7 +227,7 @@ def test_index_of_another_database_is_not_trusted(db, tmp_path):
         assert loaded.count == 0
 
 
-# -- localisation of a part (mdb.localise) ---------------------------------------------------
+# -- localisation of a part (mdb.retrieval.localise) ------------------------------------------
 
 
 def cycles(amplitudes=(0.10, 0.14, 0.18, 0.22, 0.26), period: float = 1.0, rate: float = 100.0):
@@ -241,7 +243,7 @@ def cycles(amplitudes=(0.10, 0.14, 0.18, 0.22, 0.26), period: float = 1.0, rate:
 def warped_excerpt(t, X, start, end, *, tempo=1.1, warp=0.15, noise=1e-3, seed=0):
     """``[start, end]`` of the path, played at ``tempo`` with a smooth monotone warp, noised,
     then compressed by DPPLA like an ingested clip: target times (from 0) and positions."""
-    from mdb.descriptors import path_at
+    from mdb.targets import path_at
 
     rng = np.random.default_rng(seed)
     m = int(round((end - start) / tempo * 100))
@@ -258,8 +260,8 @@ def rot_z(angle: float) -> np.ndarray:
 
 
 def test_localise_finds_the_right_cycle_translation_invariant():
-    from mdb.descriptors import DescriptorOptions
-    from mdb.localise import localise
+    from mdb.retrieval.descriptors import DescriptorOptions
+    from mdb.retrieval.localise import localise
 
     t, X = cycles()
     qt, qc = warped_excerpt(t, X, 2.0, 3.0)  # the third cycle, amplitude 0.18
@@ -283,8 +285,8 @@ def test_localise_finds_the_right_cycle_translation_invariant():
 
 
 def test_localise_in_a_long_clip_searches_around_the_candidates():
-    from mdb.descriptors import DescriptorOptions
-    from mdb.localise import WHOLE_CLIP_WINDOWS, localise
+    from mdb.retrieval.descriptors import DescriptorOptions
+    from mdb.retrieval.localise import WHOLE_CLIP_WINDOWS, localise
 
     amplitudes = 0.1 + 0.2 * np.random.default_rng(3).random(150)
     t, X = cycles(tuple(amplitudes))  # 150 s: too long to search whole for a 1 s part
@@ -303,8 +305,8 @@ def test_localise_in_a_long_clip_searches_around_the_candidates():
 
 @pytest.mark.parametrize("rotation", [False, True])
 def test_localise_respects_the_rotation_option(rotation):
-    from mdb.descriptors import DescriptorOptions
-    from mdb.localise import localise
+    from mdb.retrieval.descriptors import DescriptorOptions
+    from mdb.retrieval.localise import localise
 
     t, X = cycles()
     qt, qc = warped_excerpt(t, X, 1.0, 2.0, seed=2)

@@ -13,6 +13,7 @@ from mdb.capture.effectors import LEFT_WRIST_ALIASES, WRIST_ALIASES, extract_tra
 from mdb.capture.isolated import read_capture_isolated
 from mdb.capture.read import read_capture
 from mdb.capture.registry import READERS, Reader, register
+from mdb.capture.vertical import vertical_axis
 
 #: The suffixes a reader is registered for, lower case with the dot.
 SUFFIXES: tuple[str, ...] = tuple(sorted(READERS))
@@ -31,4 +32,5 @@ __all__ = [
     "read_capture",
     "read_capture_isolated",
     "register",
+    "vertical_axis",
 ]

@@ -22,7 +22,7 @@ from mdb.errors import MdbError
 MEMORY_LIMIT = 8 << 30
 
 
-def _limit_memory(limit: int) -> None:
+def limit_memory(limit: int) -> None:
     soft, hard = resource.getrlimit(resource.RLIMIT_AS)
     if hard != resource.RLIM_INFINITY:
         limit = min(limit, hard)
@@ -32,7 +32,7 @@ def _limit_memory(limit: int) -> None:
 
 def main(argv: list[str]) -> int:
     """Run one request file; return the exit status (0 also when the file was unreadable)."""
-    _limit_memory(MEMORY_LIMIT)
+    limit_memory(MEMORY_LIMIT)
     serve(json.loads(Path(argv[0]).read_text(encoding="utf-8")))
     return 0
 

@@ -59,7 +59,7 @@ def _fail_at(display: str, what: str) -> Exception:
     return fail(display, f"malformed BVH hierarchy: {what}")
 
 
-def parse_hierarchy(tokens: list[str], display: str) -> list[Joint]:
+def parse_hierarchy(tokens: list[str], display: str) -> list[Joint]:  # noqa: C901, PLR0915 - one token grammar, read in one pass
     """Parse the whitespace-split HIERARCHY section into joints, parents before children."""
     joints: list[Joint] = []
     stack: list[int] = []

@@ -68,7 +68,7 @@ def _cell(text: str, display: str, line: int) -> float:
         raise fail(display, f"line {line}: {t!r} is not a number") from None
 
 
-def read_csv(
+def read_csv(  # noqa: C901 - the column styles, tried in order
     path: Path,
     *,
     display: str,

@@ -111,7 +111,7 @@ def _run_forked(request: dict[str, Any], display: str, kind: str, timeout: float
         code = 0
         try:
             faulthandler.disable()  # a crash is reported by the parent, not dumped here
-            _worker._limit_memory(_worker.MEMORY_LIMIT)
+            _worker.limit_memory(_worker.MEMORY_LIMIT)
             _worker.serve(request)
         except BaseException:
             code = 1

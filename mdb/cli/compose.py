@@ -45,10 +45,12 @@ def compose(
     """
     from mdb.compose import compose_items
     from mdb.compose.output import save, saved_names, write
+    from mdb.items import parse_item
     from mdb.store import open_store
 
+    parsed = [parse_item(text) for text in items]
     with open_store(settings.db) as store:
-        comp = compose_items(store, items, smooth=not no_smooth, rotate=rotate, both=not one_wrist)
+        comp = compose_items(store, parsed, smooth=not no_smooth, rotate=rotate, both=not one_wrist)
         if save_as is not None:
             save(store, comp, save_as)
     report = comp.summary()

@@ -194,6 +194,6 @@ def _runner(
         return nullcontext(None)
     if workers is not None and scheduler != "local":
         raise click.UsageError("--workers applies to --scheduler local only")
-    from mdb.distributed import dask_runner
+    from mdb.ingest.distributed import dask_runner
 
     return dask_runner(scheduler, workers=workers, batch=batch or 20, ship=ship)

@@ -54,14 +54,21 @@ def query(
 ) -> None:
     """The k clips nearest to --like CLIP (itself left out), or the segments of other clips
     nearest to --like CLIP:START-END, or the clips nearest to a capture --file."""
-    from mdb.query import parse_item
-    from mdb.query import query as run
+    from mdb.items import Part, parse_clip
+    from mdb.retrieval.query import query as run
     from mdb.store import open_store
 
     if (like is None) == (file is None):
         raise click.UsageError("give --like CLIP or --file PATH")
+    item = parse_clip(like) if like is not None else None
     with open_store(settings.db) as store:
-        result = run(store, like, file=file, markers=markers, k=k, rerank="dtw" if rerank else None)
+        if item is not None:
+            result = run(store, item, k=k, rerank="dtw" if rerank else None)
+        else:
+            from mdb.ingest import options_of, read_targets
+
+            path = read_targets(Path(str(file)), options_of(store, markers=markers))
+            result = run(store, path, k=k, rerank="dtw" if rerank else None, label=str(file))
     if as_json:
         echo_json(result.to_json())
         return
@@ -70,7 +77,7 @@ def query(
     if not result.results:
         click.echo("no results")
         return
-    segment = like is not None and parse_item(like)[1] is not None
+    segment = isinstance(item, Part)
     click.echo("rank    distance" + ("     start-end      " if segment else "  ") + "clip")
     for m in result.results:
         span = f"  {m.start:8.2f}-{m.end:<8.2f}" if segment else ""

@@ -36,11 +36,12 @@ def reindex(
     """
     from dataclasses import replace
 
-    from mdb.index import reindex as run
+    from mdb.retrieval.descriptors import stored_options
+    from mdb.retrieval.index import reindex as run
     from mdb.store import open_store
 
     with open_store(settings.db) as store:
-        old = store.descriptor_options()
+        old = stored_options(store)
         new = replace(
             old,
             scale=old.scale if scale is None else scale,

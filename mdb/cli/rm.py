@@ -13,7 +13,7 @@ from mdb.cli._common import Settings, reports_errors
 @reports_errors
 def rm(settings: Settings, clips: tuple[str, ...]) -> None:
     """Remove CLIPS (names as `mdb ls` shows them). A capture goes with its last clip."""
-    from mdb.index import refresh
+    from mdb.retrieval.index import refresh
     from mdb.store import open_store
 
     with open_store(settings.db) as store:

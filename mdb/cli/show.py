@@ -28,7 +28,7 @@ def show(settings: Settings, clip: str, as_json: bool, plot: Path | None) -> Non
         data = store.clip_data(clip)
     c = data.clip
     if plot is not None:
-        from mdb.figures import plot_approximation
+        from mdb.dppla.figure import plot_approximation
 
         plot_approximation(plot, data.samples, data.target_frames, title=c.name)
     if as_json:

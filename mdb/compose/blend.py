@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mdb.descriptors import path_at
+from mdb.targets import path_at
 
 #: Shortest and longest join window, seconds.
 MIN_BLEND = 0.1

@@ -15,6 +15,8 @@ within a window around each join by samples of a C1 cubic Hermite segment
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,8 +33,8 @@ from mdb.compose.records import (
     Side,
     Wrist,
 )
-from mdb.descriptors import AXES, excerpt, path_at
 from mdb.errors import InvalidInputError
+from mdb.targets import AXES, TargetPath, excerpt, path_at
 
 __all__ = [
     "DEFAULT_RATE",
@@ -50,8 +52,6 @@ __all__ = [
 HEADING_SPAN = 0.25
 #: Two wrists closer than this horizontally (metres) give no facing direction (``rotate``).
 FACING_SPAN = 0.05
-
-_Path = tuple[NDArray[np.float64], NDArray[np.float64]]
 
 
 def _check(name: str, t: NDArray[np.float64], c: NDArray[np.float64]) -> None:
@@ -76,11 +76,11 @@ def _plane(up: str) -> tuple[int, int]:
     return (u + 1) % 3, (u + 2) % 3
 
 
-def _heading(paths: list[_Path], at_end: bool, up: str) -> float:
+def _heading(paths: list[TargetPath], at_end: bool, up: str) -> float:
     """Horizontal direction (radians) of the mean displacement of ``paths`` (one per side,
     on one clock) over ``HEADING_SPAN`` at one end; NaN when they barely move there."""
     i, j = _plane(up)
-    t = paths[0][0]
+    t = paths[0].times
     if at_end:
         a, b = max(float(t[0]), float(t[-1]) - HEADING_SPAN), float(t[-1])
     else:
@@ -114,16 +114,24 @@ def _turned(p: NDArray[np.float64], angle: float, up: str) -> NDArray[np.float64
     return out
 
 
-def _sides_of(piece: Piece, two: bool) -> list[tuple[str, _Path]]:
-    """The piece's tracks as ``(clip, (times, coords))``: the named wrist, or both (right
-    first) cut to the span both cover."""
-    own = (piece.clip, (piece.times, piece.coords[:, :3]))
+class _Source(NamedTuple):
+    """One wrist of one piece: the clip it comes from and its targets."""
+
+    clip: str
+    path: TargetPath
+
+
+def _sides_of(piece: Piece, two: bool) -> list[_Source]:
+    """The piece's wrists: the named one, or both (right first) cut to the span both cover."""
+    own = _Source(piece.clip, TargetPath(piece.times, piece.coords[:, :3]))
     if not two or piece.partner is None:
         return [own]
-    other = (piece.partner.clip, (piece.partner.times, piece.partner.coords[:, :3]))
+    other = _Source(
+        piece.partner.clip, TargetPath(piece.partner.times, piece.partner.coords[:, :3])
+    )
     pair = [own, other] if piece.side == RIGHT else [other, own]
-    start = max(float(t[0]) for _, (t, _) in pair)
-    end = min(float(t[-1]) for _, (t, _) in pair)
+    start = max(src.path.start for src in pair)
+    end = min(src.path.end for src in pair)
     if not end > start:
         raise InvalidInputError(f"{piece.item}: its two wrists share no time span")
     out = []
@@ -131,9 +139,9 @@ def _sides_of(piece: Piece, two: bool) -> list[tuple[str, _Path]]:
         if abs(t[0] - start) <= EPS and abs(t[-1] - end) <= EPS:  # one clock, up to rounding
             t = t.copy()
             t[0], t[-1] = start, end
+            out.append(_Source(clip, TargetPath(t, c)))
         else:
-            t, c = excerpt(t, c, start, end)
-        out.append((clip, (t, c)))
+            out.append(_Source(clip, excerpt(t, c, start, end)))
     return out
 
 
@@ -153,15 +161,15 @@ def _pooled(a: FrameDerivatives, b: FrameDerivatives) -> tuple[float, float]:
     )
 
 
-def _concatenated(placed: list[_Path]) -> _Path:
+def _concatenated(placed: list[TargetPath]) -> TargetPath:
     """The plain chain: each next piece's first target (at the previous one's last time) is
     dropped, so a gap left by the placement is crossed along its first segment."""
-    t = np.concatenate([placed[0][0]] + [pt[1:] for pt, _ in placed[1:]])
-    p = np.concatenate([placed[0][1]] + [pp[1:] for _, pp in placed[1:]])
-    return t, p
+    t = np.concatenate([placed[0].times] + [pt[1:] for pt, _ in placed[1:]])
+    p = np.concatenate([placed[0].coords] + [pp[1:] for _, pp in placed[1:]])
+    return TargetPath(t, p)
 
 
-def _smoothed(placed: list[_Path], blends: list[Blend]) -> _Path:
+def _smoothed(placed: list[TargetPath], blends: list[Blend]) -> TargetPath:
     """The chain with each join's window replaced by its blend's samples."""
     ts, ps = [], []
     for k, (t, p) in enumerate(placed):
@@ -174,7 +182,88 @@ def _smoothed(placed: list[_Path], blends: list[Blend]) -> _Path:
             bt, bp = blends[k].samples()
             ts.append(bt)
             ps.append(bp)
-    return np.concatenate(ts), np.concatenate(ps)
+    return TargetPath(np.concatenate(ts), np.concatenate(ps))
+
+
+def _check_pieces(pieces: list[Piece]) -> None:
+    if not pieces:
+        raise InvalidInputError("nothing to compose: give at least one item")
+    for piece in pieces:
+        _check(piece.item, piece.times, piece.coords)
+        if piece.partner is not None:
+            _check(
+                f"{piece.item} ({piece.partner.clip})", piece.partner.times, piece.partner.coords
+            )
+
+
+def _wrists(pieces: list[Piece], both: bool) -> tuple[bool, list[str]]:
+    """Whether both wrists are composed, and the notice when some pieces have one only."""
+    two = both and all(p.partner is not None for p in pieces)
+    notices = []
+    if both and not two and any(p.partner is not None for p in pieces):
+        single = [p.item for p in pieces if p.partner is None]
+        notices.append(
+            f"one wrist composed: {', '.join(single)} {'has' if len(single) == 1 else 'have'} "
+            "a single wrist, so every item gives the wrist it names"
+        )
+    return two, notices
+
+
+@dataclass
+class _Placement:
+    """Where the pieces went: per side, each piece's targets as placed; each piece's span on
+    the composition's clock (s); per side and join, the gap before and after placement (m);
+    per join, the turn about the vertical (degrees)."""
+
+    placed: list[list[TargetPath]]
+    spans: list[tuple[float, float]]
+    gaps: list[list[tuple[float, float]]]
+    rotations: list[float]
+
+
+def _turn(chains: list[TargetPath], moved: list[TargetPath], up: str) -> float:
+    """The turn (radians) that makes the next piece's facing direction (two wrists), else its
+    heading, continue the chain's; 0 when either is undefined."""
+    h_prev = _facing([c.coords[-1] for c in chains], up)
+    h_next = _facing([m.coords[0] for m in moved], up)
+    if math.isnan(h_prev) or math.isnan(h_next):
+        h_prev, h_next = _heading(chains, True, up), _heading(moved, False, up)
+    if math.isnan(h_prev) or math.isnan(h_next):
+        return 0.0
+    return math.remainder(h_prev - h_next, 2 * math.pi)
+
+
+def _place(tracks: list[list[_Source]], rotate: bool, up: str) -> _Placement:
+    """Shift each next piece in time to start where the chain ends, then turn (``rotate``)
+    and translate all its sides rigidly so their midpoint continues the chain's."""
+    origin = tracks[0][0].path.start
+    placed = [[TargetPath(t - origin, c.copy())] for _, (t, c) in tracks[0]]
+    chains = [pl[0] for pl in placed]
+    out = _Placement(placed, [(0.0, placed[0][0].end)], [[] for _ in placed], [])
+    for sides in tracks[1:]:
+        end_time = out.spans[-1][1]
+        start = sides[0].path.start
+        moved = [TargetPath(t - start + end_time, c) for _, (t, c) in sides]
+        ends = [chain.coords[-1] for chain in chains]
+        pivot_prev = np.mean(ends, axis=0)
+        pivot_next = np.mean([m.coords[0] for m in moved], axis=0)
+        angle = _turn(chains, moved, up) if rotate else 0.0
+        out.rotations.append(math.degrees(angle))
+        for s, (t, c) in enumerate(moved):
+            p = (
+                _turned(c - pivot_next, angle, up) + pivot_prev
+                if angle
+                else c - pivot_next + pivot_prev
+            )
+            out.gaps[s].append(
+                (float(np.linalg.norm(c[0] - ends[s])), float(np.linalg.norm(p[0] - ends[s])))
+            )
+            placed[s].append(TargetPath(t, p))
+            chains[s] = TargetPath(
+                np.concatenate([chains[s].times, t[1:]]), np.concatenate([chains[s].coords, p[1:]])
+            )
+        out.spans.append((end_time, float(moved[0].times[-1])))
+    return out
 
 
 def compose_pieces(
@@ -204,83 +293,23 @@ def compose_pieces(
     Raises:
         InvalidInputError: no pieces, or a piece that is not a valid target sequence.
     """
-    if not pieces:
-        raise InvalidInputError("nothing to compose: give at least one item")
-    for piece in pieces:
-        _check(piece.item, piece.times, piece.coords)
-        if piece.partner is not None:
-            _check(
-                f"{piece.item} ({piece.partner.clip})", piece.partner.times, piece.partner.coords
-            )
+    _check_pieces(pieces)
     up = pieces[0].up if up is None else up
     _plane(up)
     out_rate = float(rate) if rate is not None else max(p.rate for p in pieces)
     if not out_rate > 0:
         raise InvalidInputError(f"rate must be positive, not {out_rate!r}")
-    two = both and all(p.partner is not None for p in pieces)
-    notices = []
-    if both and not two and any(p.partner is not None for p in pieces):
-        single = [p.item for p in pieces if p.partner is None]
-        notices.append(
-            f"one wrist composed: {', '.join(single)} {'has' if len(single) == 1 else 'have'} "
-            "a single wrist, so every item gives the wrist it names"
-        )
-    labels = _label(pieces, two)
+    two, notices = _wrists(pieces, both)
     tracks = [_sides_of(p, two) for p in pieces]
-
-    # placement: shift in time, turn and translate, rigidly for all sides of a piece
-    origin = float(tracks[0][0][1][0][0])
-    placed: list[list[_Path]] = [[(t - origin, c.copy())] for _, (t, c) in tracks[0]]
-    chains: list[_Path] = [pl[0] for pl in placed]
-    spans = [(0.0, float(placed[0][0][0][-1]))]
-    gaps: list[list[tuple[float, float]]] = [[] for _ in labels]
-    rotations = []
-    for sides in tracks[1:]:
-        end_time = spans[-1][1]
-        start = float(sides[0][1][0][0])
-        moved = [(t - start + end_time, c) for _, (t, c) in sides]
-        ends = [p[-1] for _, p in chains]
-        pivot_prev = np.mean(ends, axis=0)
-        pivot_next = np.mean([c[0] for _, c in moved], axis=0)
-        angle = 0.0
-        if rotate:
-            h_prev, h_next = (
-                _facing([p[-1] for _, p in chains], up),
-                _facing([c[0] for _, c in moved], up),
-            )
-            if math.isnan(h_prev) or math.isnan(h_next):
-                h_prev, h_next = _heading(chains, True, up), _heading(moved, False, up)
-            if not (math.isnan(h_prev) or math.isnan(h_next)):
-                angle = math.remainder(h_prev - h_next, 2 * math.pi)
-        rotations.append(math.degrees(angle))
-        for s, (t, c) in enumerate(moved):
-            p = (
-                _turned(c - pivot_next, angle, up) + pivot_prev
-                if angle
-                else c - pivot_next + pivot_prev
-            )
-            gaps[s].append(
-                (float(np.linalg.norm(c[0] - ends[s])), float(np.linalg.norm(p[0] - ends[s])))
-            )
-            placed[s].append((t, p))
-            chains[s] = (
-                np.concatenate([chains[s][0], t[1:]]),
-                np.concatenate([chains[s][1], p[1:]]),
-            )
-        spans.append((end_time, float(moved[0][0][-1])))
-
-    out = []
-    for s, label in enumerate(labels):
-        clips = tuple(sides[s][0] for sides in tracks)
-        out.append(
-            _join_side(
-                label, clips, placed[s], tracks, s, spans, gaps[s], rotations, out_rate, smooth
-            )
-        )
+    placement = _place(tracks, rotate, up)
+    sides = [
+        _join_side(label, [piece[s] for piece in tracks], s, placement, out_rate, smooth)
+        for s, label in enumerate(_label(pieces, two))
+    ]
     return Composition(
         items=tuple(p.item for p in pieces),
-        spans=tuple(spans),
-        sides=tuple(out),
+        spans=tuple(placement.spans),
+        sides=tuple(sides),
         rate=out_rate,
         up=up,
         smoothed=smooth,
@@ -292,61 +321,75 @@ def compose_pieces(
 
 def _join_side(
     label: str,
-    clips: tuple[str, ...],
-    placed: list[_Path],
-    tracks: list[list[tuple[str, _Path]]],
+    sources: list[_Source],
     s: int,
-    spans: list[tuple[float, float]],
-    gaps: list[tuple[float, float]],
-    rotations: list[float],
+    placement: _Placement,
     rate: float,
     smooth: bool,
 ) -> Side:
-    """Blend and measure the joins of one side."""
-    own = [frame_derivatives(t, c, rate) for _, (t, c) in (sides[s] for sides in tracks)]
+    """Blend and measure the joins of side ``s`` (``sources``: its wrist of each piece)."""
+    placed = placement.placed[s]
+    own = [frame_derivatives(*src.path, rate) for src in sources]
     limits = [_pooled(own[k - 1], own[k]) for k in range(1, len(placed))]
     blends = []
     for k in range(1, len(placed)):
-        spacing = 0.5 * sum(float(np.median(np.diff(tracks[i][s][1][0]))) for i in (k - 1, k))
+        spacing = 0.5 * sum(float(np.median(np.diff(sources[i].path.times))) for i in (k - 1, k))
         blends.append(
-            choose_blend(placed[k - 1], placed[k], spans[k][0], spacing, limits[k - 1][0])
+            choose_blend(placed[k - 1], placed[k], placement.spans[k][0], spacing, limits[k - 1][0])
         )
+    clips = tuple(src.clip for src in sources)
     naive = _concatenated(placed)
     t, p = _smoothed(placed, blends) if smooth else naive
     if np.any(np.diff(t) <= 0):  # pragma: no cover - the windows keep the times apart
         raise InvalidInputError(f"composition of {' '.join(clips)}: target times too close")
     before = frame_derivatives(*naive, rate)
     after = frame_derivatives(t, p, rate) if smooth else before
-    pad = 1.5 / rate
-    joins = []
-    for k, blend in enumerate(blends, start=1):
-        tj = spans[k][0]
-        gap_before, gap_after = gaps[k - 1]
-        # the plain chain crosses a gap along the next piece's first segment: measure it all
-        bridge = float(placed[k][0][1]) if gap_after > 1e-12 else tj
-        a0, a1 = blend.t0 - pad, max(blend.t1, bridge) + pad
-        corner = float(
-            np.linalg.norm(segment_velocity(*placed[k], 0) - segment_velocity(*placed[k - 1], -2))
-        )
-        joins.append(
-            Join(
-                index=k,
-                side=label,
-                time=tj,
-                window=(blend.t0, blend.t1) if smooth else (tj, tj),
-                gap_before=gap_before,
-                gap_after=gap_after,
-                rotation=rotations[k - 1],
-                corner=corner,
-                velocity_jump_before=before.dv_within(a0, a1),
-                velocity_jump_after=after.dv_within(a0, a1),
-                jerk_before=before.jerk_within(a0, a1),
-                jerk_after=after.jerk_within(a0, a1),
-                clip_dv_p99=limits[k - 1][0],
-                clip_jerk_p99=limits[k - 1][1],
-                blend_acceleration=blend.acceleration if smooth else 0.0,
-                blend_spacing=blend.spacing if smooth else 0.0,
-                capped=blend.capped and smooth,
-            )
-        )
+    joins = [
+        _join(label, k, blend, placement, s, limits[k - 1], before, after, rate, smooth)
+        for k, blend in enumerate(blends, start=1)
+    ]
     return Side(label, clips, t, p, tuple(joins))
+
+
+def _join(
+    label: str,
+    k: int,
+    blend: Blend,
+    placement: _Placement,
+    s: int,
+    limits: tuple[float, float],
+    before: FrameDerivatives,
+    after: FrameDerivatives,
+    rate: float,
+    smooth: bool,
+) -> Join:
+    """The measurements of join ``k`` (between pieces ``k - 1`` and ``k``) of side ``s``."""
+    placed = placement.placed[s]
+    tj = placement.spans[k][0]
+    gap_before, gap_after = placement.gaps[s][k - 1]
+    # the plain chain crosses a gap along the next piece's first segment: measure it all
+    bridge = float(placed[k].times[1]) if gap_after > 1e-12 else tj
+    pad = 1.5 / rate
+    a0, a1 = blend.t0 - pad, max(blend.t1, bridge) + pad
+    corner = float(
+        np.linalg.norm(segment_velocity(*placed[k], 0) - segment_velocity(*placed[k - 1], -2))
+    )
+    return Join(
+        index=k,
+        side=label,
+        time=tj,
+        window=(blend.t0, blend.t1) if smooth else (tj, tj),
+        gap_before=gap_before,
+        gap_after=gap_after,
+        rotation=placement.rotations[k - 1],
+        corner=corner,
+        velocity_jump_before=before.dv_within(a0, a1),
+        velocity_jump_after=after.dv_within(a0, a1),
+        jerk_before=before.jerk_within(a0, a1),
+        jerk_after=after.jerk_within(a0, a1),
+        clip_dv_p99=limits[0],
+        clip_jerk_p99=limits[1],
+        blend_acceleration=blend.acceleration if smooth else 0.0,
+        blend_spacing=blend.spacing if smooth else 0.0,
+        capped=blend.capped and smooth,
+    )

@@ -1,4 +1,4 @@
-"""Composition items resolved against the store: ``clip``, ``clip:START-END``, ``like:CLIP``.
+"""Composition items resolved against the store: clips, parts and neighbours (``mdb.items``).
 
 A capture ingested with both wrists is stored as two clips, ``X.R`` and ``X.L``. An item that
 names such a capture (``X``, ``X.R``, ``X.L``, or a part of any of them) resolves to a piece
@@ -14,14 +14,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mdb.compose.core import compose_pieces
-from mdb.compose.records import LEFT, RIGHT, Composition, Piece, Wrist
+from mdb.compose.records import LEFT, Composition, Piece, Wrist
 from mdb.errors import InvalidInputError, MdbError
+from mdb.items import Item, Like, Part, clip_of, item_text
+from mdb.store import wrist_names, wrist_side
 
 if TYPE_CHECKING:
     from mdb.store import Store
 
-#: The prefix of an item that stands for the nearest other clip.
-LIKE = "like:"
 #: How many matches a two-wrist ``like:`` looks through for another two-wrist capture.
 LIKE_CANDIDATES = 20
 
@@ -30,9 +30,9 @@ def wrists(store: Store, name: str, names: set[str] | None = None) -> tuple[str,
     """The clip a name stands for, its partner wrist if stored, and its side.
 
     ``X.R`` (``X.L``) is the right (left) wrist with partner ``X.L`` (``X.R``) when that is
-    stored; a name that is no clip but ``X.R`` and ``X.L`` are stands for the pair, right
-    first (``X`` with only one of them stands for that one); any other clip is a right wrist
-    with no partner.
+    stored (:func:`mdb.store.wrist_side`); a name that is no clip but ``X.R`` and ``X.L`` are
+    stands for the pair, right first (``X`` with only one of them stands for that one); any
+    other clip is a right wrist with no partner.
 
     Returns:
         ``(clip, partner or None, "R" or "L")``.
@@ -42,14 +42,11 @@ def wrists(store: Store, name: str, names: set[str] | None = None) -> tuple[str,
     """
     known = set(store.names()) if names is None else names
     if name in known:
-        stem, _, suffix = name.rpartition(".")
-        if stem and suffix in (RIGHT, LEFT):
-            partner = f"{stem}.{LEFT if suffix == RIGHT else RIGHT}"
-            return name, partner if partner in known else None, suffix
-        return name, None, RIGHT
-    right, left = f"{name}.{RIGHT}", f"{name}.{LEFT}"
+        side, partner = wrist_side(name)
+        return name, partner if partner in known else None, side
+    right, left = wrist_names(name)
     if right in known:
-        return right, left if left in known else None, RIGHT
+        return right, left if left in known else None, wrist_side(right)[0]
     if left in known:
         return left, None, LEFT
     store.clip(name)  # raises UnknownClipError, suggesting close names
@@ -57,19 +54,24 @@ def wrists(store: Store, name: str, names: set[str] | None = None) -> tuple[str,
 
 
 def _stem(clip: str) -> str:
-    stem, _, suffix = clip.rpartition(".")
-    return stem if stem and suffix in (RIGHT, LEFT) else clip
+    _, partner = wrist_side(clip)
+    return clip if partner is None else clip[:-2]
 
 
-def resolve(store: Store, item: str, *, names: set[str] | None = None) -> Piece:
+def _span(ref: str | Part) -> tuple[float | None, float | None]:
+    return (ref.start, ref.end) if isinstance(ref, Part) else (None, None)
+
+
+def resolve(store: Store, item: Item, *, names: set[str] | None = None) -> Piece:
     """The target sequence(s) an item stands for.
 
     Args:
         store: the database.
-        item: a clip name, a part ``clip:START-END`` (seconds), or ``like:ITEM``: the clip
-            (or, for a part, the span of a clip) that the index finds nearest to ITEM; for a
-            two-wrist ITEM, the nearest clip of the same wrist of another capture that has
-            both wrists (else the nearest clip of another capture).
+        item: a clip name, a :class:`~mdb.items.Part` of a clip (seconds), or a
+            :class:`~mdb.items.Like`: the clip (or, for a part, the span of a clip) that the
+            index finds nearest to its item; for a two-wrist item, the nearest clip of the same
+            wrist of another capture that has both wrists (else the nearest clip of another
+            capture).
         names: the store's clip names, if already read.
 
     Returns:
@@ -78,23 +80,23 @@ def resolve(store: Store, item: str, *, names: set[str] | None = None) -> Piece:
     Raises:
         UnknownClipError: no such clip (the message suggests close names).
         InvalidInputError: a part outside its clip or empty.
-        MdbError: ``like:`` in a database with no other clip.
+        MdbError: a neighbour in a database with no other clip.
     """
-    from mdb.query import parse_item, query
+    from mdb.retrieval.query import query
 
     known = set(store.names()) if names is None else names
-    if not item.startswith(LIKE):
-        name, start, end = parse_item(item)
-        clip, partner, side = wrists(store, name, known)
-        return _piece(store, item, clip, partner, side, start, end)
-    inner = item[len(LIKE) :]
-    name, start, end = parse_item(inner)
-    clip, partner, side = wrists(store, name, known)
-    found = query(store, clip + inner[len(name) :], k=LIKE_CANDIDATES if partner else 1).results
+    label = item_text(item)
+    if not isinstance(item, Like):
+        clip, partner, side = wrists(store, clip_of(item), known)
+        return _piece(store, label, clip, partner, side, *_span(item))
+    inner = item.of
+    clip, partner, side = wrists(store, clip_of(inner), known)
+    asked = Part(clip, inner.start, inner.end) if isinstance(inner, Part) else clip
+    found = query(store, asked, k=LIKE_CANDIDATES if partner else 1).results
     if partner is not None:  # not the capture's own other wrist
         found = [m for m in found if _stem(m.name) != _stem(clip)]
     if not found:
-        raise MdbError(f"{item}: no other clip in the database is like {inner!r}")
+        raise MdbError(f"{label}: no other clip in the database is like {item_text(inner)!r}")
     best = found[0]
     if partner is not None:
         for m in found:
@@ -103,16 +105,16 @@ def resolve(store: Store, item: str, *, names: set[str] | None = None) -> Piece:
                 best = m
                 break
     b_clip, b_partner, b_side = wrists(store, best.name, known)
-    if start is None:  # a whole clip is like a whole clip
-        return _piece(store, item, b_clip, b_partner, b_side, None, None)
-    return _piece(store, item, b_clip, b_partner, b_side, best.start, best.end)
+    if not isinstance(inner, Part):  # a whole clip is like a whole clip
+        return _piece(store, label, b_clip, b_partner, b_side, None, None)
+    return _piece(store, label, b_clip, b_partner, b_side, best.start, best.end)
 
 
 def _targets(
     store: Store, item: str, clip: str, start: float | None, end: float | None
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """A clip's targets, ``(K,)`` s and ``(K, 3)`` m, or those of its part."""
-    from mdb.descriptors import excerpt
+    from mdb.targets import excerpt
 
     times, coords = store.targets_of(clip)
     if start is not None and end is not None:
@@ -137,13 +139,12 @@ def _piece(
     if partner is not None:
         other = Wrist(partner, *_targets(store, item, partner, start, end))
     info = store.clip(clip)
-    up = "y" if info.format.lower() == "bvh" else "z"
-    return Piece(item, clip, times, coords, info.rate, up, side, other)
+    return Piece(item, clip, times, coords, info.rate, info.vertical, side, other)
 
 
 def compose_items(
     store: Store,
-    items: Sequence[str],
+    items: Sequence[Item],
     *,
     smooth: bool = True,
     rotate: bool = False,
@@ -155,11 +156,12 @@ def compose_items(
 
     Args:
         store: the database.
-        items: one or more items; the same clip may appear several times.
+        items: one or more items (clip names, parts, neighbours); the same clip may appear
+            several times.
         smooth: blend the joins.
         rotate: turn each next piece about the vertical axis so the heading continues.
         both: compose both wrists when every item names a two-wrist capture.
-        up: the vertical axis (default: ``"y"`` when the first clip is BVH, else ``"z"``).
+        up: the vertical axis (default: the first clip's, as stored with it).
         rate: the output rate, Hz (default: the highest of the clips').
 
     Raises:

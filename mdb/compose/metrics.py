@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from mdb.descriptors import path_at
+from mdb.targets import path_at
 
 #: The percentile of a clip's own frame-to-frame velocity changes a join is compared with.
 PERCENTILE = 99.0

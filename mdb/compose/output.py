@@ -11,8 +11,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mdb.compose.records import Composition
-from mdb.descriptors import path_at
 from mdb.errors import InvalidInputError, MdbError
+from mdb.retrieval.descriptors import stored_options
+from mdb.targets import path_at
 
 if TYPE_CHECKING:
     from mdb.store import Clip, Store
@@ -185,13 +186,13 @@ def save(store: Store, comp: Composition, name: str) -> Clip:
     Raises:
         StoreError: a clip name is taken by a clip that is not a composition of that name.
     """
-    from mdb import index
-    from mdb.descriptors import track_descriptors
+    from mdb.retrieval import index
+    from mdb.retrieval.descriptors import track_descriptors
     from mdb.store import CaptureInfo, TrackRecord
 
     if not name or name != name.strip():
         raise InvalidInputError(f"{name!r} is not a usable clip name")
-    options = store.descriptor_options()
+    options = stored_options(store)
     records: list[TrackRecord] = []
     for s in comp.sides:
         times, samples, frames = on_grid(comp, side=s.side)
@@ -223,6 +224,7 @@ def save(store: Store, comp: Composition, name: str) -> Clip:
         points=len(comp.sides),
         units="m",
         notes=(f"composed from {' '.join(comp.items)}",),
+        vertical=comp.up,
     )
     store.write_capture(info, name, records)
     index.refresh(store)

@@ -240,7 +240,7 @@ def greedy_insert(C: np.ndarray, idx: np.ndarray, k: int) -> np.ndarray:  # prag
 
 
 @njit(cache=True, nogil=True)
-def restricted(
+def restricted(  # noqa: C901, PLR0915 - a compiled kernel: one loop nest
     C: np.ndarray,
     lam: float,
     G: np.ndarray,

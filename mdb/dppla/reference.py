@@ -5,7 +5,7 @@ from __future__ import annotations
 from numpy.typing import ArrayLike
 
 from mdb.dppla.approximation import Approximation, squared_error
-from mdb.dppla.solve import _validate, resolve_band, resolve_n_targets
+from mdb.dppla.solve import resolve_band, resolve_n_targets, validate
 from mdb.errors import InvalidInputError
 
 
@@ -23,7 +23,7 @@ def layered_reference(
     """
     from mdb.dppla import _kernels as kr
 
-    Xa = _validate(X)
+    Xa = validate(X)
     n = Xa.shape[0]
     K = resolve_n_targets(n, n_targets=n_targets, rate=rate)
     B = resolve_band(n, K, band)

@@ -57,7 +57,7 @@ def approximate(
         InvalidInputError: NaN or inf, fewer than 2 samples, a non-2-D array, or an option
             out of range; :class:`InfeasibleError` when the band is too short for K.
     """
-    Xa = _validate(X)
+    Xa = validate(X)
     n = Xa.shape[0]
     given = [v is not None for v in (n_targets, rate, tolerance)]
     if sum(given) != 1:
@@ -111,7 +111,8 @@ def resolve_band(n: int, K: int, band: BandArg) -> int:
     return B
 
 
-def _validate(X: ArrayLike) -> NDArray[np.float64]:
+def validate(X: ArrayLike) -> NDArray[np.float64]:
+    """``X`` as an ``(n, p)`` float64 array of finite values, or an InvalidInputError."""
     try:
         Xa = np.asarray(X, dtype=np.float64)
     except (TypeError, ValueError) as exc:

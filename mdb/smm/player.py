@@ -31,8 +31,9 @@ from mdb.smm.inverse import KnnInverse, damped_pinv, solve_posture
 from mdb.smm.model import Arm, find_arms, humanoid_xml, load_model, model_hash
 from mdb.smm.path import PROFILES, desired_path
 from mdb.smm.pid import Pid, PidGains
-from mdb.smm.reach import arm_reach
+from mdb.smm.reach import Reach, arm_reach
 from mdb.smm.retarget import Retargeting, centred, from_shoulder
+from mdb.store import has_clip, wrist_side
 
 if TYPE_CHECKING:
     import mujoco
@@ -300,16 +301,7 @@ def play_tracks(
         InvalidInputError: a bad option or track.
         SmmError: the model lacks an arm a track needs, or a hand site a hand track needs.
     """
-    import mujoco
-
-    if controller not in CONTROLLERS:
-        raise InvalidInputError(
-            f"controller must be one of {', '.join(sorted(CONTROLLERS))}, not {controller!r}"
-        )
-    if profile not in PROFILES:
-        raise InvalidInputError(f"profile must be one of {', '.join(PROFILES)}, not {profile!r}")
-    if not control_rate > 0:
-        raise InvalidInputError(f"control_rate must be > 0 Hz, not {control_rate!r}")
+    _check_options(controller, profile, control_rate)
     xml = humanoid_xml() if xml is None else xml
     model = load_model(xml)
     arms_by_side = find_arms(model)
@@ -319,10 +311,6 @@ def play_tracks(
             f"give one retargeting per track: {len(retargeting)} for {len(tracks)} tracks"
         )
     targeting = _retarget(tracks, arms, up) if retargeting is None else list(retargeting)
-    dt = float(model.opt.timestep)
-    steps = max(1, round(1.0 / (control_rate * dt)))
-    h = steps * dt
-
     learning = Learning(
         size=babbling,
         seed=seed,
@@ -332,18 +320,97 @@ def play_tracks(
         xml_hash=model_hash(xml),
     )
     kin = KinematicGains() if gains is None else gains
-    controllers, notes = [], {}
-    for arm in arms:
-        inverse, note = CONTROLLERS[controller](model, arm, learning)
-        controllers.append(ArmController(arm, inverse, kin))
-        notes = note
+    built = [CONTROLLERS[controller](model, arm, learning) for arm in arms]
+    controllers = [
+        ArmController(arm, inverse, kin) for arm, (inverse, _) in zip(arms, built, strict=True)
+    ]
+    plan = _plan(model, arms, tracks, targeting, controllers, control_rate, profile)
+    logs = _simulate(model, plan, list(arms_by_side.values()), feedforward, inverse_dynamics)
+    return PlayResult(
+        arms=tuple(_arm_results(plan, logs, profile)),
+        controller=controller,
+        duration=plan.n_ticks * plan.h,
+        wall=logs.wall,
+        babbling=_babbling_note([note for _, note in built]),
+        experience=tuple(
+            c.inverse.n_experience if isinstance(c.inverse, KnnInverse) else 0 for c in controllers
+        ),
+        tick_times=plan.ticks[: plan.n_ticks + 1],
+        qpos=logs.qpos,
+        ctrl=logs.ctrl,
+        xml=xml,
+        cpu=logs.cpu,
+    )
 
-    # the desired paths at every tick (two ticks of lookahead), and the targets
+
+def _check_options(controller: str, profile: str, control_rate: float) -> None:
+    if controller not in CONTROLLERS:
+        raise InvalidInputError(
+            f"controller must be one of {', '.join(sorted(CONTROLLERS))}, not {controller!r}"
+        )
+    if profile not in PROFILES:
+        raise InvalidInputError(f"profile must be one of {', '.join(PROFILES)}, not {profile!r}")
+    if not control_rate > 0:
+        raise InvalidInputError(f"control_rate must be > 0 Hz, not {control_rate!r}")
+
+
+def _babbling_note(notes: list[dict[str, object]]) -> dict[str, object]:
+    """How the learned inverses were built, over all arms (empty for dls): their size and
+    seed (the same for every arm), and whether every arm's babbling came from the cache."""
+    if not notes or not notes[0]:
+        return {}
+    return {**notes[0], "cached": all(bool(n.get("cached")) for n in notes)}
+
+
+@dataclass(frozen=True, eq=False)
+class _Plan:
+    """What the loop plays, made before it starts.
+
+    Attributes:
+        arms, tracks, targeting, controllers, reaches: one per played arm.
+        h, steps: the control period (s) and the physics steps in it.
+        t0, t1: the span all tracks cover, s.
+        ticks: ``(n_ticks + 3,)`` control tick times, s (two of look-ahead).
+        wanted: per arm, ``(n_ticks + 3, 3)`` the reachable desired path at the ticks, m.
+        hand_wanted: per arm, the desired hand directions at the ticks, or None.
+        target_sets: per arm, the target times ``(K,)``, the retargeted targets ``(K, 3)`` and
+            the retargeted capture ``(n, 3)``.
+    """
+
+    arms: list[Arm]
+    tracks: list[ArmTrack]
+    targeting: list[Retargeting]
+    controllers: list[ArmController]
+    reaches: list[Reach]
+    h: float
+    steps: int
+    t0: float
+    t1: float
+    n_ticks: int
+    ticks: NDArray[np.float64]
+    wanted: list[NDArray[np.float64]]
+    hand_wanted: list[NDArray[np.float64] | None]
+    target_sets: list[tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]]
+
+
+def _plan(
+    model: mujoco.MjModel,
+    arms: list[Arm],
+    tracks: list[ArmTrack],
+    targeting: list[Retargeting],
+    controllers: list[ArmController],
+    control_rate: float,
+    profile: str,
+) -> _Plan:
+    """The control clock and each arm's desired path at every tick, steered along what the
+    arm can reach."""
+    dt = float(model.opt.timestep)
+    steps = max(1, round(1.0 / (control_rate * dt)))
+    h = steps * dt
     t0 = max(float(tr.times[0]) for tr in tracks)
     t1 = min(float(tr.times[-1]) for tr in tracks)
     n_ticks = max(1, math.ceil((t1 - t0) / h - 1e-9))
     ticks: NDArray[np.float64] = t0 + h * np.arange(n_ticks + 3, dtype=np.float64)
-    wanted, target_sets = [], []
     # what each arm can reach: the shell about its shoulder, and for the learned inverse the
     # babbled region too (far from every babbled posture its local fits are wrong)
     reaches = [
@@ -354,6 +421,7 @@ def play_tracks(
         )
         for arm, c in zip(arms, controllers, strict=True)
     ]
+    wanted, target_sets = [], []
     hand_wanted: list[NDArray[np.float64] | None] = []
     for tr, rt, reach in zip(tracks, targeting, reaches, strict=True):
         frames = _frames(tr)
@@ -370,12 +438,48 @@ def play_tracks(
             hx = rt.apply(_relative(tr, tr.hand)[frames])
             hand_wanted.append(_unit(desired_path(tt, hx, ticks, profile=profile) - path))
         wanted.append(reach.project(path))  # the arm is steered along what it can reach
+    return _Plan(
+        arms,
+        tracks,
+        targeting,
+        controllers,
+        reaches,
+        h,
+        steps,
+        t0,
+        t1,
+        n_ticks,
+        ticks,
+        wanted,
+        hand_wanted,
+        target_sets,
+    )
 
-    data = mujoco.MjData(model)
-    all_arms = list(arms_by_side.values())
+
+@dataclass(frozen=True, eq=False)
+class _Logs:
+    """What the loop recorded: per played arm the wrist and hand sites at every tick
+    ``(arms, n_ticks + 1, 3)`` m; the posture ``(n_ticks + 1, nq)`` and torques
+    ``(n_ticks + 1, nu)``; the loop's wall and CPU seconds."""
+
+    wrist: NDArray[np.float64]
+    hand: NDArray[np.float64]
+    qpos: NDArray[np.float64]
+    ctrl: NDArray[np.float64]
+    wall: float
+    cpu: float
+
+
+def _start(model: mujoco.MjModel, data: mujoco.MjData, plan: _Plan, all_arms: list[Arm]) -> None:
+    """Every arm at rest, then each played arm in the posture of its first desired point
+    (its hand pointing the first desired way)."""
+    import mujoco
+
     for arm in all_arms:
         data.qpos[arm.qpos] = arm.rest
-    for arm, ctl, path, hw in zip(arms, controllers, wanted, hand_wanted, strict=True):
+    for arm, ctl, path, hw in zip(
+        plan.arms, plan.controllers, plan.wanted, plan.hand_wanted, strict=True
+    ):
         q0 = solve_posture(model, arm, path[0])
         if hw is not None:
             q0 = _point_hand(model, arm, q0, hw[0])
@@ -383,6 +487,27 @@ def play_tracks(
         ctl.reset(q0)
     mujoco.mj_forward(model, data)
 
+
+def _simulate(  # noqa: PLR0915 - the hot loop binds its state to locals
+    model: mujoco.MjModel,
+    plan: _Plan,
+    all_arms: list[Arm],
+    feedforward: bool,
+    inverse_dynamics: bool,
+) -> _Logs:
+    """The control loop (see the module docstring), from the start posture to the last tick."""
+    import mujoco
+
+    data = mujoco.MjData(model)
+    _start(model, data, plan, all_arms)
+    steps, h, n_ticks = plan.steps, plan.h, plan.n_ticks
+    arms, controllers, wanted, hand_wanted = (
+        plan.arms,
+        plan.controllers,
+        plan.wanted,
+        plan.hand_wanted,
+    )
+    dt = float(model.opt.timestep)
     qadr = np.concatenate([a.qpos for a in all_arms])
     dadr = np.concatenate([a.dofs for a in all_arms])
     act = np.concatenate([a.actuators for a in all_arms])
@@ -470,19 +595,24 @@ def play_tracks(
         ctrl_log[k] = data.ctrl
     wall = time.perf_counter() - began
     cpu = time.process_time() - began_cpu
+    return _Logs(wrist_log, hand_log, qpos_log, ctrl_log, wall, cpu)
 
+
+def _arm_results(plan: _Plan, logs: _Logs, profile: str) -> list[ArmResult]:
+    """Each arm's playback at the capture's sample times inside the played span."""
+    ticks = plan.ticks[: plan.n_ticks + 1]
     results = []
-    for i, (tr, rt) in enumerate(zip(tracks, targeting, strict=True)):
-        inside = (tr.times >= t0) & (tr.times <= t1)
+    for i, (tr, rt) in enumerate(zip(plan.tracks, plan.targeting, strict=True)):
+        inside = (tr.times >= plan.t0) & (tr.times <= plan.t1)
         t = tr.times[inside]
-        sim = _resample(t, ticks[: n_ticks + 1], wrist_log[i])
-        tt, tx, capture = target_sets[i]
+        sim = _resample(t, ticks, logs.wrist[i])
+        tt, tx, capture = plan.target_sets[i]
         desired = desired_path(tt, tx, t, profile=profile)
         hand_dir = hand_sim = None
         if tr.hand is not None:
             hx = rt.apply(_relative(tr, tr.hand)[_frames(tr)])
             hand_dir = _unit(desired_path(tt, hx, t, profile=profile) - desired)
-            hand_sim = _unit(_resample(t, ticks[: n_ticks + 1], hand_log[i] - wrist_log[i]))
+            hand_sim = _unit(_resample(t, ticks, logs.hand[i] - logs.wrist[i]))
         results.append(
             ArmResult(
                 side=tr.side,
@@ -496,24 +626,10 @@ def play_tracks(
                 retargeting=rt,
                 hand_desired=hand_dir,
                 hand_simulated=hand_sim,
-                reachable=reaches[i].project(desired),
+                reachable=plan.reaches[i].project(desired),
             )
         )
-    return PlayResult(
-        arms=tuple(results),
-        controller=controller,
-        duration=n_ticks * h,
-        wall=wall,
-        babbling=notes,
-        experience=tuple(
-            c.inverse.n_experience if isinstance(c.inverse, KnnInverse) else 0 for c in controllers
-        ),
-        tick_times=ticks[: n_ticks + 1],
-        qpos=qpos_log,
-        ctrl=ctrl_log,
-        xml=xml,
-        cpu=cpu,
-    )
+    return results
 
 
 def _relative(track: ArmTrack, points: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -675,11 +791,9 @@ def clip_tracks(store: Store, name: str, *, both: bool = True) -> list[ArmTrack]
             a hand nor a shoulder marker after its wrist.
     """
     names = [name]
-    stem, _, suffix = name.rpartition(".")
-    if both and stem and suffix in ("R", "L"):
-        partner = f"{stem}.{'L' if suffix == 'R' else 'R'}"
-        if partner in store.names():
-            names.append(partner)
+    _, partner = wrist_side(name)
+    if both and partner is not None and has_clip(store, partner):
+        names.append(partner)
     tracks = []
     for n in names:
         data = store.clip_data(n)
@@ -705,7 +819,7 @@ def clip_tracks(store: Store, name: str, *, both: bool = True) -> list[ArmTrack]
                     "with one hand and one shoulder marker"
                 )
             extra[kind] = data.samples[:, 3 * j : 3 * j + 3]
-        side = "l" if n.endswith(".L") else "r"
+        side = wrist_side(n)[0].lower()
         tracks.append(
             ArmTrack(
                 side,
@@ -724,6 +838,5 @@ def play_clip(store: Store, name: str, *, both: bool = True, **options: object) 
     """Play a stored clip (both wrists of a capture with ``both``); options of
     :func:`play_tracks`. A BVH clip is taken as y-up unless ``up`` is given."""
     tracks = clip_tracks(store, name, both=both)
-    if "up" not in options and store.clip(name).format.lower() == "bvh":
-        options["up"] = "y"
+    options.setdefault("up", store.clip(name).vertical)
     return play_tracks(tracks, **options)  # type: ignore[arg-type]

@@ -6,22 +6,38 @@ from mdb.store.db import (
     CaptureInfo,
     Clip,
     ClipData,
+    Descriptor,
     DescriptorRow,
     Store,
     TrackRecord,
+    catalogue,
+    clips_named,
+    has_clip,
+    neighbour_names,
+    open_read_only,
     open_store,
+    sort_key,
 )
 from mdb.store.migrations import SCHEMA_VERSION
-from mdb.store.names import assign_names
+from mdb.store.names import assign_names, wrist_names, wrist_side
 
 __all__ = [
     "SCHEMA_VERSION",
     "CaptureInfo",
     "Clip",
     "ClipData",
+    "Descriptor",
     "DescriptorRow",
     "Store",
     "TrackRecord",
     "assign_names",
+    "catalogue",
+    "clips_named",
+    "has_clip",
+    "neighbour_names",
+    "open_read_only",
     "open_store",
+    "sort_key",
+    "wrist_names",
+    "wrist_side",
 ]

@@ -10,23 +10,27 @@ import difflib
 import json
 import os
 import sqlite3
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path, PurePath
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
-from mdb.descriptors import Descriptor, DescriptorOptions
 from mdb.errors import StoreError, UnknownClipError
 from mdb.store.migrations import migrate
+from mdb.targets import TargetPath, target_times
 
 
 @dataclass(frozen=True)
 class CaptureInfo:
-    """What the store keeps about a capture file (positions are not kept, tracks are)."""
+    """What the store keeps about a capture file (positions are not kept, tracks are).
+
+    ``vertical`` is the axis that points up in its coordinates (``"x"``, ``"y"``, ``"z"``).
+    """
 
     path: str
     sha256: str
@@ -37,6 +41,24 @@ class CaptureInfo:
     points: int
     units: str
     notes: tuple[str, ...] = ()
+    vertical: str = "z"
+
+
+class Descriptor(Protocol):
+    """What the store keeps of one descriptor vector (``mdb.retrieval.descriptors.Descriptor``
+    is one): the kind (``"clip"`` or ``"segment"``), the window duration class (s, None for a
+    clip), the span it covers (s) and the vector ``(dim,)`` float32."""
+
+    @property
+    def kind(self) -> str: ...
+    @property
+    def duration(self) -> float | None: ...
+    @property
+    def start(self) -> float: ...
+    @property
+    def end(self) -> float: ...
+    @property
+    def vector(self) -> NDArray[np.float32]: ...
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,6 +114,7 @@ class Clip:
     filled: int
     track_id: int
     dims: int  # p, the number of columns of the samples
+    vertical: str  # the capture's vertical axis, "x", "y" or "z"
 
     @property
     def duration(self) -> float:
@@ -121,7 +144,8 @@ class ClipData:
 
 
 _CLIP_COLUMNS = """t.name, c.path, c.format, t.frames, t.rate, t.n_targets, t.rms, t.points,
-    t.band, t.compression, t.tolerance, t.start_time, t.solver, t.filled, t.id, t.dims"""
+    t.band, t.compression, t.tolerance, t.start_time, t.solver, t.filled, t.id, t.dims,
+    c.vertical"""
 
 
 def to_db(text: str) -> str | bytes:
@@ -252,7 +276,7 @@ class Store:
             conn.execute("DELETE FROM captures WHERE path = ?", (to_db(info.path),))
             cur = conn.execute(
                 """INSERT INTO captures (path, sha256, size, format, rate, frames, points,
-                   units, notes, ingested_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)""",
+                   units, notes, ingested_at, vertical) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)""",
                 (
                     to_db(info.path),
                     info.sha256,
@@ -264,6 +288,7 @@ class Store:
                     info.units,
                     to_db("\n".join(info.notes)),
                     now,
+                    info.vertical,
                 ),
             )
             capture_id = cur.lastrowid
@@ -306,7 +331,7 @@ class Store:
             raise StoreError(f"clip name {name!r} is already taken") from None
         track_id = cur.lastrowid
         pts = np.ascontiguousarray(tr.samples[tr.indices], dtype="<f8")
-        times = tr.start_time + tr.indices / tr.rate
+        times = target_times(tr.start_time, tr.indices, tr.rate)
         conn.executemany(
             "INSERT INTO targets (track_id, ord, frame, time, coords) VALUES (?, ?, ?, ?, ?)",
             (
@@ -325,6 +350,15 @@ class Store:
         )
 
     # -- clips ------------------------------------------------------------------------------
+
+    def usual_compression(self) -> tuple[float | None, float | None]:
+        """The (compression rate, RMS tolerance in m) that most stored tracks were made with;
+        ``(None, None)`` in an empty database."""
+        row = self.conn.execute(
+            "SELECT compression, tolerance FROM tracks GROUP BY compression, tolerance "
+            "ORDER BY COUNT(*) DESC, compression, tolerance LIMIT 1"
+        ).fetchone()
+        return (None, None) if row is None else (row[0], row[1])
 
     def clips(self) -> list[Clip]:
         """Every stored clip, by name."""
@@ -399,41 +433,38 @@ class Store:
             row = self.conn.execute("SELECT value FROM meta WHERE key = 'store_id'").fetchone()
         return str(row[0])
 
-    def descriptor_options(self) -> DescriptorOptions:
-        """The options the stored descriptors were computed with."""
+    def descriptor_settings(self) -> dict[str, Any] | None:
+        """The descriptor options the stored descriptors were computed with, as recorded
+        (plain data: ``mdb.retrieval.descriptors.stored_options`` makes them options), or
+        None when none are recorded yet."""
         row = self.conn.execute(
             "SELECT value FROM meta WHERE key = 'descriptor_options'"
         ).fetchone()
-        if row is None:
-            return DescriptorOptions()
-        stored = json.loads(row[0])
-        stored.setdefault("duration_weight", 0.0)  # recorded before the duration feature
-        return DescriptorOptions(**stored)
+        return None if row is None else dict(json.loads(row[0]))
 
-    def keep_descriptor_options(self) -> DescriptorOptions:
-        """Record the descriptor options in force, if none are recorded yet, and return them.
+    def keep_descriptor_settings(self, settings: dict[str, Any]) -> dict[str, Any]:
+        """Record ``settings`` as the descriptor options, if none are recorded yet, and return
+        those recorded.
 
         Ingest calls it before the first descriptors are written, so that a later change of
         mdb's defaults never mixes two kinds of descriptors in one database.
         """
-        from dataclasses import asdict
-
-        options = self.descriptor_options()
         with self.transaction() as conn:
             conn.execute(
                 "INSERT OR IGNORE INTO meta (key, value) VALUES ('descriptor_options', ?)",
-                (json.dumps(asdict(options)),),
+                (json.dumps(settings),),
             )
-        return self.descriptor_options()
+        kept = self.descriptor_settings()
+        return settings if kept is None else kept
 
-    def vectors(self, kind: str) -> tuple[NDArray[np.int64], NDArray[np.float32]]:
+    def vectors(self, kind: str, dim: int) -> tuple[NDArray[np.int64], NDArray[np.float32]]:
         """Ids ``(N,)`` and vectors ``(N, dim)`` of every descriptor of ``kind``."""
         rows = self.conn.execute(
             "SELECT id, vector FROM descriptors WHERE kind = ? ORDER BY id", (kind,)
         ).fetchall()
         ids = np.array([r[0] for r in rows], dtype=np.int64)
         if not rows:
-            return ids, np.zeros((0, self.descriptor_options().dim), np.float32)
+            return ids, np.zeros((0, dim), np.float32)
         return ids, np.vstack([np.frombuffer(r[1], dtype="<f4") for r in rows])
 
     def clip_vector(self, name: str) -> NDArray[np.float32]:
@@ -459,8 +490,8 @@ class Store:
             out[int(r[0])] = DescriptorRow(int(r[0]), from_db(r[1]), r[2], r[3], r[4])
         return out
 
-    def targets_of(self, name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Target times ``(K,)`` (s) and positions ``(K, p)`` (m) of a clip."""
+    def targets_of(self, name: str) -> TargetPath:
+        """The targets of a clip: times ``(K,)`` (s) and positions ``(K, p)`` (m)."""
         clip = self.clip(name)
         rows = self.conn.execute(
             "SELECT time, coords FROM targets WHERE track_id = ? ORDER BY ord",
@@ -469,19 +500,18 @@ class Store:
         times = np.array([r[0] for r in rows], dtype=np.float64)
         blob = b"".join(r[1] for r in rows)  # one copy, not one array per target
         coords = np.frombuffer(blob, dtype="<f8").astype(np.float64).reshape(len(rows), clip.dims)
-        return times, coords
+        return TargetPath(times, coords)
 
     def replace_descriptors(
-        self, options: DescriptorOptions, by_track: dict[int, Sequence[Descriptor]]
+        self, settings: dict[str, Any], by_track: Mapping[int, Sequence[Descriptor]]
     ) -> None:
-        """Replace every descriptor (after a change of options), in one transaction."""
-        from dataclasses import asdict
-
+        """Replace every descriptor (after a change of options, recorded as ``settings``), in
+        one transaction."""
         with self.transaction() as conn:
             conn.execute("DELETE FROM descriptors")
             conn.execute(
                 "INSERT OR REPLACE INTO meta (key, value) VALUES ('descriptor_options', ?)",
-                (json.dumps(asdict(options)),),
+                (json.dumps(settings),),
             )
             for track_id, descs in by_track.items():
                 _insert_descriptors(conn, track_id, descs)

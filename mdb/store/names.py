@@ -48,3 +48,26 @@ def _shortest_unique(p: PurePath, group: list[PurePath]) -> str:
             if sum(qualified(q, depth, suffix=suffix).casefold() == key for q in group) == 1:
                 return qualified(p, depth, suffix=suffix)
     return qualified(p, len(p.parent.parts), suffix=True)
+
+
+#: Name suffixes of the two wrists of a capture ingested with both (``X.R``, ``X.L``).
+RIGHT, LEFT = "R", "L"
+
+
+def wrist_side(name: str) -> tuple[str, str | None]:
+    """The side a clip name plays (``"R"`` or ``"L"``) and the name of the other wrist of
+    the same capture, if the name is one of a pair: ``X.R`` pairs with ``X.L`` and the other
+    way round; any other name is a right wrist with no partner.
+
+    This is the one place the pairing rule lives; whether the partner is stored is for the
+    caller to ask the store.
+    """
+    stem, _, suffix = name.rpartition(".")
+    if stem and suffix in (RIGHT, LEFT):
+        return suffix, f"{stem}.{LEFT if suffix == RIGHT else RIGHT}"
+    return RIGHT, None
+
+
+def wrist_names(name: str) -> tuple[str, str]:
+    """The names the two wrists of a capture called ``name`` are stored under."""
+    return f"{name}.{RIGHT}", f"{name}.{LEFT}"

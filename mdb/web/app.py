@@ -34,8 +34,8 @@ from starlette.routing import Mount, Route
 from starlette.staticfiles import StaticFiles
 
 from mdb.errors import InvalidInputError, MdbError, UnknownClipError
-from mdb.store import Store
-from mdb.store.db import open_read_only
+from mdb.items import Item, parse_item
+from mdb.store import Store, open_read_only
 from mdb.web import media, views
 from mdb.web.listing import Catalogue, ClipFilter
 from mdb.web.names import name_of
@@ -291,17 +291,18 @@ async def _clip_page(service: Service, name: str) -> Response:
     return _shell(service, "clip.html")
 
 
-def _items(p: Params) -> list[str]:
-    items = p.all("item")
-    if not MIN_ITEMS <= len(items) <= MAX_ITEMS:
-        raise BadParameter(f"give {MIN_ITEMS} to {MAX_ITEMS} items, not {len(items)}")
-    for item in items:
-        if not item or len(item) > 1024 or "\x00" in item:
+def _items(p: Params) -> list[Item]:
+    """The composition items of the query string, parsed from their text forms."""
+    texts = p.all("item")
+    if not MIN_ITEMS <= len(texts) <= MAX_ITEMS:
+        raise BadParameter(f"give {MIN_ITEMS} to {MAX_ITEMS} items, not {len(texts)}")
+    for text in texts:
+        if not text or len(text) > 1024 or "\x00" in text:
             raise BadParameter("an item must be a clip name, NAME:START-END or like:NAME")
-    return items
+    return [parse_item(text) for text in texts]
 
 
-def _compose(service: Service, items: list[str]) -> tuple[Store, Any]:
+def _compose(service: Service, items: list[Item]) -> tuple[Store, Any]:
     from mdb.compose import compose
 
     store = service.store()

@@ -17,8 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mdb.store import Store
-from mdb.store.db import catalogue, sort_key
+from mdb.store import Store, catalogue, sort_key
 from mdb.web.names import display
 
 

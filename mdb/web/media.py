@@ -99,7 +99,7 @@ def figure(store: Store, cache: RenderCache, clip: Clip, which: str) -> Path:
 
     def draw(out: Path) -> None:
         if which == "fig2":
-            from mdb.figures import plot_approximation
+            from mdb.dppla.figure import plot_approximation
 
             with _PLOT_LOCK:
                 plot_approximation(out, data.samples, data.target_frames, title=clip.name)
@@ -126,7 +126,7 @@ def clip_video(store: Store, cache: RenderCache, clip: Clip, settings: VideoSett
     tracks = clip_tracks(store, clip.name, both=True)
     # the partner wrist only when it starts with this clip: video time 0 is its first sample
     tracks = [tr for tr in tracks if abs(float(tr.times[0]) - clip.start_time) < 1e-9]
-    up = "y" if clip.format.lower() == "bvh" else "z"
+    up = clip.vertical
     key = {
         "store": store.identity(),
         "tracks": [fingerprint(tr) for tr in tracks],

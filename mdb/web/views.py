@@ -14,9 +14,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mdb.errors import InvalidInputError, UnknownClipError
-from mdb.store import Clip, ClipData, Store
-from mdb.store.db import clips_named, has_clip, neighbour_names
+from mdb.errors import UnknownClipError
+from mdb.items import Item, Part, clip_of
+from mdb.store import Clip, ClipData, Store, clips_named, has_clip, neighbour_names, wrist_names
 from mdb.web.listing import Catalogue, ClipFilter, folder_of
 from mdb.web.names import display, key_of
 from mdb.web.params import BadParameter
@@ -41,23 +41,13 @@ def check_clip(store: Store, name: str) -> None:
     raise UnknownClipError(f"no clip {shown}{hint}")
 
 
-def check_item(store: Store, item: str) -> None:
+def check_item(store: Store, item: Item) -> None:
     """:func:`check_clip` of the clip a composition item names; ``X`` also stands for ``X.R``
     or ``X.L`` (a capture stored with both wrists), as :func:`mdb.compose.items.wrists` takes
     it."""
-    from mdb.compose.items import LIKE
-    from mdb.query import parse_item
-
-    inner = item[len(LIKE) :] if item.startswith(LIKE) else item
-    name = parse_item(inner)[0]
-    if not any(has_clip(store, n) for n in (name, f"{name}.R", f"{name}.L")):
+    name = clip_of(item)
+    if not any(has_clip(store, n) for n in (name, *wrist_names(name))):
         check_clip(store, name)  # raises, suggesting close names
-
-
-def vertical_of(store: Store, clip: Clip) -> str:
-    """The clip's vertical axis: ``"y"`` for BVH (as ``mdb play`` and ``mdb compose`` take
-    it), else the store's (its descriptor option, ``"z"`` by default)."""
-    return "y" if clip.format.lower() == "bvh" else store.descriptor_options().vertical
 
 
 def clip_json(clip: Clip, folder: str) -> dict[str, Any]:
@@ -113,7 +103,7 @@ def clip_detail(store: Store, data: ClipData, *, max_samples: int) -> dict[str, 
     out.update(
         {
             "start_time": c.start_time,
-            "vertical": vertical_of(store, c),
+            "vertical": c.vertical,
             "targets_data": {
                 "times": (c.start_time + data.target_frames / c.rate).tolist(),
                 "points": data.targets[:, :3].tolist(),
@@ -129,7 +119,7 @@ def clip_detail(store: Store, data: ClipData, *, max_samples: int) -> dict[str, 
 
 
 def query_json(result: Any) -> dict[str, Any]:
-    """A :class:`mdb.query.QueryResult` as ``mdb query --json`` prints it, with keys."""
+    """A :class:`mdb.retrieval.query.QueryResult` as ``mdb query --json`` prints it, with keys."""
     out: dict[str, Any] = result.to_json()
     out["query"] = display(out["query"])
     for r, m in zip(out["results"], result.results, strict=True):
@@ -139,28 +129,11 @@ def query_json(result: Any) -> dict[str, Any]:
 
 
 def similar(store: Store, name: str, *, k: int, rerank: str | None) -> dict[str, Any]:
-    """``/clips/{key}/similar.json``: ``mdb query --like NAME``."""
-    from mdb.query import QueryResult, parse_item, query, search_targets
+    """``/clips/{key}/similar.json``: ``mdb query --like NAME`` (the whole clip, whatever
+    characters its name holds)."""
+    from mdb.retrieval.query import query
 
-    try:
-        plain = parse_item(name)[0] == name
-    except InvalidInputError:  # "x:3-1" reads as an empty part
-        plain = False
-    if plain:
-        result = query(store, name, k=k, rerank="dtw" if rerank else None)
-    else:  # a name that reads as a part ("x:1-2") is still the whole clip here
-        times, coords = store.targets_of(name)
-        matches, rebuilt = search_targets(
-            store, times, coords, k=k, rerank="dtw" if rerank else None, exclude=name
-        )
-        result = QueryResult(name, matches, rebuilt)
-    return query_json(result)
-
-
-def _seconds(value: float) -> str:
-    """A time for a part item: decimal, no exponent (``parse_item`` reads digits and dots)."""
-    text = f"{value:.6f}".rstrip("0").rstrip(".")
-    return text or "0"
+    return query_json(query(store, name, k=k, rerank="dtw" if rerank else None))
 
 
 def segments(
@@ -168,7 +141,7 @@ def segments(
 ) -> dict[str, Any]:
     """``/clips/{key}/segments.json``: ``mdb query --like NAME:START-END``, seconds on the
     clip's time line."""
-    from mdb.query import query
+    from mdb.retrieval.query import query
 
     first, last = clip.start_time, clip.start_time + clip.duration
     if not start < end:
@@ -177,10 +150,7 @@ def segments(
         raise BadParameter(
             f"the part {start:g}-{end:g} s is outside the clip ({first:g}-{last:g} s)"
         )
-    s, e = _seconds(start), _seconds(end)
-    if not float(e) > float(s):
-        raise BadParameter(f"the part {start:g}-{end:g} s is shorter than a microsecond")
-    result = query(store, f"{clip.name}:{s}-{e}", k=k, rerank="dtw" if rerank else None)
+    result = query(store, Part(clip.name, start, end), k=k, rerank="dtw" if rerank else None)
     return query_json(result)
 
 

@@ -90,7 +90,7 @@ _CACHE: dict[str, Capture | CaptureError] = {}
 
 
 @pytest.fixture(scope="session")
-def read_corpus(corpus: Path):  # type: ignore[no-untyped-def]
+def read_corpus(corpus: Path):
     """``read(rel)`` reads a corpus file once per session: a Capture or the CaptureError."""
 
     def read(rel: str) -> Capture | CaptureError:

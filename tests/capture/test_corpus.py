@@ -22,7 +22,7 @@ def test_corpus_present(corpus: Path, known_bad: dict[str, str]) -> None:
     assert not missing, f"known-bad files missing from the corpus: {missing}"
 
 
-def test_reads_plausibly(good_file: str, read_corpus) -> None:  # type: ignore[no-untyped-def]
+def test_reads_plausibly(good_file: str, read_corpus) -> None:
     rel = good_file
     capture = read_corpus(rel)
     assert isinstance(capture, Capture), f"{rel}: {capture}"
@@ -47,7 +47,7 @@ def test_reads_plausibly(good_file: str, read_corpus) -> None:  # type: ignore[n
 def test_known_bad_file_error(
     bad_file: str,
     read_corpus,
-    known_bad: dict[str, str],  # type: ignore[no-untyped-def]
+    known_bad: dict[str, str],
 ) -> None:
     rel = bad_file
     error = read_corpus(rel)
@@ -58,7 +58,7 @@ def test_known_bad_file_error(
     assert known_bad[rel] in message
 
 
-def test_known_values(read_corpus) -> None:  # type: ignore[no-untyped-def]
+def test_known_values(read_corpus) -> None:
     tennis = read_corpus("kineticstoolkit/kinematics_tennis_serve.c3d")
     assert (tennis.n_frames, tennis.rate, tennis.units) == (1092, 50.0, "m")
     sprint = read_corpus("kineticstoolkit/kinematics_basket_sprint.c3d")
@@ -84,7 +84,7 @@ def test_non_ascii_path(corpus: Path) -> None:
     np.testing.assert_array_equal(capture.positions, twin.positions)
 
 
-def test_tennis_c3d_equals_csv(read_corpus) -> None:  # type: ignore[no-untyped-def]
+def test_tennis_c3d_equals_csv(read_corpus) -> None:
     c3d = read_corpus("kineticstoolkit/kinematics_tennis_serve.c3d")
     csv = read_corpus("kineticstoolkit/kinematics_tennis_serve.csv")
     assert csv.units == "m" and csv.rate == c3d.rate and csv.n_frames == c3d.n_frames
@@ -96,7 +96,7 @@ def test_tennis_c3d_equals_csv(read_corpus) -> None:  # type: ignore[no-untyped-
 
 
 @pytest.mark.parametrize("encoding", ["Eb015pi.c3d", "Eb015vr.c3d", "Eb015vi.c3d", "Eb015sr.c3d"])
-def test_sample01_encodings_agree(encoding: str, read_corpus) -> None:  # type: ignore[no-untyped-def]
+def test_sample01_encodings_agree(encoding: str, read_corpus) -> None:
     ref = read_corpus(C3D + "c3d.org/sample01/Eb015pr.c3d")
     other = read_corpus(C3D + f"c3d.org/sample01/{encoding}")
     if encoding == "Eb015sr.c3d":  # SGI: rejected by ezc3d
@@ -108,7 +108,7 @@ def test_sample01_encodings_agree(encoding: str, read_corpus) -> None:  # type: 
     np.testing.assert_allclose(other.positions, ref.positions, atol=0.5 * 0.0834e-3, equal_nan=True)
 
 
-def test_cmu_and_scaled_bvh_agree(read_corpus) -> None:  # type: ignore[no-untyped-def]
+def test_cmu_and_scaled_bvh_agree(read_corpus) -> None:
     cmu = read_corpus("bvh11-cmu131/131_01.bvh")
     scaled = read_corpus("bvh11-cmu131/scaled_131_01.bvh")
     assert (cmu.units, scaled.units) == ("cmu", "m")

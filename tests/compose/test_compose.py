@@ -18,10 +18,17 @@ from mdb.capture.effectors import extract_tracks
 from mdb.cli import main
 from mdb.compose import Piece, Wrist, compose_items, compose_pieces, frame_derivatives
 from mdb.compose.output import grid_samples, on_grid, save, write
-from mdb.descriptors import path_at
 from mdb.errors import InvalidInputError, UnknownClipError
 from mdb.ingest import IngestOptions, ingest
+from mdb.items import Item, parse_item
 from mdb.store import Store
+from mdb.targets import path_at
+
+
+def parsed(texts: list[str]) -> list[Item]:
+    """Items from their text forms, as the CLI reads them."""
+    return [parse_item(t) for t in texts]
+
 
 ROOT = Path(__file__).resolve().parents[2]
 SCHEMA = json.loads((ROOT / "schemas" / "compose.schema.json").read_text())
@@ -166,42 +173,45 @@ def test_mixed_pieces_compose_one_wrist_with_a_notice() -> None:
 
 
 def test_store_items_like_and_parts(db: Path) -> None:
-    from mdb.query import query
+    from mdb.retrieval.query import query
 
     with Store(db) as s:
         nearest = query(s, "131_01", k=1).results[0].name
-        comp = compose_items(s, ["131_01", "like:131_01", "tennis_serve:1-3"])
+        comp = compose_items(s, parsed(["131_01", "like:131_01", "tennis_serve:1-3"]))
         assert comp.clips == ("131_01", nearest, "tennis_serve")
         assert comp.spans[2][1] - comp.spans[2][0] == pytest.approx(2.0)
         with pytest.raises(UnknownClipError, match="did you mean"):
-            compose_items(s, ["131_0"])
+            compose_items(s, parsed(["131_0"]))
         with pytest.raises(InvalidInputError, match=r"gait:0-9: the part .* outside .*\(gait\)"):
-            compose_items(s, ["gait:0-9"])
+            compose_items(s, parsed(["gait:0-9"]))
 
 
 def test_two_wrist_items(both_db: Path) -> None:
     with Store(both_db) as s:
         for items in (["gait", "131_01.R"], ["gait.L", "131_01"], ["gait:1.5-2.5", "gait.R:2-3"]):
-            comp = compose_items(s, items)
+            comp = compose_items(s, parsed(items))
             assert comp.labels == ("R", "L"), items
             assert comp.side("L").clips[0] == "gait.L"
-        comp = compose_items(s, ["gait:1.5-2.5", "131_03"])
+        comp = compose_items(s, parsed(["gait:1.5-2.5", "131_03"]))
         assert comp.spans[0] == pytest.approx((0.0, 1.0))
         # like: on a two-wrist clip is the nearest same-side clip of another two-wrist capture
-        comp = compose_items(s, ["131_01", "like:131_01"])
+        comp = compose_items(s, parsed(["131_01", "like:131_01"]))
         assert comp.labels == ("R", "L")
         assert comp.clips[1].endswith(".R") and not comp.clips[1].startswith("131_01")
         # a one-wrist item makes it one wrist, the one each item names
-        comp = compose_items(s, ["gait.L", "pig_motion"])
+        comp = compose_items(s, parsed(["gait.L", "pig_motion"]))
         assert comp.clips == ("gait.L", "pig_motion") and len(comp.notices) == 1
-        assert compose_items(s, ["gait", "131_01"], both=False).clips == ("gait.R", "131_01.R")
+        assert compose_items(s, parsed(["gait", "131_01"]), both=False).clips == (
+            "gait.R",
+            "131_01.R",
+        )
         with pytest.raises(UnknownClipError, match="did you mean"):
-            compose_items(s, ["gaitt"])
+            compose_items(s, parsed(["gaitt"]))
 
 
 def test_files_round_trip(db: Path, tmp_path: Path) -> None:
     with Store(db) as s:
-        comp = compose_items(s, ["gait", "like:131_03", "gait"])
+        comp = compose_items(s, parsed(["gait", "like:131_03", "gait"]))
     _, samples, _ = on_grid(comp)
     for suffix in (".c3d", ".csv"):
         write(comp, tmp_path / f"out{suffix}")
@@ -218,7 +228,7 @@ def test_files_round_trip(db: Path, tmp_path: Path) -> None:
 
 def test_two_wrist_files_round_trip(both_db: Path, tmp_path: Path) -> None:
     with Store(both_db) as s:
-        comp = compose_items(s, ["gait", "131_03:2-4", "gait"])
+        comp = compose_items(s, parsed(["gait", "131_03:2-4", "gait"]))
     assert comp.labels == ("R", "L")
     _, samples = grid_samples(comp)
     for suffix in (".c3d", ".csv"):
@@ -249,14 +259,14 @@ def test_save_stores_a_queryable_clip(db: Path, tmp_path: Path) -> None:
     path = tmp_path / "copy.sqlite"
     shutil.copy(db, path)
     with Store(path) as s:
-        comp = compose_items(s, ["131_01", "131_03"])
+        comp = compose_items(s, parsed(["131_01", "131_03"]))
         clip = save(s, comp, "walk2")
         assert clip.path == "composed:walk2"
         data = s.clip_data("walk2")
         t, targets = s.targets_of("walk2")
         assert len(targets) >= len(comp.coords) - 2
         np.testing.assert_allclose(data.samples[data.target_frames], targets, atol=1e-6)
-        from mdb.query import query
+        from mdb.retrieval.query import query
 
         assert query(s, "walk2", k=1).results
 
@@ -267,7 +277,7 @@ def test_save_two_wrists_stores_both(both_db: Path, tmp_path: Path) -> None:
     path = tmp_path / "copy.sqlite"
     shutil.copy(both_db, path)
     with Store(path) as s:
-        comp = compose_items(s, ["gait", "131_03"])
+        comp = compose_items(s, parsed(["gait", "131_03"]))
         clip = save(s, comp, "mix")
         assert clip.name == "mix.R" and {"mix.R", "mix.L"} <= set(s.names())
         for side in comp.sides:
@@ -277,15 +287,15 @@ def test_save_two_wrists_stores_both(both_db: Path, tmp_path: Path) -> None:
             np.testing.assert_array_equal(data.target_frames, frames)
         assert [t.side for t in clip_tracks(s, "mix.R")] == ["r", "l"]
         # the stored pair composes as a pair again
-        assert compose_items(s, ["mix", "gait"]).labels == ("R", "L")
+        assert compose_items(s, parsed(["mix", "gait"])).labels == ("R", "L")
 
 
-def test_two_arms_play_the_composition(both_db: Path, tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+def test_two_arms_play_the_composition(both_db: Path, tmp_path: Path, monkeypatch) -> None:
     from mdb.compose.figure import play_composition, plot_composition, render_composition
 
     monkeypatch.setenv("MDB_CACHE", str(tmp_path))
     with Store(both_db) as s:
-        comp = compose_items(s, ["gait:1.4-2.2", "gait:2.4-3.2"])
+        comp = compose_items(s, parsed(["gait:1.4-2.2", "gait:2.4-3.2"]))
     result = play_composition(comp, controller="dls")
     assert [a.side for a in result.arms] == ["r", "l"]
     for arm, side in zip(result.arms, comp.sides, strict=True):

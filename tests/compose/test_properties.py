@@ -46,8 +46,8 @@ from mdb.capture import read_capture
 from mdb.compose import Composition, Piece, Wrist, compose_items, compose_pieces, hermite
 from mdb.compose.blend import MARGIN, hermite_acceleration
 from mdb.compose.output import grid_samples, write
-from mdb.descriptors import path_at
 from mdb.errors import UnknownClipError
+from mdb.targets import path_at
 
 RATES = (25.0, 50.0, 60.0, 100.0, 120.0, 250.0)
 FAST = settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -272,7 +272,7 @@ NAMES = ("walk_fast", "hop.R", "hop.L", "tennis_serve", "sit_down")
 
 
 @pytest.fixture(scope="module")
-def named_store(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+def named_store(tmp_path_factory: pytest.TempPathFactory):
     from mdb.store import CaptureInfo, Store, TrackRecord
 
     path = tmp_path_factory.mktemp("names") / "mdb.sqlite"

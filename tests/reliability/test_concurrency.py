@@ -8,7 +8,7 @@ from pathlib import Path
 
 from mdb.check import check
 from mdb.ingest import IngestOptions, ingest
-from mdb.query import query
+from mdb.retrieval.query import query
 from mdb.store import Store
 
 

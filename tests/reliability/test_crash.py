@@ -15,7 +15,7 @@ import pytest
 
 from mdb.check import check
 from mdb.ingest import IngestOptions, ingest
-from mdb.query import query
+from mdb.retrieval.query import query
 from mdb.store import Store
 
 
@@ -92,7 +92,7 @@ def test_sigkill_during_ingest_loses_nothing(big_folder, tmp_path, clean, seed):
 
 def test_kill_between_commit_and_index_write(big_folder, tmp_path, monkeypatch):
     """The database committed, the index file never written: queries rebuild and say so."""
-    import mdb.index
+    import mdb.retrieval.index
 
     db = tmp_path / "db.sqlite"
     with Store(db) as s:
@@ -101,7 +101,7 @@ def test_kill_between_commit_and_index_write(big_folder, tmp_path, monkeypatch):
         def crash(store):  # the process "dies" right after the commits
             raise KeyboardInterrupt
 
-        monkeypatch.setattr(mdb.index, "refresh", crash)
+        monkeypatch.setattr(mdb.retrieval.index, "refresh", crash)
         with pytest.raises(KeyboardInterrupt):
             ingest(s, [big_folder / "synthetic" / "take_00.csv"], IngestOptions(workers=1))
         monkeypatch.undo()

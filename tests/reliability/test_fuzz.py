@@ -13,7 +13,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mdb.ingest import IngestOptions, _safe_process, file_hash, ingest
+from mdb.ingest import IngestOptions, file_hash, ingest, safe_process
 from mdb.store import Store
 
 SOURCES = {
@@ -30,7 +30,7 @@ def outcome(path: Path) -> str:
     """Process one file as ingest does; check the result is an error line or sound data."""
     sha, size = file_hash(path)
     t0 = time.perf_counter()
-    result = _safe_process(str(path), sha, size, IngestOptions(workers=1, max_frames=100_000))
+    result = safe_process(str(path), sha, size, IngestOptions(workers=1, max_frames=100_000))
     assert time.perf_counter() - t0 < TIME_BOUND
     if isinstance(result, str):
         assert "\n" not in result and path.name in result, result  # names the file

@@ -16,6 +16,7 @@ from urllib.parse import quote
 import numpy as np
 import pytest
 
+from mdb.items import Part
 from mdb.store import Store
 from tests.web.conftest import VIDEO_SIZE, free_port, validate
 
@@ -161,7 +162,7 @@ def test_unknown_clip_is_404_with_suggestions(client, schemas):
 
 @pytest.mark.parametrize("k", [1, 3, 100])
 def test_similar_is_the_query_of_the_cli(client, schemas, web_db, k):
-    from mdb.query import query
+    from mdb.retrieval.query import query
 
     r = client.get(f"/clips/gait/similar.json?k={k}")
     assert r.status_code == 200
@@ -185,7 +186,7 @@ def test_similar_with_dtw_rerank(client, schemas):
 
 
 def test_segments_are_the_part_query_of_the_cli(client, schemas, web_db):
-    from mdb.query import query
+    from mdb.retrieval.query import query
 
     r = client.get("/clips/131_01/segments.json?start=1&end=2.5&k=3")
     assert r.status_code == 200
@@ -193,7 +194,7 @@ def test_segments_are_the_part_query_of_the_cli(client, schemas, web_db):
     validate(body, schemas["query"])
     assert body["query"] == "131_01:1-2.5"
     with Store(web_db) as store:
-        expected = query(store, "131_01:1-2.5", k=3).to_json()
+        expected = query(store, Part("131_01", 1, 2.5), k=3).to_json()
     assert [(m["name"], m["start"]) for m in body["results"]] == [
         (m["name"], m["start"]) for m in expected["results"]
     ]
@@ -271,7 +272,7 @@ def test_compose_json_is_the_cli_summary_plus_the_path(client, schemas, web_db):
     body = r.json()
     validate(body, schemas["compose"])
     with Store(web_db) as store:
-        comp = compose(store, ["gait", "pig_motion:0.5-2"])
+        comp = compose(store, ["gait", Part("pig_motion", 0.5, 2)])
     assert body["items"] == ["gait", "pig_motion:0.5-2"]
     assert body["duration"] == pytest.approx(comp.duration)
     assert body["targets"] == len(body["path"]["times"]) == len(comp.times)

@@ -25,9 +25,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from mdb.descriptors import DescriptorOptions
-from mdb.errors import InvalidInputError, MdbError
-from mdb.ingest import IngestOptions, Recorder, Result, WorkItem, _one_line, _safe_process
+from mdb.errors import InvalidInputError, MdbError, one_line
+from mdb.ingest.pipeline import IngestOptions, Recorder, Result, WorkItem, safe_process
+from mdb.retrieval.descriptors import DescriptorOptions
 
 if TYPE_CHECKING:
     from distributed import Client, Future
@@ -137,7 +137,7 @@ def connect(
                 client = distributed.Client(scheduler, timeout=timeout)
             except (OSError, ValueError) as exc:
                 raise DistributedError(
-                    f"cannot reach the Dask scheduler at {scheduler}: {_one_line(exc)}"
+                    f"cannot reach the Dask scheduler at {scheduler}: {one_line(exc)}"
                 ) from None
             stack.enter_context(client)
         _check_workers(client, scheduler, timeout)
@@ -156,7 +156,7 @@ def _check_workers(client: Client, scheduler: str, timeout: float) -> None:
         versions: dict[str, str] = client.run(_mdb_version)
     except Exception as exc:  # a worker without mdb cannot unpickle the function
         raise DistributedError(
-            f"the Dask workers at {scheduler} cannot run mdb ({_one_line(exc)}); install "
+            f"the Dask workers at {scheduler} cannot run mdb ({one_line(exc)}); install "
             f"mdb[dask]=={ours} on every worker"
         ) from None
     other = sorted(f"{w} has {v}" for w, v in versions.items() if v != ours)
@@ -279,7 +279,7 @@ class DaskRunner:
                 deaths += _allowed_failures(exc) + 1
             except Exception as exc:  # the batch task itself failed, after its retry
                 return [
-                    f"{k}: the Dask task of its batch failed: {_one_line(exc)}" for k, _, _ in items
+                    f"{k}: the Dask task of its batch failed: {one_line(exc)}" for k, _, _ in items
                 ]
             finally:
                 future.release()
@@ -330,7 +330,7 @@ def process_batch(
         for key, sha, size in items:
             if crash_hook is not None:
                 crash_hook.fire(key)
-            out.append(_safe_process(key, sha, size, options, describe))
+            out.append(safe_process(key, sha, size, options, describe))
         return out
     if len(blobs) != len(items):
         raise InvalidInputError(f"{len(blobs)} file contents for {len(items)} files")
@@ -346,7 +346,7 @@ def process_batch(
             folder.mkdir()
             local = folder / Path(key).name
             local.write_bytes(blob)
-            result = _safe_process(str(local), sha, size, options, describe)
+            result = safe_process(str(local), sha, size, options, describe)
             out.append(_renamed(result, str(local), key))
             local.unlink()
     return out

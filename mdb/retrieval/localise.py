@@ -10,8 +10,8 @@ the vertical axis to the angle that best fits the query with ``rotation``; divid
 radius with ``scale``) and compared with the query by DTW (Sakoe-Chiba band ``BAND``), at
 half of :func:`points_for` points. The best few places of each clip are then polished on two
 finer grids at :func:`points_for` points. All windows of one clip go through one numba call
-(``mdb._dtw_kernel.window_dtw_kernel``), so the cost is set by the number of candidate clips
-and places, never by the size of the database.
+(``window_dtw_kernel`` in ``mdb.retrieval._dtw_kernel``), so the cost is set by the number of
+candidate clips and places, never by the size of the database.
 
 Distances are RMS metres: ``sqrt(DTW / points)`` between the normalised paths (unitless with
 ``scale``).
@@ -25,7 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from mdb.descriptors import AXES, DescriptorOptions, path_at
+from mdb.retrieval.descriptors import DescriptorOptions
+from mdb.targets import AXES, TargetPath, path_at
 
 #: Points each window (and the query) is resampled to for the polish and the distances
 #: reported: POINTS, or POINTS_PER_SECOND of the query's duration for a long part (a 20 s
@@ -60,8 +61,6 @@ WHOLE_CLIP_WINDOWS = 600
 #: of a quick repeated motion below a neighbour; the polish decides between them).
 PLACES_PER_CLIP = 6
 DISTINCT = 0.8
-
-Targets = tuple[NDArray[np.float64], NDArray[np.float64]]
 
 
 def points_for(length: float) -> int:
@@ -109,7 +108,7 @@ def window_distances(
     """DTW distance (RMS, metres) of the query path ``Q`` (from :func:`query_path`) to each
     window ``[starts[i], starts[i] + lengths[i]]`` (s) of the path through ``(times (K,),
     coords (K, p))``: ``(len(starts),)``."""
-    from mdb._dtw_kernel import window_dtw_kernel
+    from mdb.retrieval._dtw_kernel import window_dtw_kernel
 
     if len(starts) == 0:
         return np.zeros(0)
@@ -198,7 +197,7 @@ def _best_places(
 
 def _polish(
     Q: NDArray[np.float64],
-    targets: Targets,
+    targets: TargetPath,
     places: Sequence[Place],
     length: float,
     opt: DescriptorOptions,
@@ -232,7 +231,7 @@ def localise(
     times: NDArray[np.float64],
     coords: NDArray[np.float64],
     candidates: Sequence[tuple[str, float, float]],
-    targets_of: Callable[[str], Targets],
+    targets_of: Callable[[str], TargetPath],
     options: DescriptorOptions,
     *,
     clips: int = 10,
@@ -265,7 +264,7 @@ def localise(
                 continue
             spans[name] = []
         spans[name].append((s, e))
-    loaded: dict[str, Targets] = {}
+    loaded: dict[str, TargetPath] = {}
     places: list[Place] = []
     for name, cand in spans.items():
         ct, cc = loaded[name] = targets_of(name)
@@ -313,7 +312,7 @@ def localise(
 def distance_near(
     times: NDArray[np.float64],
     coords: NDArray[np.float64],
-    targets: Targets,
+    targets: TargetPath,
     start: float,
     end: float,
     options: DescriptorOptions,

@@ -1,34 +1,32 @@
 """Retrieval: clips and parts of clips that move like a given one.
 
-``query`` takes a stored clip (``name``), a part of one (``name:START-END``, seconds) or a
-capture file not in the database, finds candidates in the faiss index, and optionally
+``query`` takes a stored clip (its name), a part of one (:class:`mdb.items.Part`) or a target
+path not in the database, finds candidates in the faiss index, and optionally
 re-ranks them by dynamic time warping between target paths. A part is searched in the
 segment index (the whole part, and its sub-windows as long as the stored segments) and then
-placed precisely in the best candidate clips by windowed DTW (``mdb.localise``).
+placed precisely in the best candidate clips by windowed DTW (``mdb.retrieval.localise``).
 """
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from mdb import index as mindex
-from mdb.descriptors import describe, excerpt
 from mdb.errors import InvalidInputError
+from mdb.items import ClipRef, Part, clip_of, item_text
+from mdb.retrieval import index as mindex
+from mdb.retrieval.descriptors import describe, stored_options
 from mdb.store import Store
+from mdb.targets import TargetPath, excerpt
 
 Rerank = Literal["dtw"] | None
 #: Candidates fetched from the index per result wanted, before filtering and re-ranking.
 OVERFETCH = 5
-#: Points of the resampled target path that DTW compares (``mdb.localise.POINTS``).
+#: Points of the resampled target path that DTW compares (``mdb.retrieval.localise.POINTS``).
 DTW_POINTS = 64
-
-_PART = re.compile(r"^(?P<name>.+):(?P<start>[0-9.]+)-(?P<end>[0-9.]+)$")
 
 
 @dataclass(frozen=True)
@@ -66,52 +64,40 @@ class QueryResult:
         }
 
 
-def parse_item(text: str) -> tuple[str, float | None, float | None]:
-    """``"clip"`` -> (clip, None, None); ``"clip:1.5-3"`` -> (clip, 1.5, 3.0)."""
-    m = _PART.match(text)
-    if m is None:
-        return text, None, None
-    start, end = float(m["start"]), float(m["end"])
-    if not end > start:
-        raise InvalidInputError(f"{text}: the part must end after it starts")
-    return m["name"], start, end
-
-
 def query(
     store: Store,
-    like: str | None = None,
+    like: ClipRef | TargetPath,
     *,
-    file: Path | None = None,
-    markers: tuple[str, ...] = (),
     k: int = 10,
     rerank: Rerank = None,
+    label: str | None = None,
 ) -> QueryResult:
-    """The ``k`` nearest clips (or segments, for a part) to ``like`` or to a capture ``file``.
+    """The ``k`` nearest clips (or segments, for a part) to ``like``.
 
     Args:
         store: the database.
-        like: a clip name, or ``name:START-END`` (seconds) for segments matching that part.
-        file: instead of ``like``: a capture read and compressed on the fly (nothing stored).
-        markers: with ``file``: the points to track (default: the right wrist).
+        like: a stored clip's name (the nearest other clips), a :class:`~mdb.items.Part` of
+            one (the spans of other clips nearest to it), or a target path not in the
+            database (the nearest clips; ``mdb.ingest.read_targets`` makes one from a capture
+            file, as ingest would have).
         k: how many results.
         rerank: ``"dtw"``: re-order the index's candidates by DTW between target paths.
+        label: what the result calls the query (default: the clip or part's text form).
     """
-    if (like is None) == (file is None):
-        raise InvalidInputError("give a clip (like) or a capture file, not both")
     exclude: str | None = None
     part = False
-    if file is not None:
-        times, coords = _file_targets(file, markers)
-        label = str(file)
-    elif like is not None:
-        name, start, end = parse_item(like)
-        times, coords = store.targets_of(name)  # unknown names suggest close ones
-        exclude, label = name, like
-        if start is not None and end is not None:
-            times, coords = excerpt(times, coords, start, end)
+    if isinstance(like, TargetPath):
+        path = like
+        label = label or "(target path)"
+    else:
+        exclude = clip_of(like)
+        path = store.targets_of(exclude)  # unknown names suggest close ones
+        label = label or item_text(like)
+        if isinstance(like, Part):
+            path = path.excerpt(like.start, like.end)
             part = True
     matches, rebuilt = search_targets(
-        store, times, coords, part=part, k=k, rerank=rerank, exclude=exclude
+        store, path.times, path.coords, part=part, k=k, rerank=rerank, exclude=exclude
     )
     return QueryResult(label, matches, rebuilt)
 
@@ -137,13 +123,14 @@ def search_targets(
     Returns:
         The matches, nearest first, and why any index file was rebuilt. Whole clips: L2
         distances between descriptors (DTW RMS metres with ``rerank="dtw"``). Parts: spans
-        placed by ``mdb.localise``, DTW RMS metres (``rerank="dtw"`` changes nothing there).
+        placed by ``mdb.retrieval.localise``, DTW RMS metres (``rerank="dtw"`` changes nothing
+        there).
     """
     if k < 1:
         raise InvalidInputError(f"k must be at least 1; got {k}")
     if rerank not in (None, "dtw"):
         raise InvalidInputError(f"unknown re-ranking {rerank!r}; choose: dtw")
-    options = store.descriptor_options()
+    options = stored_options(store)
     loaded = mindex.load(store, "segment" if part else "clip")
     fetch = k + 1  # the query clip itself may come first
     if part:
@@ -208,9 +195,9 @@ def _sub_probes(
 ) -> list[Match]:
     """Candidates from the query's sub-windows (see SUB_CLIPS): implied spans of the whole
     query in the clips that the most sub-windows find, nearest sub-window first."""
-    from mdb.descriptors import SEGMENT_DURATIONS
+    from mdb.retrieval.descriptors import SEGMENT_DURATIONS
 
-    options = store.descriptor_options()
+    options = stored_options(store)
     t0, length = float(times[0]), float(times[-1] - times[0])
     offsets: list[float] = []
     vectors = []
@@ -254,16 +241,16 @@ def _localise(
     candidates: list[Match],
     k: int,
 ) -> list[Match]:
-    """Place the query part precisely in the best candidate clips (``mdb.localise``):
+    """Place the query part precisely in the best candidate clips (``mdb.retrieval.localise``):
     windowed DTW around the index's candidate segments; distances are RMS metres."""
-    from mdb.localise import localise
+    from mdb.retrieval.localise import localise
 
     places = localise(
         times,
         coords,
         [(m.name, m.start, m.end) for m in candidates],
         store.targets_of,
-        store.descriptor_options(),
+        stored_options(store),
         clips=max(LOCALISE_CLIPS, k) + SUB_CLIPS,
         polish=max(10, k),
     )
@@ -277,11 +264,12 @@ def _rerank_dtw(
     candidates: list[Match],
 ) -> list[Match]:
     """Re-score candidates by DTW between the query's target path and each candidate's span,
-    compared as the localisation compares them (``mdb.localise.window_distances``: 64 points
-    uniform in time, centred, heading fitted with ``rotation``, RMS-scaled with ``scale``)."""
-    from mdb.localise import query_path, window_distances
+    compared as the localisation compares them (``mdb.retrieval.localise.window_distances``:
+    64 points uniform in time, centred, heading fitted with ``rotation``, RMS-scaled with
+    ``scale``)."""
+    from mdb.retrieval.localise import query_path, window_distances
 
-    options = store.descriptor_options()
+    options = stored_options(store)
     q = query_path(times, coords, options)
     by_clip: dict[str, list[int]] = {}
     for j, m in enumerate(candidates):
@@ -295,16 +283,3 @@ def _rerank_dtw(
             m = candidates[j]
             scored[j] = Match(0, m.name, float(d), m.start, m.end)
     return sorted(scored, key=lambda m: m.distance)
-
-
-def _file_targets(
-    path: Path, markers: tuple[str, ...]
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Read, track and compress a capture file (rate 0.85): target times and positions."""
-    from mdb.capture import extract_tracks, read_capture_isolated
-    from mdb.dppla import approximate
-
-    capture = read_capture_isolated(path)
-    track = extract_tracks(capture, markers=list(markers) or None)[0]
-    a = approximate(track.samples, rate=0.85)
-    return float(track.times[0]) + a.indices / track.rate, a.points

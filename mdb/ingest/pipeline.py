@@ -6,6 +6,7 @@ per capture, so an interrupted ingest leaves the store consistent and a rerun co
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import logging
 import os
@@ -17,15 +18,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol, TypeAlias
 
-from mdb.descriptors import DescriptorOptions
 from mdb.dppla.solve import BandArg
-from mdb.errors import MdbError
+from mdb.errors import MdbError, one_line
+from mdb.retrieval.descriptors import DescriptorOptions, keep_options
 from mdb.store import CaptureInfo, Store, TrackRecord, assign_names
+from mdb.targets import TargetPath, target_times
 
 log = logging.getLogger(__name__)
-
-#: suffixes ``walk`` picks up, any case
-INGEST_SUFFIXES = (".c3d", ".trc", ".bvh", ".csv")
 
 
 @dataclass(frozen=True)
@@ -69,7 +68,7 @@ class Runner(Protocol):
     """Where the files of an ingest are processed: worker processes here, or a cluster.
 
     A runner calls ``record(path, result)`` exactly once for every item of ``todo``, from
-    the calling thread, in input order, where ``result`` is what :func:`_safe_process` gives
+    the calling thread, in input order, where ``result`` is what :func:`safe_process` gives
     for that item (or a one-line error naming the path when the item was lost with its
     worker). It never writes the store itself: ``record`` does, one transaction per capture.
     """
@@ -112,12 +111,24 @@ class IngestSummary:
         }
 
 
+def ingest_suffixes() -> tuple[str, ...]:
+    """The suffixes :func:`walk` picks up (lower case, with the dot, matched in any case):
+    those the reader registry has a reader for."""
+    from mdb.capture import SUFFIXES
+
+    return SUFFIXES
+
+
 def walk(paths: Iterable[Path | str]) -> list[Path]:
     """Capture files under ``paths`` (files or folders, recursively), sorted, no duplicates.
+
+    Inside folders, files are picked by suffix (:func:`ingest_suffixes`); a file named
+    directly is taken whatever its suffix (its reader then says whether it can read it).
 
     Symbolic links to folders are followed once: a folder already visited (by device and
     inode) is not entered again, so link loops end.
     """
+    suffixes = ingest_suffixes()
     found: set[Path] = set()
     seen_dirs: set[tuple[int, int]] = set()
     for top in map(Path, paths):
@@ -134,7 +145,7 @@ def walk(paths: Iterable[Path | str]) -> list[Path]:
             seen_dirs.add((st.st_dev, st.st_ino))
             dirs.sort()
             for f in files:
-                if f.lower().endswith(INGEST_SUFFIXES):
+                if f.lower().endswith(suffixes):
                     found.add((Path(root) / f).absolute())
     return sorted(found)
 
@@ -158,9 +169,9 @@ def process_file(
     describe: DescriptorOptions | None = None,
 ) -> tuple[CaptureInfo, list[TrackRecord]]:
     """Read one capture, pick its tracks, compress and describe each: runs in a worker."""
-    from mdb.capture import extract_tracks, read_capture, read_capture_isolated
-    from mdb.descriptors import track_descriptors
+    from mdb.capture import extract_tracks, read_capture, read_capture_isolated, vertical_axis
     from mdb.dppla import approximate
+    from mdb.retrieval.descriptors import track_descriptors
 
     p = Path(path)
     # ezc3d can crash the process on hostile files: parse C3D in a child of the worker
@@ -178,7 +189,7 @@ def process_file(
             a = approximate(tr.samples, tolerance=options.tolerance, band=options.band)
         else:
             a = approximate(tr.samples, rate=options.rate, band=options.band)
-        times = float(tr.times[0]) + a.indices / tr.rate  # as the store keeps them
+        times = target_times(float(tr.times[0]), a.indices, tr.rate)
         records.append(
             TrackRecord(
                 suffix=tr.suffix,
@@ -207,16 +218,33 @@ def process_file(
         points=capture.n_points,
         units=capture.units,
         notes=capture.notes,
+        vertical=vertical_axis(capture),
     )
     return info, records
 
 
-def _one_line(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    return text[0] if text else type(exc).__name__
+def read_targets(path: Path, options: IngestOptions) -> TargetPath:
+    """The targets of a capture file's first track, made exactly as :func:`ingest` would
+    make them with ``options``; nothing is stored (``mdb query --file``).
+
+    Raises:
+        MdbError: the file cannot be read or has no track (one line, naming the file).
+    """
+    _, records = process_file(str(path), "", 0, options)
+    tr = records[0]
+    return TargetPath(target_times(tr.start_time, tr.indices, tr.rate), tr.samples[tr.indices])
 
 
-def _safe_process(
+def options_of(store: Store, **overrides: Any) -> IngestOptions:
+    """Ingest options as the database's tracks were made: the compression rate (or RMS
+    tolerance) that most of its tracks were made with (the defaults in an empty database),
+    then ``overrides``."""
+    rate, tolerance = store.usual_compression()
+    made = IngestOptions(rate=rate if rate is not None else IngestOptions.rate, tolerance=tolerance)
+    return dataclasses.replace(made, **overrides)
+
+
+def safe_process(
     path: str,
     sha256: str,
     size: int,
@@ -227,13 +255,13 @@ def _safe_process(
     try:
         return process_file(path, sha256, size, options, describe)
     except MdbError as exc:
-        msg = _one_line(exc)
+        msg = one_line(exc)
         return msg if path in msg or Path(path).name in msg else f"{path}: {msg}"
     except MemoryError:
         return f"{path}: out of memory while reading"
     except Exception as exc:  # an unexpected reader bug must not stop the ingest
         log.exception("unexpected error on %s", path)
-        return f"{path}: unexpected {type(exc).__name__}: {_one_line(exc)}"
+        return f"{path}: unexpected {type(exc).__name__}: {one_line(exc)}"
 
 
 def ingest(
@@ -255,7 +283,7 @@ def ingest(
         options: how captures become tracks and targets.
         progress: called with each file's path once it is done (ingested, unchanged, failed).
         runner: where files are parsed and compressed (default :func:`run_local`: worker
-            processes on this machine); :class:`mdb.distributed.DaskRunner` sends them to
+            processes on this machine); :class:`mdb.ingest.distributed.DaskRunner` sends them to
             a Dask cluster.
     """
     options = options or IngestOptions()
@@ -291,7 +319,7 @@ def ingest(
             try:
                 store.write_capture(info, names[Path(key)], tracks)
             except MdbError as exc:
-                summary.failed.append(Failure(key, f"{key}: {_one_line(exc)}"))
+                summary.failed.append(Failure(key, f"{key}: {one_line(exc)}"))
             else:
                 summary.ingested.append(key)
                 summary.clips.extend(names[Path(key)] + t.suffix for t in tracks)
@@ -300,11 +328,11 @@ def ingest(
             progress(key)
 
     if todo:
-        (runner or run_local)(todo, options, store.keep_descriptor_options(), record)
+        (runner or run_local)(todo, options, keep_options(store), record)
     summary.ingested.sort()
     summary.clips.sort()
     if summary.ingested:
-        from mdb.index import refresh
+        from mdb.retrieval.index import refresh
 
         refresh(store)  # the index files follow the database
     summary.seconds = time.perf_counter() - t0
@@ -324,7 +352,7 @@ def run_local(
     workers = options.workers or os.cpu_count() or 1
     if workers <= 1 or len(todo) <= 1:
         for key, sha, size in todo:
-            record(key, _safe_process(key, sha, size, options, describe))
+            record(key, safe_process(key, sha, size, options, describe))
     else:
         _run_pool(todo, options, describe, workers, record)
 
@@ -343,7 +371,7 @@ def _run_pool(
     retry: list[WorkItem] = []
     with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx) as pool:
         futures: list[tuple[WorkItem, Future[Any]]] = [
-            (item, pool.submit(_safe_process, *item, options, describe)) for item in todo
+            (item, pool.submit(safe_process, *item, options, describe)) for item in todo
         ]
         for item, fut in futures:
             try:
@@ -354,6 +382,6 @@ def _run_pool(
     for item in retry:
         with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
             try:
-                record(item[0], pool.submit(_safe_process, *item, options, describe).result())
+                record(item[0], pool.submit(safe_process, *item, options, describe).result())
             except BrokenProcessPool:
                 record(item[0], f"{item[0]}: the worker process died while reading it")

@@ -11,16 +11,19 @@ so that a part of a clip can be found inside a longer one.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Literal
+from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from mdb.errors import InvalidInputError
+from mdb.targets import AXES, path_at
+
+if TYPE_CHECKING:
+    from mdb.store import Store
 
 Resample = Literal["time", "arc", "both"]
-AXES = {"x": 0, "y": 1, "z": 2}
 
 
 @dataclass(frozen=True)
@@ -56,17 +59,32 @@ class DescriptorOptions:
         return 3 * self.points + self.speed_points + (1 if self.duration_weight else 0)
 
 
+def stored_options(store: Store) -> DescriptorOptions:
+    """The options the descriptors in ``store`` were computed with (the defaults when none
+    are recorded yet)."""
+    stored = store.descriptor_settings()
+    if stored is None:
+        return DescriptorOptions()
+    stored.setdefault("duration_weight", 0.0)  # recorded before the duration feature
+    return DescriptorOptions(**stored)
+
+
+def keep_options(store: Store, options: DescriptorOptions | None = None) -> DescriptorOptions:
+    """Record ``options`` (default: mdb's defaults) in ``store`` unless options are recorded
+    already, and return the options in force there."""
+    store.keep_descriptor_settings(asdict(options or DescriptorOptions()))
+    return stored_options(store)
+
+
+def settings_of(options: DescriptorOptions) -> dict[str, object]:
+    """``options`` as the plain data the store records."""
+    return asdict(options)
+
+
 #: Segment window durations, seconds.
 SEGMENT_DURATIONS = (1.0, 2.0, 4.0)
 #: Consecutive windows of one duration start this fraction of a window apart (in targets).
 SEGMENT_STEP = 0.25
-
-
-def path_at(
-    times: NDArray[np.float64], coords: NDArray[np.float64], t: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """The piecewise-linear path through ``(times, coords)`` at times ``t``: ``(len(t), 3)``."""
-    return np.column_stack([np.interp(t, times, coords[:, d]) for d in range(coords.shape[1])])
 
 
 def describe(
@@ -202,21 +220,6 @@ def segments(times: NDArray[np.float64]) -> list[Segment]:
             j = int(ends[i])
             out.append(Segment(int(i), j, float(times[i]), float(times[j]), d))
     return out
-
-
-def excerpt(
-    times: NDArray[np.float64], coords: NDArray[np.float64], start: float, end: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The targets of ``[start, end]`` seconds, with the path's points at both ends added."""
-    if not end > start:
-        raise InvalidInputError(f"the part {start:g}-{end:g} s is empty")
-    if start < times[0] - 1e-9 or end > times[-1] + 1e-9:
-        raise InvalidInputError(
-            f"the part {start:g}-{end:g} s is outside the clip ({times[0]:g}-{times[-1]:g} s)"
-        )
-    inside = (times > start) & (times < end)
-    t = np.concatenate([[start], times[inside], [end]])
-    return t, path_at(times, coords, t)
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,4 +1,4 @@
-"""The compiled DTW recursion (imported lazily by :mod:`mdb.dtw`)."""
+"""The compiled DTW recursion (imported lazily by :mod:`mdb.retrieval.dtw`)."""
 
 from __future__ import annotations
 
@@ -34,7 +34,7 @@ def dtw_kernel(A: np.ndarray, B: np.ndarray, w: int) -> float:  # pragma: no cov
 
 
 @njit(cache=True, nogil=True)
-def window_dtw_kernel(
+def window_dtw_kernel(  # noqa: C901, PLR0915 - a compiled kernel: one loop nest
     Q: np.ndarray,
     times: np.ndarray,
     X: np.ndarray,

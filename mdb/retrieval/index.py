@@ -22,7 +22,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mdb.descriptors import Descriptor, DescriptorOptions, track_descriptors
+from mdb.retrieval.descriptors import (
+    Descriptor,
+    DescriptorOptions,
+    settings_of,
+    stored_options,
+    track_descriptors,
+)
 from mdb.store import Store
 
 log = logging.getLogger(__name__)
@@ -206,7 +212,7 @@ def _write(index: Any, path: Path, meta: dict[str, Any]) -> None:
                 os.unlink(tmp)
 
 
-def _read(
+def read_index(
     path: Path, generation: int, identity: str = "", dim: int = 0
 ) -> tuple[Any, dict[str, Any]] | str:
     """The index at ``path`` if it is current, else why not."""
@@ -284,14 +290,14 @@ def _load(store: Store, kind: str, *, rebuild: bool) -> LoadedIndex:
     in_memory = str(store.path) == ":memory:"
     reason: str | None = "rebuild requested" if rebuild else None
     if not rebuild and not in_memory:
-        got = _read(path, generation, identity, store.descriptor_options().dim)
+        got = read_index(path, generation, identity, stored_options(store).dim)
         if not isinstance(got, str):
             index, meta = got
             return LoadedIndex(kind, index, generation, index.ntotal, meta["factory"], None)
         reason = got
     with store.snapshot():  # the generation and the vectors from one state of the database
         generation = store.generation()
-        ids, vectors = store.vectors(kind)
+        ids, vectors = store.vectors(kind, stored_options(store).dim)
     index, factory = build(vectors, ids)
     meta = {
         "store": identity,
@@ -313,12 +319,12 @@ def _load(store: Store, kind: str, *, rebuild: bool) -> LoadedIndex:
 def reindex(store: Store, options: DescriptorOptions | None = None) -> list[LoadedIndex]:
     """Recompute every descriptor from the stored targets (with new ``options``, or the
     stored ones) and rebuild the index files."""
-    opt = options or store.descriptor_options()
+    opt = options or stored_options(store)
     by_track: dict[int, Sequence[Descriptor]] = {}
     for clip in store.clips():
         times, coords = store.targets_of(clip.name)
         by_track[clip.track_id] = track_descriptors(times, coords, opt)
-    store.replace_descriptors(opt, by_track)
+    store.replace_descriptors(settings_of(opt), by_track)
     return [load(store, kind, rebuild=True) for kind in KINDS]
 
 

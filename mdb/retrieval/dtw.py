@@ -15,7 +15,7 @@ def dtw(a: NDArray[np.float64], b: NDArray[np.float64], *, window: float = 0.1) 
     """DTW distance between ``a (n, p)`` and ``b (m, p)``: the root of the least summed
     squared distance along a warping path that stays within ``window`` (a fraction of the
     longer length, at least the length difference) of the diagonal."""
-    from mdb._dtw_kernel import dtw_kernel
+    from mdb.retrieval._dtw_kernel import dtw_kernel
 
     A = np.ascontiguousarray(a, dtype=np.float64)
     B = np.ascontiguousarray(b, dtype=np.float64)
