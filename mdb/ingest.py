@@ -24,8 +24,15 @@ from mdb.store import CaptureInfo, Store, TrackRecord, assign_names
 
 log = logging.getLogger(__name__)
 
-#: suffixes ``walk`` picks up, any case
-INGEST_SUFFIXES = (".c3d", ".trc", ".bvh", ".csv")
+
+def _ingest_suffixes() -> tuple[str, ...]:
+    from mdb.capture import SUFFIXES
+
+    return SUFFIXES
+
+
+#: suffixes ``walk`` picks up, any case: every suffix a capture reader is registered for
+INGEST_SUFFIXES: tuple[str, ...] = _ingest_suffixes()
 
 
 @dataclass(frozen=True)
@@ -55,6 +62,23 @@ class IngestOptions:
     frame_rate: float | None = None
     workers: int | None = None
     max_frames: int = 2_000_000
+
+    def fingerprint(self) -> str:
+        """The options that shape the stored tracks, as canonical JSON: a capture stored with
+        another fingerprint is processed again (``workers`` and ``max_frames`` do not count)."""
+        import json
+
+        shaping = {
+            "rate": None if self.tolerance is not None else self.rate,
+            "tolerance": self.tolerance,
+            "band": self.band,
+            "markers": list(self.markers),
+            "effector": self.effector if not self.markers else None,
+            "max_gap": self.max_gap,
+            "units": self.units,
+            "frame_rate": self.frame_rate,
+        }
+        return json.dumps(shaping, sort_keys=True, separators=(",", ":"))
 
 
 #: one file to process: its path as given (absolute), SHA-256 hex digest, size in bytes
@@ -89,6 +113,23 @@ class Failure:
     error: str
 
 
+@dataclass(frozen=True)
+class Skipped:
+    """A file under an ingested folder that no reader takes, and why."""
+
+    path: str
+    reason: str
+
+
+@dataclass(frozen=True)
+class TrackChoice:
+    """Which points a stored clip tracks and how they were found."""
+
+    clip: str
+    points: tuple[str, ...]
+    found: str
+
+
 @dataclass
 class IngestSummary:
     """What an ingest did. ``frames`` counts the frames of the ingested captures."""
@@ -99,6 +140,15 @@ class IngestSummary:
     clips: list[str] = field(default_factory=list)
     frames: int = 0
     seconds: float = 0.0
+    skipped: list[Skipped] = field(default_factory=list)
+    reprocessed: list[str] = field(default_factory=list)
+    tracks: list[TrackChoice] = field(default_factory=list)
+
+    @property
+    def stored_nothing(self) -> bool:
+        """True when nothing was ingested and nothing was already stored: a folder of files
+        no reader takes, or of failures only (the CLI exits 1 then)."""
+        return not self.ingested and not self.unchanged
 
     def to_json(self) -> dict[str, Any]:
         """The ``--json`` form, described by ``schemas/ingest.schema.json``."""
@@ -109,6 +159,11 @@ class IngestSummary:
             "clips": self.clips,
             "frames": self.frames,
             "seconds": round(self.seconds, 3),
+            "skipped": [{"path": k.path, "reason": k.reason} for k in self.skipped],
+            "reprocessed": self.reprocessed,
+            "tracks": [
+                {"clip": t.clip, "points": list(t.points), "found": t.found} for t in self.tracks
+            ],
         }
 
 
@@ -118,7 +173,17 @@ def walk(paths: Iterable[Path | str]) -> list[Path]:
     Symbolic links to folders are followed once: a folder already visited (by device and
     inode) is not entered again, so link loops end.
     """
+    return scan(paths)[0]
+
+
+def scan(paths: Iterable[Path | str]) -> tuple[list[Path], list[Skipped]]:
+    """:func:`walk`, and the files under the folders that no reader takes, with the reason
+    (:func:`mdb.capture.registry.skip_reason`). A file named explicitly is always tried (its
+    reader gives the error); hidden files (``.name``) under folders are not listed."""
+    from mdb.capture.registry import skip_reason
+
     found: set[Path] = set()
+    skipped: dict[Path, str] = {}
     seen_dirs: set[tuple[int, int]] = set()
     for top in map(Path, paths):
         if top.is_file():
@@ -133,10 +198,16 @@ def walk(paths: Iterable[Path | str]) -> list[Path]:
                 continue
             seen_dirs.add((st.st_dev, st.st_ino))
             dirs.sort()
+            dirs[:] = [d for d in dirs if not d.startswith(".")]
             for f in files:
+                path = (Path(root) / f).absolute()
                 if f.lower().endswith(INGEST_SUFFIXES):
-                    found.add((Path(root) / f).absolute())
-    return sorted(found)
+                    found.add(path)
+                elif not f.startswith("."):
+                    skipped[path] = skip_reason(path, siblings=files)
+    for path in found:
+        skipped.pop(path, None)
+    return sorted(found), [Skipped(str(p), skipped[p]) for p in sorted(skipped)]
 
 
 def file_hash(path: Path) -> tuple[str, int]:
@@ -173,6 +244,7 @@ def process_file(
         max_gap=options.max_gap,
     )
     records = []
+    notes = list(capture.notes)
     for tr in tracks:
         if options.tolerance is not None:
             a = approximate(tr.samples, tolerance=options.tolerance, band=options.band)
@@ -195,6 +267,7 @@ def process_file(
                 sse=a.sse,
                 solver=a.solver,
                 descriptors=track_descriptors(times, a.points, describe),
+                found=tr.found,
             )
         )
     info = CaptureInfo(
@@ -206,7 +279,8 @@ def process_file(
         frames=capture.n_frames,
         points=capture.n_points,
         units=capture.units,
-        notes=capture.notes,
+        notes=tuple(notes),
+        options=options.fingerprint(),
     )
     return info, records
 
@@ -246,8 +320,10 @@ def ingest(
 ) -> IngestSummary:
     """Ingest capture files and folders into ``store``.
 
-    A file whose content is already stored is skipped as unchanged; a changed file replaces
-    its old tracks. Failures are collected, never raised, and never touch stored captures.
+    A file whose content is already stored with the same options (:meth:`IngestOptions.
+    fingerprint`) is skipped as unchanged; a changed file, or one stored with other options,
+    replaces its old tracks and keeps its clip name. Files no reader takes are listed in
+    ``summary.skipped``. Failures are collected, never raised, and never touch stored captures.
 
     Args:
         store: the open store; only this process writes it.
@@ -261,9 +337,11 @@ def ingest(
     options = options or IngestOptions()
     t0 = time.perf_counter()
     summary = IngestSummary()
+    fingerprint = options.fingerprint()
     todo: list[WorkItem] = []
     seen: set[str] = set()
-    for p in walk(paths):
+    files, summary.skipped = scan(paths)
+    for p in files:
         key = str(p)
         try:
             sha, size = file_hash(p)
@@ -271,17 +349,24 @@ def ingest(
             summary.failed.append(Failure(key, f"{key}: cannot read ({exc.strerror})"))
             continue
         # this file is stored, or a byte-identical copy of it (stored, or earlier in this run)
-        if sha in seen or store.path_with_hash(sha) is not None:
+        stored = store.captures_with_hash(sha)
+        if sha in seen or any(opts == fingerprint for _, opts in stored):
             summary.unchanged.append(key)
             if progress:
                 progress(key)
             continue
         seen.add(sha)
+        if stored:  # the same bytes, made into tracks with other options: make them again
+            same = [path for path, _ in stored if path == key]
+            where = same[0] if same else stored[0][0]
+            key = where if Path(where).is_file() else key
+            summary.reprocessed.append(key)
         todo.append((key, sha, size))
-    names = assign_names(
-        [Path(k) for k, _, _ in todo],
-        {p: n for p, n in store.capture_names().items() if str(p) not in {k for k, _, _ in todo}},
-    )
+    # Names never move: a stored capture keeps its name; only new paths get one, and a new
+    # path whose stem is taken gets the qualified name.
+    stored_names = store.capture_names()
+    names = assign_names([Path(k) for k, _, _ in todo], stored_names)
+    names.update({Path(k): stored_names[Path(k)] for k, _, _ in todo if Path(k) in stored_names})
 
     def record(key: str, result: Result) -> None:
         if isinstance(result, str):
@@ -295,6 +380,9 @@ def ingest(
             else:
                 summary.ingested.append(key)
                 summary.clips.extend(names[Path(key)] + t.suffix for t in tracks)
+                summary.tracks.extend(
+                    TrackChoice(names[Path(key)] + t.suffix, t.points, t.found) for t in tracks
+                )
                 summary.frames += info.frames
         if progress:
             progress(key)
@@ -303,6 +391,7 @@ def ingest(
         (runner or run_local)(todo, options, store.keep_descriptor_options(), record)
     summary.ingested.sort()
     summary.clips.sort()
+    summary.tracks.sort(key=lambda t: t.clip)
     if summary.ingested:
         from mdb.index import refresh
 

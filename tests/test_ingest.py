@@ -135,7 +135,7 @@ def test_plain_summary_and_error_lines(runner, tmp_path, captures):
     assert result.exit_code == 1
     lines = result.output.strip().splitlines()
     assert lines[0].startswith("failed: ") and "broken.bvh" in lines[0]
-    assert lines[-1].startswith("3 ingested, 0 unchanged, 1 failed; 3 clips")
+    assert lines[-1].startswith("3 ingested, 0 unchanged, 1 failed, 0 skipped; 3 clips")
 
 
 def test_walk_handles_non_ascii_names_case_and_symlink_loops(tmp_path, examples):

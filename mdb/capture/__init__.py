@@ -9,25 +9,27 @@ from __future__ import annotations
 from mdb.capture import bvh, c3d, csv, svc, trc  # noqa: F401  (each registers its reader)
 from mdb.capture._common import MAX_FRAMES, UNIT_SCALE
 from mdb.capture.base import Capture, Track
-from mdb.capture.effectors import LEFT_WRIST_ALIASES, WRIST_ALIASES, extract_tracks
+from mdb.capture.effectors import extract_tracks
 from mdb.capture.isolated import read_capture_isolated
+from mdb.capture.landmarks import Landmark, Landmarks, find_landmarks
 from mdb.capture.read import read_capture
-from mdb.capture.registry import READERS, Reader, register
+from mdb.capture.registry import READERS, Reader, known_suffixes, register
 
 #: The suffixes a reader is registered for, lower case with the dot.
-SUFFIXES: tuple[str, ...] = tuple(sorted(READERS))
+SUFFIXES: tuple[str, ...] = known_suffixes()
 
 __all__ = [
-    "LEFT_WRIST_ALIASES",
     "MAX_FRAMES",
     "READERS",
     "SUFFIXES",
     "UNIT_SCALE",
-    "WRIST_ALIASES",
     "Capture",
+    "Landmark",
+    "Landmarks",
     "Reader",
     "Track",
     "extract_tracks",
+    "find_landmarks",
     "read_capture",
     "read_capture_isolated",
     "register",

@@ -17,7 +17,8 @@ class Capture:
     Attributes:
         name: short name, the file stem (the store disambiguates clashes).
         path: the source file.
-        format: reader name: ``"c3d"``, ``"trc"``, ``"bvh"``, ``"csv"`` or ``"svc"``.
+        format: reader name: ``"c3d"``, ``"trc"``, ``"bvh"``, ``"csv"``, ``"svc"``, ``"asf"``,
+            ``"vicon-csv"``, ``"motive-csv"``, ``"qualisys"`` or ``"mvnx"``.
         rate: frame rate, Hz.
         times: ``(n_frames,)`` float64, seconds from the first frame.
         labels: ``n_points`` point names, in column order.
@@ -26,6 +27,8 @@ class Capture:
         units: the units the file stored ("mm", "cm", "m", "in", "cmu" for CMU BVH, "tablet"
             for raw pen-tablet files), after any guess.
         notes: human-readable remarks made while reading (a guessed unit, a skipped channel).
+        parents: for skeleton formats (BVH, ASF/AMC), each point's parent point index, -1 for
+            a root; None for marker formats.
     """
 
     name: str
@@ -38,6 +41,7 @@ class Capture:
     gaps: NDArray[np.bool_]
     units: str
     notes: tuple[str, ...] = field(default=())
+    parents: tuple[int, ...] | None = None
 
     @property
     def n_frames(self) -> int:
@@ -61,6 +65,8 @@ class Track:
         times: ``(n,)`` float64, seconds (capture time of each frame).
         samples: ``(n, 3 * m)`` float64, metres, no NaN.
         filled: ``(n,)`` bool, True on frames whose value was interpolated across a gap.
+        found: how the points were chosen: ``"convention: RWRA+RWRB"``, ``"skeleton: chain
+            ..."``, ``"markers="`` or ``"the only point"``.
     """
 
     suffix: str
@@ -70,6 +76,7 @@ class Track:
     times: NDArray[np.float64]
     samples: NDArray[np.float64]
     filled: NDArray[np.bool_]
+    found: str = ""
 
     @property
     def n_frames(self) -> int:

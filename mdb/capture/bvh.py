@@ -19,7 +19,7 @@ the guess is recorded in ``Capture.notes``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -288,7 +288,7 @@ def read_bvh(
     raw = forward_kinematics(joints, motion)
     labels = tuple(j.name for j in joints)
     gaps = np.zeros(raw.shape[:2], dtype=bool)
-    return build_capture(
+    capture = build_capture(
         path=path,
         fmt="bvh",
         rate=frame_rate,
@@ -299,6 +299,7 @@ def read_bvh(
         units=unit,
         notes=notes,
     )
+    return replace(capture, parents=tuple(j.parent for j in joints))
 
 
 register(FunctionReader("bvh", (".bvh",), read_bvh))

@@ -3,9 +3,8 @@ split at long ones.
 
 Effector choice: ``markers=`` names the points explicitly (exact label, else ignoring case,
 else ignoring a ``Subject:`` prefix; ``"A+B"`` is the midpoint of A and B). Without it, the
-first alias of :data:`WRIST_ALIASES` present in the capture is used (a capture with a single
-point uses that point). If several subjects carry the alias (``Derrick:RWRA``,
-``Other:RWRA``), the first in label order is used.
+wrist of :func:`mdb.capture.landmarks.find_landmarks` is used (by convention, then by the
+skeleton's hierarchy); a capture with a single point uses that point.
 
 Gaps: inside a track, a run of missing frames lasting at most ``max_gap`` seconds (frames
 missing / rate) is filled by PCHIP interpolation through all valid frames of the part.
@@ -24,46 +23,14 @@ from numpy.typing import NDArray
 from scipy.interpolate import PchipInterpolator
 
 from mdb.capture.base import Capture, Track
+from mdb.capture.landmarks import Landmarks, closest_labels, find_landmarks
 from mdb.errors import InvalidInputError, TrackError
 
 #: Parts with fewer frames than this are dropped.
 MIN_PART_FRAMES = 2
 
-#: Right-wrist aliases, most preferred first; each entry's points are averaged (a midpoint).
-#: Matching ignores case and any ``Subject:`` prefix. The left aliases mirror them.
-WRIST_ALIASES: tuple[tuple[str, ...], ...] = (
-    ("RWRA", "RWRB"),
-    ("R.Wrist.Rad", "R.Wrist.Ulna"),
-    ("R.Wrist.Rad", "R.Wrist.Uln"),
-    ("RWRI",),
-    ("RWR",),
-    ("RWRA",),
-    ("RWRB",),
-    ("R.Wrist",),
-    ("R.Wrist.Rad",),
-    ("R.Wrist.Ulna",),
-    ("R_Wrist",),
-    ("RWrist",),
-    ("RightWrist",),
-    ("Right_Wrist",),
-    ("RightHand",),
-    ("RHand",),
-    ("R_Hand",),
-)
-
 _MAX_LISTED = 12
-
-
-def _mirror(name: str) -> str:
-    """The left-side name of a right-side alias."""
-    if name.startswith("Right"):
-        return "Left" + name[5:]
-    return "L" + name[1:]
-
-
-LEFT_WRIST_ALIASES: tuple[tuple[str, ...], ...] = tuple(
-    tuple(_mirror(n) for n in entry) for entry in WRIST_ALIASES
-)
+_SIDE_WORD = {"R": "right", "L": "left"}
 
 
 def _bare(label: str) -> str:
@@ -106,21 +73,26 @@ def _resolve_marker(capture: Capture, spec: str) -> tuple[str, list[int]]:
     return "+".join(capture.labels[i] for i in indices), indices
 
 
-def _resolve_alias(
-    capture: Capture, aliases: tuple[tuple[str, ...], ...], side: str
-) -> tuple[str, list[int]]:
-    bare = [_bare(lab) for lab in capture.labels]
-    for entry in aliases:
-        try:
-            indices = [bare.index(name.lower()) for name in entry]
-        except ValueError:
-            continue
-        return "+".join(capture.labels[i] for i in indices), indices
-    tried = ", ".join("+".join(e) for e in aliases[:6])
-    raise TrackError(
-        f"no {side} wrist marker in {capture.path.name} (tried {tried}, ...); "
+def wrist_error(capture: Capture, marks: Landmarks) -> TrackError:
+    """The one-line error for a capture with no wrist on ``marks.side``: the conventions tried,
+    whether the hierarchy was searched, the closest labels and the first labels."""
+    side = marks.side
+    tried = ", ".join(marks.considered[:8])
+    skeleton = "; no arm chain of that side in the hierarchy" if capture.parents is not None else ""
+    close = closest_labels(capture, side)
+    near = f"; closest labels: {', '.join(close)}" if close else ""
+    return TrackError(
+        f"no {_SIDE_WORD[side]} wrist in {capture.path.name} (tried {tried}, ... "
+        f"{len(marks.considered)} conventions in any side form{skeleton}){near}; "
         f"markers: {_label_list(capture)}; choose with markers="
     )
+
+
+def _wrist(capture: Capture, side: str) -> tuple[str, list[int], str]:
+    marks = find_landmarks(capture, side)
+    if not marks.wrist:
+        raise wrist_error(capture, marks)
+    return marks.wrist.name, list(marks.wrist.indices), marks.wrist.how
 
 
 def _point_samples(capture: Capture, indices: list[int]) -> NDArray[np.float64]:
@@ -187,6 +159,7 @@ def _tracks_for(
     points: tuple[str, ...],
     samples: NDArray[np.float64],
     max_gap: float,
+    found: str,
 ) -> list[Track]:
     parts = split_and_fill(samples, capture.times, capture.rate, max_gap)
     if not parts:
@@ -206,6 +179,7 @@ def _tracks_for(
                 times=capture.times[start : start + values.shape[0]].copy(),
                 samples=values,
                 filled=filled,
+                found=found,
             )
         )
     return tracks
@@ -223,7 +197,7 @@ def extract_tracks(
     Args:
         capture: the capture.
         markers: points to stack into the columns, ``m`` of them (``"A+B"`` is a midpoint);
-            None chooses the wrist by alias.
+            None chooses the wrist with :func:`~mdb.capture.landmarks.find_landmarks`.
         effector: ``"right"``, ``"left"`` or ``"both"`` (two tracks, suffixes ``.R``, ``.L``);
             ignored when ``markers`` is given.
         max_gap: gaps up to this long (seconds) are filled by PCHIP, longer ones split.
@@ -232,8 +206,8 @@ def extract_tracks(
         Tracks with ``samples`` ``(n, 3 * m)`` in metres, no NaN, and their ``filled`` masks.
 
     Raises:
-        TrackError: a marker is missing (the message lists the capture's markers), or no
-            frame is usable.
+        TrackError: a marker or the wrist is missing (the message lists the conventions tried
+            and the closest labels), or no frame is usable.
         InvalidInputError: an unknown ``effector`` or a negative ``max_gap``.
     """
     if not max_gap >= 0.0:
@@ -247,13 +221,15 @@ def extract_tracks(
             raise InvalidInputError("markers= is empty")
         resolved = [_resolve_marker(capture, m) for m in markers]
         samples = np.concatenate([_point_samples(capture, ix) for _, ix in resolved], axis=1)
-        return _tracks_for(capture, "", tuple(n for n, _ in resolved), samples, max_gap)
+        names = tuple(n for n, _ in resolved)
+        return _tracks_for(capture, "", names, samples, max_gap, "markers=")
     if capture.n_points == 1:
-        return _tracks_for(capture, "", capture.labels, _point_samples(capture, [0]), max_gap)
-    sides = {"right": [("", WRIST_ALIASES, "right")], "left": [("", LEFT_WRIST_ALIASES, "left")]}
-    sides["both"] = [(".R", WRIST_ALIASES, "right"), (".L", LEFT_WRIST_ALIASES, "left")]
+        samples = _point_samples(capture, [0])
+        return _tracks_for(capture, "", capture.labels, samples, max_gap, "the only point")
+    sides = {"right": [("", "R")], "left": [("", "L")], "both": [(".R", "R"), (".L", "L")]}
     tracks: list[Track] = []
-    for suffix, aliases, side in sides[effector]:
-        name, indices = _resolve_alias(capture, aliases, side)
-        tracks += _tracks_for(capture, suffix, (name,), _point_samples(capture, indices), max_gap)
+    for suffix, side in sides[effector]:
+        name, indices, how = _wrist(capture, side)
+        samples = _point_samples(capture, indices)
+        tracks += _tracks_for(capture, suffix, (name,), samples, max_gap, how)
     return tracks

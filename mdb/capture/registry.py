@@ -1,8 +1,14 @@
-"""The reader base class and the registry that picks a reader by file suffix."""
+"""The reader base class and the registry that picks a reader by file suffix and, where several
+formats share a suffix (``.csv``: plain columns, Vicon Nexus, OptiTrack Motive), by content:
+a reader that defines :meth:`Reader.claims` is asked first, with the file's first
+:data:`SNIFF_BYTES` bytes; the suffix's default reader takes the rest.
+
+:func:`skip_reason` says why a file no reader takes is skipped (ingest lists them)."""
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -16,6 +22,11 @@ class Reader(ABC):
 
     name: str = ""
     suffixes: tuple[str, ...] = ()
+
+    def claims(self, head: bytes) -> bool:
+        """Whether a file starting with ``head`` is in this format, for a suffix several
+        readers share. The default claims nothing (the reader is the suffix's default)."""
+        return False
 
     @abstractmethod
     def read(
@@ -58,7 +69,8 @@ class ReadFunction(Protocol):
 
 class FunctionReader(Reader):
     """A format whose reader is one function. ``lenient=True``: the function also takes the
-    ``lenient`` keyword (C3D); otherwise ``lenient`` does not apply to it."""
+    ``lenient`` keyword (C3D); otherwise ``lenient`` does not apply to it. ``sniff``: a test on
+    the file's first bytes, for a format that shares its suffix with others."""
 
     def __init__(
         self,
@@ -67,11 +79,16 @@ class FunctionReader(Reader):
         function: ReadFunction,
         *,
         lenient: bool = False,
+        sniff: Callable[[bytes], bool] | None = None,
     ) -> None:
         self.name = name
         self.suffixes = suffixes
         self.function = function
         self.takes_lenient = lenient
+        self.sniff = sniff
+
+    def claims(self, head: bytes) -> bool:
+        return self.sniff is not None and self.sniff(head)
 
     def read(
         self,
@@ -89,22 +106,84 @@ class FunctionReader(Reader):
         )
 
 
-#: Reader instances by lower-case suffix (with the dot).
+#: Reader instances by lower-case suffix (with the dot): the suffix's default reader.
 READERS: dict[str, Reader] = {}
 
+#: Readers that share a suffix with the default and claim files by content, in order.
+CLAIMANTS: dict[str, list[Reader]] = {}
 
-def register(reader: Reader) -> Reader:
-    """Add ``reader`` to :data:`READERS` under each of its suffixes; return it."""
+#: Bytes of a file the claimants see.
+SNIFF_BYTES = 4096
+
+#: Why files of a suffix no reader takes are skipped (ingest lists them with the reason).
+NOT_READ: dict[str, str] = {
+    ".fbx": "FBX needs Autodesk's proprietary FBX SDK: export BVH or C3D",
+    ".mvn": "Xsens MVN binary needs the MVN software: export MVNX or BVH",
+    ".tak": "OptiTrack take needs Motive: export CSV or C3D",
+    ".qtm": "Qualisys project needs QTM: export TSV or C3D",
+    ".x2d": "Vicon raw camera data: export C3D",
+    ".x1d": "Vicon raw camera data: export C3D",
+    ".tdf": "BTS binary needs the BTS software: export C3D",
+    ".mat": "MATLAB file has no standard capture layout: export C3D or CSV",
+    ".npz": "NumPy arrays name no markers: export C3D, TRC or CSV",
+    ".pkl": "a pickle names no markers and is unsafe to load: export C3D, TRC or CSV",
+    ".mot": "OpenSim motion (joint angles, not positions): use the TRC",
+    ".sto": "OpenSim storage (model outputs, not positions): use the TRC",
+    ".vsk": "Vicon skeleton template (no motion)",
+    ".asf": "ASF skeleton without an AMC motion beside it",
+}
+
+
+def register(reader: Reader, *, by_content: bool = False) -> Reader:
+    """Add ``reader`` under each of its suffixes; return it.
+
+    Args:
+        by_content: the reader shares its suffixes with a default reader and takes only the
+            files it :meth:`~Reader.claims`; otherwise it becomes the suffixes' default.
+    """
     for suffix in reader.suffixes:
-        READERS[suffix.lower()] = reader
+        if by_content:
+            CLAIMANTS.setdefault(suffix.lower(), []).append(reader)
+        else:
+            READERS[suffix.lower()] = reader
     return reader
+
+
+def known_suffixes() -> tuple[str, ...]:
+    """Every suffix some reader takes, sorted."""
+    return tuple(sorted(set(READERS) | set(CLAIMANTS)))
 
 
 def reader_for(path: Path, display: str) -> Reader:
-    """Return the reader for ``path``'s suffix (case-insensitive), or raise a CaptureError."""
+    """Return the reader for ``path``: a claimant of its suffix whose test the file's first
+    bytes pass, else the suffix's default (case-insensitive); or raise a CaptureError."""
     suffix = path.suffix.lower()
-    reader = READERS.get(suffix)
+    claimants = CLAIMANTS.get(suffix, [])
+    if claimants:
+        try:
+            with path.open("rb") as f:
+                head = f.read(SNIFF_BYTES)
+        except OSError:
+            head = b""  # the reader reports the problem
+        for claimant in claimants:
+            if claimant.claims(head):
+                return claimant
+    reader = READERS.get(suffix) or (claimants[0] if claimants else None)
     if reader is None:
-        known = ", ".join(sorted(READERS))
+        known = ", ".join(known_suffixes())
+        why = NOT_READ.get(suffix)
+        if why is not None:
+            raise fail(display, why)
         raise fail(display, f"unsupported file type {path.suffix or '(none)'!r}; known: {known}")
     return reader
+
+
+def skip_reason(path: Path, *, siblings: Sequence[str] = ()) -> str:
+    """Why ingest skips ``path`` (a file no reader takes): a known format's explanation from
+    :data:`NOT_READ`, an ASF read with its AMC motions, or an unknown suffix."""
+    suffix = path.suffix.lower()
+    if suffix == ".asf" and any(s.lower().endswith(".amc") for s in siblings):
+        return "ASF skeleton: read with the AMC motions beside it"
+    if suffix in NOT_READ:
+        return NOT_READ[suffix]
+    return f"unknown file type {path.suffix or '(no suffix)'!r}"

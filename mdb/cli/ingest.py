@@ -138,8 +138,12 @@ def ingest(
 ) -> None:
     """Compress every capture under PATHS into DPPLA targets in the database.
 
-    Folders are walked recursively for .c3d, .trc, .bvh and .csv files. Unchanged files are
-    skipped; failures are listed and do not stop the others (exit code 1 if any).
+    Folders are walked recursively for every format mdb reads (C3D, TRC, BVH, CSV, SVC,
+    ASF/AMC, Vicon and Motive CSV, Qualisys TSV, MVNX); other files are listed as skipped,
+    with the reason. Files stored with
+    the same bytes and options are unchanged; with other options they are made again, under
+    the same clip names. Failures are listed and do not stop the others (exit code 1 if any,
+    or if nothing was ingested at all).
     With --scheduler, workers of a Dask cluster do the parsing and compression; this
     process still writes the database.
     """
@@ -173,13 +177,29 @@ def ingest(
     if as_json:
         echo_json(summary.to_json())
     else:
+        for k in summary.skipped:
+            click.echo(f"skipped: {k.path}: {k.reason}", err=True)
         for f in summary.failed:
             click.echo(f"failed: {f.error}", err=True)
-        click.echo(
-            f"{len(summary.ingested)} ingested, {len(summary.unchanged)} unchanged, "
-            f"{len(summary.failed)} failed; {len(summary.clips)} clips, "
-            f"{summary.frames} frames in {summary.seconds:.1f} s"
+        again = (
+            f", {len(summary.reprocessed)} made again with new options"
+            if summary.reprocessed
+            else ""
         )
+        click.echo(
+            f"{len(summary.ingested)} ingested{again}, {len(summary.unchanged)} unchanged, "
+            f"{len(summary.failed)} failed, {len(summary.skipped)} skipped; "
+            f"{len(summary.clips)} clips, {summary.frames} frames in {summary.seconds:.1f} s"
+        )
+    if summary.stored_nothing and not summary.failed:
+        where = ", ".join(str(p) for p in paths)
+        what = (
+            f"{len(summary.skipped)} files, none in a format mdb reads"
+            if summary.skipped
+            else "no files"
+        )
+        click.echo(f"error: nothing ingested from {where}: {what}", err=True)
+        sys.exit(1)
     if summary.failed:
         sys.exit(1)
 

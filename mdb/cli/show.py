@@ -38,6 +38,7 @@ def show(settings: Settings, clip: str, as_json: bool, plot: Path | None) -> Non
                 "path": c.path,
                 "format": c.format,
                 "points": list(c.points),
+                "found": c.found,
                 "frames": c.frames,
                 "rate": c.rate,
                 "duration": c.duration,
@@ -56,6 +57,8 @@ def show(settings: Settings, clip: str, as_json: bool, plot: Path | None) -> Non
         return
     click.echo(f"{c.name}: {c.path}")
     click.echo(f"  points   {', '.join(c.points)} ({c.format})")
+    if c.found:
+        click.echo(f"  found    {c.found}")
     click.echo(
         f"  frames   {c.frames} at {c.rate:g} Hz ({c.duration:.2f} s), "
         f"{c.filled} filled across gaps"

@@ -37,6 +37,7 @@ class CaptureInfo:
     points: int
     units: str
     notes: tuple[str, ...] = ()
+    options: str = ""  # the ingest options fingerprint (JSON), "" when unknown
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,6 +55,7 @@ class TrackRecord:
         indices: ``(K,)`` int64 target frames within the track.
         compression / tolerance: what was asked (one of them is None).
         band, sse (m^2), solver: from the approximation.
+        found: how the points were chosen ("convention: RWRA+RWRB", "skeleton: ...").
     """
 
     suffix: str
@@ -70,6 +72,7 @@ class TrackRecord:
     sse: float
     solver: str
     descriptors: Sequence[Descriptor] = ()
+    found: str = ""
 
 
 @dataclass(frozen=True)
@@ -92,6 +95,7 @@ class Clip:
     filled: int
     track_id: int
     dims: int  # p, the number of columns of the samples
+    found: str = ""  # how the points were chosen ("convention: RWRA+RWRB"); "" if unknown
 
     @property
     def duration(self) -> float:
@@ -121,7 +125,8 @@ class ClipData:
 
 
 _CLIP_COLUMNS = """t.name, c.path, c.format, t.frames, t.rate, t.n_targets, t.rms, t.points,
-    t.band, t.compression, t.tolerance, t.start_time, t.solver, t.filled, t.id, t.dims"""
+    t.band, t.compression, t.tolerance, t.start_time, t.solver, t.filled, t.id, t.dims,
+    t.found"""
 
 
 def to_db(text: str) -> str | bytes:
@@ -233,6 +238,13 @@ class Store:
         ).fetchone()
         return None if row is None else from_db(row[0])
 
+    def captures_with_hash(self, sha256: str) -> list[tuple[str, str]]:
+        """``(path, options fingerprint)`` of every stored capture with this content."""
+        rows = self.conn.execute(
+            "SELECT path, options FROM captures WHERE sha256 = ? ORDER BY id", (sha256,)
+        ).fetchall()
+        return [(from_db(r[0]), str(r[1])) for r in rows]
+
     def capture_names(self) -> dict[PurePath, str]:
         """Base clip name (without track suffix) of every stored capture, by path."""
         rows = self.conn.execute(
@@ -252,7 +264,7 @@ class Store:
             conn.execute("DELETE FROM captures WHERE path = ?", (to_db(info.path),))
             cur = conn.execute(
                 """INSERT INTO captures (path, sha256, size, format, rate, frames, points,
-                   units, notes, ingested_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)""",
+                   units, notes, ingested_at, options) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)""",
                 (
                     to_db(info.path),
                     info.sha256,
@@ -264,6 +276,7 @@ class Store:
                     info.units,
                     to_db("\n".join(info.notes)),
                     now,
+                    info.options,
                 ),
             )
             capture_id = cur.lastrowid
@@ -280,8 +293,8 @@ class Store:
             cur = conn.execute(
                 """INSERT INTO tracks (capture_id, name, suffix, points, dims, start_frame,
                    frames, rate, start_time, compression, tolerance, band, n_targets, sse,
-                   rms, solver, filled) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?,
-                   ?, ?)""",
+                   rms, solver, filled, found) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?,
+                   ?, ?, ?, ?)""",
                 (
                     capture_id,
                     to_db(name),
@@ -300,6 +313,7 @@ class Store:
                     rms,
                     tr.solver,
                     int(tr.filled.sum()),
+                    tr.found,
                 ),
             )
         except sqlite3.IntegrityError:

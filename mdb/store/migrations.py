@@ -37,6 +37,7 @@ def _script(name: str) -> Callable[[sqlite3.Connection], None]:
 MIGRATIONS: dict[int, Callable[[sqlite3.Connection], None]] = {
     1: _script("store.sql"),
     2: _script("store-2.sql"),
+    3: _script("store-3.sql"),
 }
 SCHEMA_VERSION = max(MIGRATIONS)
 

@@ -88,7 +88,7 @@ def test_missing_marker_message() -> None:
         extract_tracks(cap, markers=["RWRX"])
     assert str(info.value).startswith("no marker 'RWRX' in clip42.c3d; markers: RWRA, RWRB, M0")
     assert "(10 more)" in str(info.value)
-    with pytest.raises(TrackError, match="no right wrist marker in clip42.c3d"):
+    with pytest.raises(TrackError, match=r"no right wrist in clip42.c3d \(tried RWRA\+RWRB"):
         extract_tracks(_capture(["A", "B"]))
 
 

@@ -1,0 +1,169 @@
+"""The arm of a skeleton found by its hierarchy, for joints whose names no convention knows.
+
+A skeleton capture (BVH, ASF/AMC) has ``Capture.parents``. An arm is a chain of joints of one
+side (read with :func:`mdb.capture.labels.side_of`) hanging from a joint of no side or the other
+side (the spine). Legs hang from the pelvis, arms from higher up the spine, so of the chains of a
+side with at least three distinct joints, the arm is the one attached deepest in the tree (eyes
+and other one-joint leaves are too short to count). Along the arm, each joint is followed by
+the child with the largest subtree (the fingers branch off the hand), and joints that coincide
+(closer than :data:`SAME_POINT_M`, like a zero OFFSET) count once. The upper arm and the forearm
+are the two longest consecutive segments of that chain (the collar and the hand are shorter), so
+their three joints are the shoulder, the elbow and the wrist; the next joint is the hand.
+
+The torso: the joints from the arm's attachment up to the root are the spine (the root is the
+pelvis); the neck and head are the main chain of the attachment's child that has no side.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mdb.capture.base import Capture
+from mdb.capture.labels import side_of
+
+#: Joints closer than this (metres, in the median pose) are one point of the chain.
+SAME_POINT_M = 0.01
+
+
+@dataclass(frozen=True)
+class SkeletonArm:
+    """The joints of one arm and of the torso, as point indices (-1 where there is none).
+
+    Attributes:
+        chain: the arm's distinct joints from its attachment outwards.
+        shoulder, elbow, wrist, hand: joints of the chain.
+        spine: from the arm's attachment (exclusive) towards the root (inclusive).
+        neck, head: the first and last joint of the no-side branch next to the arm.
+        root: the root joint (the pelvis).
+    """
+
+    chain: tuple[int, ...]
+    shoulder: int
+    elbow: int
+    wrist: int
+    hand: int
+    spine: tuple[int, ...]
+    neck: int
+    head: int
+    root: int
+
+
+def _children(parents: tuple[int, ...]) -> list[list[int]]:
+    kids: list[list[int]] = [[] for _ in parents]
+    for i, p in enumerate(parents):
+        if p >= 0:
+            kids[p].append(i)
+    return kids
+
+
+def _subtree_sizes(parents: tuple[int, ...]) -> list[int]:
+    sizes = [1] * len(parents)
+    # parents come before children in the readers' order; sum from the leaves up
+    for i in sorted(range(len(parents)), key=lambda k: -_depth(parents, k)):
+        if parents[i] >= 0:
+            sizes[parents[i]] += sizes[i]
+    return sizes
+
+
+def _depth(parents: tuple[int, ...], i: int) -> int:
+    d = 0
+    while parents[i] >= 0 and d <= len(parents):
+        i = parents[i]
+        d += 1
+    return d
+
+
+def median_pose(capture: Capture) -> NDArray[np.float64]:
+    """``(n_points, 3)`` median position of each point over the frames (0 where never seen)."""
+    pos = capture.positions
+    if pos.shape[0] == 0:
+        return np.zeros((capture.n_points, 3))
+    step = max(1, pos.shape[0] // 200)  # a few hundred frames are plenty for a median
+    sample = pos[::step]
+    out = np.zeros((capture.n_points, 3))
+    seen = np.isfinite(sample).all(axis=2).any(axis=0)
+    if seen.any():
+        out[seen] = np.nanmedian(sample[:, seen], axis=0)
+    return out
+
+
+def _main_chain(start: int, kids: list[list[int]], sizes: list[int], keep: set[int]) -> list[int]:
+    chain = [start]
+    node = start
+    while True:
+        options = [k for k in kids[node] if k in keep]
+        if not options:
+            return chain
+        node = max(options, key=lambda k: sizes[k])
+        chain.append(node)
+
+
+def _distinct(chain: list[int], pose: NDArray[np.float64]) -> list[int]:
+    out = [chain[0]]
+    for j in chain[1:]:
+        if np.linalg.norm(pose[j] - pose[out[-1]]) >= SAME_POINT_M:
+            out.append(j)
+    return out
+
+
+def find_arm(capture: Capture, side: str) -> SkeletonArm | None:
+    """The arm of ``side`` ("R" or "L") by the hierarchy (module docstring), or None when the
+    capture has no hierarchy or no chain of that side is long enough."""
+    parents = capture.parents
+    if parents is None or len(parents) != capture.n_points:
+        return None
+    kids = _children(parents)
+    sizes = _subtree_sizes(parents)
+    sides = [side_of(label) for label in capture.labels]
+    mine = {i for i, s in enumerate(sides) if s == side}
+    pose = median_pose(capture)
+    best: tuple[int, float, list[int], int] | None = None
+    for j in sorted(mine):
+        if parents[j] >= 0 and parents[j] in mine:
+            continue
+        chain = _distinct(_main_chain(j, kids, sizes, mine), pose)
+        if len(chain) < 3:
+            continue
+        length = float(
+            sum(np.linalg.norm(pose[b] - pose[a]) for a, b in zip(chain, chain[1:], strict=False))
+        )
+        key = (_depth(parents, j), length)
+        if best is None or key > (best[0], best[1]):
+            best = (key[0], key[1], chain, j)
+    if best is None:
+        return None
+    chain, attach = best[2], best[3]
+    seg = [float(np.linalg.norm(pose[b] - pose[a])) for a, b in zip(chain, chain[1:], strict=False)]
+    k = max(range(len(seg) - 1), key=lambda i: seg[i] + seg[i + 1]) if len(seg) >= 2 else 0
+    shoulder, elbow = chain[k], chain[k + 1]
+    wrist = chain[k + 2] if k + 2 < len(chain) else chain[-1]
+    hand = chain[k + 3] if k + 3 < len(chain) else -1
+    spine: list[int] = []
+    node = parents[attach]
+    while node >= 0:
+        spine.append(node)
+        node = parents[node]
+    neck = head = -1
+    if spine:
+        branch = [c for c in kids[spine[0]] if sides[c] is None and c != attach]
+        if branch:
+            no_side = {i for i, s in enumerate(sides) if s is None}
+            top = _main_chain(max(branch, key=lambda c: sizes[c]), kids, sizes, no_side)
+            neck = top[0]
+            ends = [j for j in top if not capture.labels[j].endswith("_End")]
+            head = (ends or top)[-1]
+    root = spine[-1] if spine else attach
+    return SkeletonArm(
+        chain=tuple(chain),
+        shoulder=shoulder,
+        elbow=elbow,
+        wrist=wrist,
+        hand=hand,
+        spine=tuple(spine),
+        neck=neck,
+        head=head,
+        root=root,
+    )

@@ -1,0 +1,1 @@
+../../schemas/store-3.sql
