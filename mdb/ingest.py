@@ -340,6 +340,7 @@ def ingest(
     fingerprint = options.fingerprint()
     todo: list[WorkItem] = []
     seen: set[str] = set()
+    again: set[str] = set()  # stored with other options, made again
     files, summary.skipped = scan(paths)
     for p in files:
         key = str(p)
@@ -360,7 +361,7 @@ def ingest(
             same = [path for path, _ in stored if path == key]
             where = same[0] if same else stored[0][0]
             key = where if Path(where).is_file() else key
-            summary.reprocessed.append(key)
+            again.add(key)
         todo.append((key, sha, size))
     # Names never move: a stored capture keeps its name; only new paths get one, and a new
     # path whose stem is taken gets the qualified name.
@@ -379,6 +380,8 @@ def ingest(
                 summary.failed.append(Failure(key, f"{key}: {_one_line(exc)}"))
             else:
                 summary.ingested.append(key)
+                if key in again:
+                    summary.reprocessed.append(key)
                 summary.clips.extend(names[Path(key)] + t.suffix for t in tracks)
                 summary.tracks.extend(
                     TrackChoice(names[Path(key)] + t.suffix, t.points, t.found) for t in tracks
@@ -390,6 +393,7 @@ def ingest(
     if todo:
         (runner or run_local)(todo, options, store.keep_descriptor_options(), record)
     summary.ingested.sort()
+    summary.reprocessed.sort()
     summary.clips.sort()
     summary.tracks.sort(key=lambda t: t.clip)
     if summary.ingested:

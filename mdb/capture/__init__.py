@@ -6,7 +6,18 @@ One reader per format, chosen by suffix (case-insensitive) from :data:`READERS`:
 
 from __future__ import annotations
 
-from mdb.capture import bvh, c3d, csv, svc, trc  # noqa: F401  (each registers its reader)
+from mdb.capture import (  # noqa: F401  (each registers its reader)
+    asf,
+    bvh,
+    c3d,
+    csv,
+    motive_csv,
+    mvnx,
+    qualisys,
+    svc,
+    trc,
+    vicon_csv,
+)
 from mdb.capture._common import MAX_FRAMES, UNIT_SCALE
 from mdb.capture.base import Capture, Track
 from mdb.capture.effectors import extract_tracks

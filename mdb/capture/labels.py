@@ -39,6 +39,7 @@ WRIST: tuple[tuple[str, ...], ...] = (
     ("owr", "iwr"),
     ("wrr", "wru"),
     ("stylr", "stylu"),
+    ("wristout", "wristin"),
     ("radiusstyloid", "ulnastyloid"),
     ("radialstyloid", "ulnarstyloid"),
     ("rsp", "usp"),
@@ -69,12 +70,15 @@ WRIST: tuple[tuple[str, ...], ...] = (
     ("ulnastyloid",),
     ("radialstyloid",),
     ("ulnarstyloid",),
+    ("wristout",),
+    ("wristin",),
     ("hand",),
 )
 
 #: Cores of a point beyond the wrist: finger and hand markers, hand joints.
 HAND: tuple[tuple[str, ...], ...] = (
     ("fin",),
+    ("handout", "handin"),
     ("mcp2", "mcp5"),
     ("hle",),
     ("hand",),
@@ -89,11 +93,14 @@ HAND: tuple[tuple[str, ...], ...] = (
     ("mh2", "mh5"),
     ("mcp3",),
     ("knuckle",),
+    ("index",),
+    ("handout",),
 )
 
 #: Elbow cores: lateral/medial pairs, single markers, joints.
 ELBOW: tuple[tuple[str, ...], ...] = (
     ("lel", "mel"),
+    ("epicl", "epicm"),
     ("elbowlat", "elbowmed"),
     ("elbow", "melbow"),
     ("lelbowstudy", "melbowstudy"),
@@ -107,6 +114,8 @@ ELBOW: tuple[tuple[str, ...], ...] = (
     ("lelbowstudy",),
     ("lelbstudy",),
     ("epl",),
+    ("elbowout",),
+    ("epicl",),
     ("forearm",),
     ("lowerarm",),
     ("radius",),
@@ -123,6 +132,9 @@ SHOULDER: tuple[tuple[str, ...], ...] = (
     ("shoulderstudy",),
     ("acromionstudy",),
     ("gh",),
+    ("shouldertop",),
+    ("acrotip",),
+    ("acro",),
     ("arm",),
     ("upperarm",),
     ("humerus",),
@@ -144,6 +156,7 @@ NECK: tuple[tuple[str, ...], ...] = (
     ("vc7",),
     ("upperneck",),
     ("spine3",),
+    ("t1",),
 )
 CHEST: tuple[tuple[str, ...], ...] = (
     ("strn",),
@@ -151,6 +164,8 @@ CHEST: tuple[tuple[str, ...], ...] = (
     ("t10",),
     ("t8",),
     ("xiphoid",),
+    ("ster",),
+    ("xiph",),
     ("chest",),
     ("spine2",),
     ("spine1",),
@@ -165,8 +180,7 @@ HEAD: tuple[tuple[str, ...], ...] = (
     ("head",),
     ("tophead",),
     ("headtop",),
-    ("fhd",),
-    ("rfhd",),
+    ("headfront",),
     ("headend",),
     ("head1",),
 )
@@ -203,6 +217,9 @@ def readings(label: str) -> list[tuple[str | None, str]]:
     both are in the vocabulary.
     """
     text = bare(label)
+    head = _SEPARATORS.split(text, maxsplit=1)
+    if len(head) == 2 and len(head[0]) <= 2 and head[0].lower() not in _SIDES and head[1]:
+        text = head[1]  # a rig prefix such as QTM's "x_RWristOut"
     low = text.lower()
     out: list[tuple[str | None, str]] = []
     tokens = [t for t in _SEPARATORS.split(low) if t]

@@ -144,6 +144,8 @@ def _both_sides(
 ) -> Landmark:
     for core in cores:
         found = [index[(s, core)][0] for s in ("R", "L") if index.get((s, core))]
+        if not found:  # a side letter stuck behind: "ASISr", "ASISl"
+            found = [index[(None, core + s)][0] for s in "rl" if index.get((None, core + s))]
         if found:
             return _mark(capture, found, "convention: {}")
     return Landmark()
@@ -239,23 +241,25 @@ def find_landmarks(capture: Capture, side: str) -> Landmarks:
     arm = find_arm(capture, side) if skeleton else None
 
     wrist = _by_convention(capture, index, vocab.WRIST, side)
+    arm_side: str | None = side  # the side the arm's labels carry (None: a one-arm set)
     if not wrist and side == "R" and not vocab.match(capture.labels, vocab.WRIST, "L", index=index):
         loose = _by_convention(capture, index, vocab.WRIST[:-1], None)
         if loose:
             wrist = Landmark(
                 loose.indices, loose.labels, loose.how + " (no side in the labels: the right)"
             )
+            arm_side = None
     if not wrist and arm is not None:
         wrist = _skeleton_mark(capture, arm, arm.wrist, "chain")
 
-    hand = _by_convention(capture, index, vocab.HAND, side, avoid=wrist.indices)
+    hand = _by_convention(capture, index, vocab.HAND, arm_side, avoid=wrist.indices)
     if not hand and skeleton and len(wrist.indices) == 1:
         child = _hand_child(capture, wrist.indices[0])
         if child >= 0:
             hand = _mark(capture, [child], f"skeleton: child of {wrist.labels[0]}")
 
     elbow = _by_convention(
-        capture, index, _SKELETON_ELBOW + vocab.ELBOW if skeleton else vocab.ELBOW, side
+        capture, index, _SKELETON_ELBOW + vocab.ELBOW if skeleton else vocab.ELBOW, arm_side
     )
     if not elbow and arm is not None:
         elbow = _skeleton_mark(capture, arm, arm.elbow, "chain")
@@ -268,6 +272,8 @@ def find_landmarks(capture: Capture, side: str) -> Landmarks:
         return mark
 
     shoulder = shoulder_of(side, arm)
+    if not shoulder and arm_side is None:
+        shoulder = _by_convention(capture, index, vocab.SHOULDER, None)
     other = vocab.other(side)
     other_shoulder = shoulder_of(other, find_arm(capture, other) if skeleton else None)
 

@@ -4,7 +4,8 @@ A skeleton capture (BVH, ASF/AMC) has ``Capture.parents``. An arm is a chain of 
 side (read with :func:`mdb.capture.labels.side_of`) hanging from a joint of no side or the other
 side (the spine). Legs hang from the pelvis, arms from higher up the spine, so of the chains of a
 side with at least three distinct joints, the arm is the one attached deepest in the tree (eyes
-and other one-joint leaves are too short to count). Along the arm, each joint is followed by
+and other one-joint leaves are too short to count; a chain hanging from the root itself is a
+leg). Along the arm, each joint is followed by
 the child with the largest subtree (the fingers branch off the hand), and joints that coincide
 (closer than :data:`SAME_POINT_M`, like a zero OFFSET) count once. The upper arm and the forearm
 are the two longest consecutive segments of that chain (the collar and the hand are shorter), so
@@ -125,7 +126,7 @@ def find_arm(capture: Capture, side: str) -> SkeletonArm | None:
         if parents[j] >= 0 and parents[j] in mine:
             continue
         chain = _distinct(_main_chain(j, kids, sizes, mine), pose)
-        if len(chain) < 3:
+        if len(chain) < 3 or _depth(parents, j) < 2:  # legs hang from the root itself
             continue
         length = float(
             sum(np.linalg.norm(pose[b] - pose[a]) for a, b in zip(chain, chain[1:], strict=False))
