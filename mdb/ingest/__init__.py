@@ -13,6 +13,8 @@ from mdb.ingest.pipeline import (
     Recorder,
     Result,
     Runner,
+    Skipped,
+    TrackChoice,
     WorkItem,
     file_hash,
     ingest,
@@ -22,6 +24,7 @@ from mdb.ingest.pipeline import (
     read_targets,
     run_local,
     safe_process,
+    scan,
     walk,
 )
 
@@ -32,6 +35,8 @@ __all__ = [
     "Recorder",
     "Result",
     "Runner",
+    "Skipped",
+    "TrackChoice",
     "WorkItem",
     "file_hash",
     "ingest",
@@ -41,5 +46,6 @@ __all__ = [
     "read_targets",
     "run_local",
     "safe_process",
+    "scan",
     "walk",
 ]

@@ -38,6 +38,7 @@ MIGRATIONS: dict[int, Callable[[sqlite3.Connection], None]] = {
     1: _script("store.sql"),
     2: _script("store-2.sql"),
     3: _script("store-3.sql"),
+    4: _script("store-4.sql"),
 }
 SCHEMA_VERSION = max(MIGRATIONS)
 
