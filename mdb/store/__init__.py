@@ -16,6 +16,7 @@ from mdb.store.db import (
     neighbour_names,
     open_read_only,
     open_store,
+    ready_for_reading,
     sort_key,
 )
 from mdb.store.migrations import SCHEMA_VERSION
@@ -37,6 +38,7 @@ __all__ = [
     "neighbour_names",
     "open_read_only",
     "open_store",
+    "ready_for_reading",
     "sort_key",
     "wrist_names",
     "wrist_side",

@@ -575,8 +575,6 @@ def open_read_only(path: Path | str, *, timeout: float = 30.0) -> Store:
     Raises:
         StoreError: no such file, not an mdb database, or an older schema.
     """
-    from urllib.parse import quote
-
     from mdb.store.migrations import SCHEMA_VERSION
 
     where = Path(path)
@@ -584,7 +582,7 @@ def open_read_only(path: Path | str, *, timeout: float = 30.0) -> Store:
         raise StoreError(f"{where}: no such database")
     try:
         conn = sqlite3.connect(
-            "file:" + quote(os.fsencode(where.resolve())) + "?mode=ro",
+            _read_only_uri(where),
             uri=True,
             timeout=timeout,
             isolation_level=None,
@@ -609,6 +607,43 @@ def open_read_only(path: Path | str, *, timeout: float = 30.0) -> Store:
     store.path = where
     store.conn = conn
     return store
+
+
+def _read_only_uri(where: Path) -> str:
+    from urllib.parse import quote
+
+    return "file:" + quote(os.fsencode(where.resolve())) + "?mode=ro"
+
+
+def ready_for_reading(path: Path | str) -> None:
+    """Make sure ``path`` is an mdb database that :func:`open_read_only` can open: bring an
+    older one to the current schema (and give it its identity) once, as any mdb command that
+    writes would. A file that is not an mdb database (empty, or another program's SQLite) is
+    refused, never migrated.
+
+    Raises:
+        StoreError: no such file, or not an mdb database.
+    """
+    from contextlib import closing
+
+    where = Path(path)
+    if not where.is_file():
+        raise StoreError(f"{where}: no such database (create one with `mdb ingest`)")
+    try:
+        open_read_only(where).close()
+        return
+    except StoreError as exc:
+        refused = exc
+    try:
+        with closing(sqlite3.connect(_read_only_uri(where), uri=True)) as conn:
+            version = conn.execute("PRAGMA user_version").fetchone()[0]
+    except sqlite3.DatabaseError:
+        raise refused from None
+    if version == 0:
+        raise StoreError(f"{where}: not an mdb database (create one with `mdb ingest`)")
+    with Store(where) as store:  # migrates; the identity is made on first ask
+        store.identity()
+    open_read_only(where).close()
 
 
 def sort_key(name: str) -> tuple[int, bytes]:

@@ -35,7 +35,7 @@ from starlette.staticfiles import StaticFiles
 
 from mdb.errors import InvalidInputError, MdbError, UnknownClipError
 from mdb.items import Item, parse_item
-from mdb.store import Store, open_read_only
+from mdb.store import Store, open_read_only, ready_for_reading
 from mdb.web import media, views
 from mdb.web.listing import Catalogue, ClipFilter
 from mdb.web.names import name_of
@@ -373,48 +373,6 @@ async def on_unexpected(request: Request, exc: Exception) -> Response:
 # ---------------------------------------------------------------------- the app
 
 
-def _ready(db: Path) -> None:
-    """Check that ``db`` is an mdb database the service can read; bring an older one to the
-    current schema (and give it its identity) once, as any mdb command would. A file that is
-    not an mdb database (empty, or another program's SQLite) is refused, never migrated.
-
-    Raises:
-        StoreError: no such file, or not an mdb database.
-    """
-    import sqlite3
-
-    from mdb.errors import StoreError
-
-    if not db.is_file():
-        raise StoreError(f"{db}: no such database (create one with `mdb ingest`)")
-    try:
-        open_read_only(db).close()
-        return
-    except StoreError as exc:
-        refused = exc
-    try:
-        with _bare_read_only(db) as conn:
-            version = conn.execute("PRAGMA user_version").fetchone()[0]
-    except sqlite3.DatabaseError:
-        raise refused from None
-    if version == 0:
-        raise StoreError(f"{db}: not an mdb database (create one with `mdb ingest`)")
-    with Store(db) as store:  # migrates; the identity is made on first ask
-        store.identity()
-    open_read_only(db).close()
-
-
-def _bare_read_only(db: Path) -> Any:
-    """A bare read-only SQLite connection (closing), to read the schema version."""
-    import sqlite3
-    from contextlib import closing
-    from urllib.parse import quote
-
-    return closing(
-        sqlite3.connect("file:" + quote(os.fsencode(db.resolve())) + "?mode=ro", uri=True)
-    )
-
-
 def create_app(
     db: Path,
     *,
@@ -446,7 +404,7 @@ def create_app(
         )
     if not max_render_seconds > 0 or max_renders < 1:
         raise InvalidInputError("max_render_seconds must be positive and max_renders at least 1")
-    _ready(db)
+    ready_for_reading(db)
     service = Service(
         db=db,
         cache=RenderCache(cache_dir or db.with_name(db.name + ".cache"), max_renders=max_renders),
