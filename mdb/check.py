@@ -89,6 +89,13 @@ def _check_clips(store: Store, report: CheckReport) -> tuple[list[str], bool]:
            FROM tracks t ORDER BY t.name"""
     ).fetchall()
     report.clips = len(rows)
+    old = conn.execute("SELECT COUNT(*) FROM tracks WHERE frame = 'world' AND frame_note = ''")
+    n_old = int(old.fetchone()[0])
+    if n_old:
+        report.notes.append(
+            f"{n_old} clip(s) stored before body frames (schema 5) are in the room's frame: "
+            "ingest their files again (`mdb ingest PATH`) to bring them into the body frame"
+        )
     for _, name, frames, dims, k, n_t, first, last, blob, n_clip in rows:
         if n_t != k or first != 0 or last != frames - 1:
             broken.append(name)

@@ -69,7 +69,7 @@ def tracks(max_seconds: float) -> list[tuple[str, str, ArmTrack]]:
         path = _load(rel)
         if path is None:
             continue
-        track = extract_tracks(read_capture(path))[0]
+        track = extract_tracks(read_capture(path), frame="world")[0]
         times, samples, frames = _cut(track.times, track.samples, track.rate, max_seconds)
         out.append((path.name, up, ArmTrack("r", times, samples, frames, name=path.name)))
     return out
@@ -229,7 +229,7 @@ def main() -> None:  # noqa: C901, PLR0915 - one table after another
     print("|---|---|---|---|---|---|")
     path = _load(SERVE)
     if path is not None:
-        both = extract_tracks(read_capture(path), effector="both")
+        both = extract_tracks(read_capture(path), effector="both", frame="world")
         pair = []
         for tr_b, side in zip(both, ("r", "l"), strict=True):
             times, cols, frames = _cut(tr_b.times, tr_b.samples, tr_b.rate, seconds)

@@ -67,6 +67,14 @@ class Track:
         filled: ``(n,)`` bool, True on frames whose value was interpolated across a gap.
         found: how the points were chosen: ``"convention: RWRA+RWRB"``, ``"skeleton: chain
             ..."``, ``"markers="`` or ``"the only point"``.
+        frame: ``"body"`` (``samples`` are the end-effector relative to its shoulder in the
+            torso's axes: :mod:`mdb.capture.body`) or ``"world"`` (the room's coordinates).
+        frame_note: how the body frame was made, or why the track is in the room's frame.
+        up: the capture's vertical in the room, ``"+z"``, ``"+y"``, ``"-y"``...
+        extras: named ``(n, 3)`` series that go with the samples, NaN where missing:
+            ``"world"`` (the samples in room coordinates, ``(n, 3 * m)``, body-frame tracks
+            only), ``"shoulder"`` and ``"other_shoulder"`` (room coordinates: what the frame
+            was made from), and ``"elbow"`` and ``"hand"`` in the track's own frame.
     """
 
     suffix: str
@@ -77,6 +85,10 @@ class Track:
     samples: NDArray[np.float64]
     filled: NDArray[np.bool_]
     found: str = ""
+    frame: str = "world"
+    frame_note: str = ""
+    up: str = ""
+    extras: dict[str, NDArray[np.float64]] = field(default_factory=dict)
 
     @property
     def n_frames(self) -> int:

@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from scipy.interpolate import PchipInterpolator
 
 from mdb.capture.base import Capture, Track
+from mdb.capture.body import BodyFrame, body_frame, find_up
 from mdb.capture.landmarks import Landmarks, closest_labels, find_landmarks
 from mdb.errors import InvalidInputError, TrackError
 
@@ -86,13 +87,6 @@ def wrist_error(capture: Capture, marks: Landmarks) -> TrackError:
         f"{len(marks.considered)} conventions in any side form{skeleton}){near}; "
         f"markers: {_label_list(capture)}; choose with markers="
     )
-
-
-def _wrist(capture: Capture, side: str) -> tuple[str, list[int], str]:
-    marks = find_landmarks(capture, side)
-    if not marks.wrist:
-        raise wrist_error(capture, marks)
-    return marks.wrist.name, list(marks.wrist.indices), marks.wrist.how
 
 
 def _point_samples(capture: Capture, indices: list[int]) -> NDArray[np.float64]:
@@ -160,29 +154,97 @@ def _tracks_for(
     samples: NDArray[np.float64],
     max_gap: float,
     found: str,
+    *,
+    frame: str = "world",
+    frame_note: str = "",
+    up: str = "",
+    required: dict[str, NDArray[np.float64]] | None = None,
+    optional: dict[str, NDArray[np.float64]] | None = None,
 ) -> list[Track]:
-    parts = split_and_fill(samples, capture.times, capture.rate, max_gap)
+    """The gap-free parts of ``samples (n, p)`` as tracks. ``required`` series (``(n, q)``)
+    are cut and filled with them (a frame is missing where any of them is); ``optional``
+    ones (``(n, 3)``) are only cut, keeping their NaN."""
+    required = required or {}
+    width = [samples.shape[1], *(v.shape[1] for v in required.values())]
+    stacked = np.concatenate([samples, *required.values()], axis=1)
+    parts = split_and_fill(stacked, capture.times, capture.rate, max_gap)
     if not parts:
         raise TrackError(
             f"no usable frames of {'+'.join(points) or 'the effector'} in {capture.path.name} "
             f"(all {capture.n_frames} frames are gaps, or no {MIN_PART_FRAMES} in a row)"
         )
+    edges = np.cumsum([0, *width])
     tracks = []
     for k, (start, values, filled) in enumerate(parts, start=1):
         suffix = name_suffix + (f".part{k}" if len(parts) > 1 else "")
+        stop = start + values.shape[0]
+        extras = {name: values[:, edges[i + 1] : edges[i + 2]] for i, name in enumerate(required)}
+        for name, series in (optional or {}).items():
+            extras[name] = series[start:stop].copy()
         tracks.append(
             Track(
                 suffix=suffix,
                 points=points,
                 rate=capture.rate,
                 start_frame=start,
-                times=capture.times[start : start + values.shape[0]].copy(),
-                samples=values,
+                times=capture.times[start:stop].copy(),
+                samples=values[:, : edges[1]],
                 filled=filled,
                 found=found,
+                frame=frame,
+                frame_note=frame_note,
+                up=up,
+                extras=extras,
             )
         )
     return tracks
+
+
+def _arm_tracks(
+    capture: Capture,
+    suffix: str,
+    marks: Landmarks,
+    frame: BodyFrame | str,
+    max_gap: float,
+) -> list[Track]:
+    """The tracks of one arm's wrist: in the body frame when there is one, else in the room's
+    (``frame`` is then the reason, kept as the tracks' note)."""
+    if not marks.wrist:
+        raise wrist_error(capture, marks)
+    side, other = marks.side, "L" if marks.side == "R" else "R"
+    wrist = _point_samples(capture, list(marks.wrist.indices))
+    named = {"elbow": marks.elbow, "hand": marks.hand}
+    world = {k: _point_samples(capture, list(m.indices)) for k, m in named.items() if m}
+    if isinstance(frame, BodyFrame):
+        return _tracks_for(
+            capture,
+            suffix,
+            (marks.wrist.name,),
+            frame.to_body(wrist, side),
+            max_gap,
+            marks.wrist.how,
+            frame="body",
+            frame_note=frame.how,
+            up=frame.up.text,
+            required={
+                "world": wrist,
+                "shoulder": frame.shoulder(side),
+                "other_shoulder": frame.shoulder(other),
+            },
+            optional={k: frame.to_body(v, side) for k, v in world.items()},
+        )
+    return _tracks_for(
+        capture,
+        suffix,
+        (marks.wrist.name,),
+        wrist,
+        max_gap,
+        marks.wrist.how,
+        frame="world",
+        frame_note=frame,
+        up=find_up(capture, marks).text,
+        optional=world,
+    )
 
 
 def extract_tracks(
@@ -191,6 +253,7 @@ def extract_tracks(
     markers: Sequence[str] | None = None,
     effector: str = "right",
     max_gap: float = 0.1,
+    frame: str = "body",
 ) -> list[Track]:
     """Build the tracks of a capture (see the module docstring for the rules).
 
@@ -201,6 +264,10 @@ def extract_tracks(
         effector: ``"right"``, ``"left"`` or ``"both"`` (two tracks, suffixes ``.R``, ``.L``);
             ignored when ``markers`` is given.
         max_gap: gaps up to this long (seconds) are filled by PCHIP, longer ones split.
+        frame: ``"body"``: a wrist found without ``markers`` is expressed relative to its
+            shoulder in the torso's axes (:mod:`mdb.capture.body`) when the capture has both
+            shoulders, else kept in the room's frame with a note saying why; ``"world"``: the
+            room's frame. Explicit ``markers`` are always in the room's frame.
 
     Returns:
         Tracks with ``samples`` ``(n, 3 * m)`` in metres, no NaN, and their ``filled`` masks.
@@ -208,12 +275,14 @@ def extract_tracks(
     Raises:
         TrackError: a marker or the wrist is missing (the message lists the conventions tried
             and the closest labels), or no frame is usable.
-        InvalidInputError: an unknown ``effector`` or a negative ``max_gap``.
+        InvalidInputError: an unknown ``effector`` or ``frame``, or a negative ``max_gap``.
     """
     if not max_gap >= 0.0:
         raise InvalidInputError(f"max_gap must be >= 0 seconds, not {max_gap!r}")
     if effector not in ("right", "left", "both"):
         raise InvalidInputError(f"effector must be 'right', 'left' or 'both', not {effector!r}")
+    if frame not in ("body", "world"):
+        raise InvalidInputError(f"frame must be 'body' or 'world', not {frame!r}")
     if markers is not None:
         if isinstance(markers, str):
             markers = [markers]
@@ -222,14 +291,23 @@ def extract_tracks(
         resolved = [_resolve_marker(capture, m) for m in markers]
         samples = np.concatenate([_point_samples(capture, ix) for _, ix in resolved], axis=1)
         names = tuple(n for n, _ in resolved)
-        return _tracks_for(capture, "", names, samples, max_gap, "markers=")
+        return _tracks_for(capture, "", names, samples, max_gap, "markers=", frame_note=_EXPLICIT)
     if capture.n_points == 1:
         samples = _point_samples(capture, [0])
-        return _tracks_for(capture, "", capture.labels, samples, max_gap, "the only point")
+        return _tracks_for(
+            capture, "", capture.labels, samples, max_gap, "the only point", frame_note=_SINGLE
+        )
     sides = {"right": [("", "R")], "left": [("", "L")], "both": [(".R", "R"), (".L", "L")]}
+    marks = {side: find_landmarks(capture, side) for _, side in sides[effector]}
+    body: BodyFrame | str = _WORLD_ASKED
+    if frame == "body":
+        body = body_frame(capture, next(iter(marks.values())))
     tracks: list[Track] = []
     for suffix, side in sides[effector]:
-        name, indices, how = _wrist(capture, side)
-        samples = _point_samples(capture, indices)
-        tracks += _tracks_for(capture, suffix, (name,), samples, max_gap, how)
+        tracks += _arm_tracks(capture, suffix, marks[side], body, max_gap)
     return tracks
+
+
+_EXPLICIT = "room frame: explicit markers"
+_SINGLE = "room frame: a single point"
+_WORLD_ASKED = "room frame: asked for (--frame world)"

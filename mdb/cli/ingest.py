@@ -64,6 +64,14 @@ def _band(value: str | None) -> BandArg:
     help="Which wrist(s) when no --marker is given.",
 )
 @click.option(
+    "--frame",
+    type=click.Choice(["body", "world"]),
+    default="body",
+    show_default=True,
+    help="body: each wrist relative to its shoulder in the torso's axes (x forward, y left, "
+    "z up), where the capture has both shoulders; world: the room's coordinates.",
+)
+@click.option(
     "--max-gap",
     type=click.FloatRange(min=0),
     default=0.1,
@@ -126,6 +134,7 @@ def ingest(
     band: str | None,
     markers: tuple[str, ...],
     effector: str,
+    frame: str,
     max_gap: float,
     units: str | None,
     frame_rate: float | None,
@@ -157,6 +166,7 @@ def ingest(
         band=_band(band),
         markers=markers,
         effector=effector,
+        frame=frame,
         max_gap=max_gap,
         units=units,
         frame_rate=frame_rate,

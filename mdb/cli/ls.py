@@ -27,6 +27,7 @@ def ls(settings: Settings, as_json: bool) -> None:
                     "rate": c.rate,
                     "targets": c.n_targets,
                     "rms_mm": round(c.rms * 1000, 4),
+                    "frame": c.frame,
                 }
                 for c in clips
             ]
@@ -37,10 +38,11 @@ def ls(settings: Settings, as_json: bool) -> None:
         return
     width = max(4, *(len(c.name) for c in clips))
     click.echo(
-        f"{'name':<{width}}  {'frames':>7}  {'rate':>6}  {'targets':>7}  {'rms_mm':>7}  path"
+        f"{'name':<{width}}  {'frames':>7}  {'rate':>6}  {'targets':>7}  {'rms_mm':>7}  "
+        f"{'frame':<5}  path"
     )
     for c in clips:
         click.echo(
             f"{c.name:<{width}}  {c.frames:>7}  {c.rate:>6g}  {c.n_targets:>7}  "
-            f"{c.rms * 1000:>7.3f}  {c.path}"
+            f"{c.rms * 1000:>7.3f}  {c.frame:<5}  {c.path}"
         )

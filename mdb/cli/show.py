@@ -23,6 +23,7 @@ from mdb.cli._common import Settings, echo_json, reports_errors
 def show(settings: Settings, clip: str, as_json: bool, plot: Path | None) -> None:
     """Show CLIP: where it came from, how it was compressed, and its targets."""
     from mdb.store import open_store
+    from mdb.targets import target_times
 
     with open_store(settings.db) as store:
         data = store.clip_data(clip)
@@ -39,6 +40,9 @@ def show(settings: Settings, clip: str, as_json: bool, plot: Path | None) -> Non
                 "format": c.format,
                 "points": list(c.points),
                 "found": c.found,
+                "frame": c.frame,
+                "frame_note": c.frame_note,
+                "vertical": c.vertical,
                 "frames": c.frames,
                 "rate": c.rate,
                 "duration": c.duration,
@@ -50,7 +54,7 @@ def show(settings: Settings, clip: str, as_json: bool, plot: Path | None) -> Non
                 "solver": c.solver,
                 "filled_frames": c.filled,
                 "target_frames": data.target_frames.tolist(),
-                "target_times": (c.start_time + data.target_frames / c.rate).tolist(),
+                "target_times": target_times(c.start_time, data.target_frames, c.rate).tolist(),
                 "target_coords": data.targets.tolist(),
             }
         )
@@ -59,6 +63,7 @@ def show(settings: Settings, clip: str, as_json: bool, plot: Path | None) -> Non
     click.echo(f"  points   {', '.join(c.points)} ({c.format})")
     if c.found:
         click.echo(f"  found    {c.found}")
+    click.echo(f"  frame    {c.frame}" + (f" ({c.frame_note})" if c.frame_note else ""))
     click.echo(
         f"  frames   {c.frames} at {c.rate:g} Hz ({c.duration:.2f} s), "
         f"{c.filled} filled across gaps"

@@ -1,6 +1,10 @@
 """Chaining target sequences: place each next one where the previous one ends, smooth joins.
 
-Each next piece starts where the previous one ends in time and in space: translated, and with
+Pieces in the body frame (the default: each wrist relative to its shoulder in the torso's
+axes) are arm postures, not places in a room: each next piece starts where the previous one
+ends in time only, and each wrist's blend crosses the posture gap between them (placement
+``"body"``). Pieces in the room's frame start where the previous one ends in time and in
+space: translated, and with
 ``rotate`` also turned about the vertical axis (one wrist: so that the horizontal heading of
 the motion continues; two wrists: so that the horizontal direction from the right wrist to the
 left continues, falling back to the heading when the wrists are close). A composition of
@@ -233,9 +237,13 @@ def _turn(chains: list[TargetPath], moved: list[TargetPath], up: str) -> float:
     return math.remainder(h_prev - h_next, 2 * math.pi)
 
 
-def _place(tracks: list[list[_Source]], rotate: bool, up: str) -> _Placement:
+def _place(
+    tracks: list[list[_Source]], rotate: bool, up: str, *, anchored: bool = False
+) -> _Placement:
     """Shift each next piece in time to start where the chain ends, then turn (``rotate``)
-    and translate all its sides rigidly so their midpoint continues the chain's."""
+    and translate all its sides rigidly so their midpoint continues the chain's; with
+    ``anchored`` (body-frame pieces: positions are arm postures about the shoulder) only in
+    time, leaving the posture gap to each side's blend."""
     origin = tracks[0][0].path.start
     placed = [[TargetPath(t - origin, c.copy())] for _, (t, c) in tracks[0]]
     chains = [pl[0] for pl in placed]
@@ -247,14 +255,15 @@ def _place(tracks: list[list[_Source]], rotate: bool, up: str) -> _Placement:
         ends = [chain.coords[-1] for chain in chains]
         pivot_prev = np.mean(ends, axis=0)
         pivot_next = np.mean([m.coords[0] for m in moved], axis=0)
-        angle = _turn(chains, moved, up) if rotate else 0.0
+        angle = _turn(chains, moved, up) if rotate and not anchored else 0.0
         out.rotations.append(math.degrees(angle))
         for s, (t, c) in enumerate(moved):
-            p = (
-                _turned(c - pivot_next, angle, up) + pivot_prev
-                if angle
-                else c - pivot_next + pivot_prev
-            )
+            if anchored:
+                p = c
+            elif angle:
+                p = _turned(c - pivot_next, angle, up) + pivot_prev
+            else:
+                p = c - pivot_next + pivot_prev
             out.gaps[s].append(
                 (float(np.linalg.norm(c[0] - ends[s])), float(np.linalg.norm(p[0] - ends[s])))
             )
@@ -301,7 +310,12 @@ def compose_pieces(
         raise InvalidInputError(f"rate must be positive, not {out_rate!r}")
     two, notices = _wrists(pieces, both)
     tracks = [_sides_of(p, two) for p in pieces]
-    placement = _place(tracks, rotate, up)
+    anchored = all(p.frame == "body" for p in pieces)
+    if not anchored and any(p.frame == "body" for p in pieces):
+        notices.append(
+            "room-frame pieces among body-frame ones: every piece is placed by translation"
+        )
+    placement = _place(tracks, rotate, up, anchored=anchored)
     sides = [
         _join_side(label, [piece[s] for piece in tracks], s, placement, out_rate, smooth)
         for s, label in enumerate(_label(pieces, two))
@@ -314,7 +328,7 @@ def compose_pieces(
         up=up,
         smoothed=smooth,
         rotated=rotate,
-        placement="midpoint" if two else "wrist",
+        placement="body" if anchored else "midpoint" if two else "wrist",
         notices=tuple(notices),
     )
 

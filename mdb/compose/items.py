@@ -139,7 +139,7 @@ def _piece(
     if partner is not None:
         other = Wrist(partner, *_targets(store, item, partner, start, end))
     info = store.clip(clip)
-    return Piece(item, clip, times, coords, info.rate, info.vertical, side, other)
+    return Piece(item, clip, times, coords, info.rate, info.vertical, side, other, info.frame)
 
 
 def compose_items(

@@ -43,6 +43,8 @@ class Piece:
         side: which wrist ``clip`` is, ``"R"`` or ``"L"`` (``"R"`` for a one-wrist clip
             that is not named ``X.L``).
         partner: the capture's other wrist, for a capture stored with both.
+        frame: ``"body"`` (targets relative to the shoulder in the torso's axes) or
+            ``"world"`` (the room's coordinates).
     """
 
     item: str
@@ -53,6 +55,7 @@ class Piece:
     up: str = "z"
     side: str = RIGHT
     partner: Wrist | None = None
+    frame: str = "world"
 
 
 @dataclass(frozen=True)
@@ -154,7 +157,8 @@ class Composition:
         smoothed, rotated: how it was composed.
         placement: ``"wrist"`` (one side: each piece starts where the previous one ends) or
             ``"midpoint"`` (two sides moved rigidly so that the midpoint of the wrists
-            continues).
+            continues) or ``"body"`` (body-frame pieces left where they are: arm postures;
+            the blends cross the posture gaps).
         notices: what the composer decided that the caller should know (e.g. a mixed
             composition composed on one wrist).
     """

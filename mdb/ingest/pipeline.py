@@ -42,6 +42,8 @@ class IngestOptions:
         frame_rate: Hz, for CSV files without a time column.
         workers: worker processes (None: the number of cores).
         max_frames: refuse captures with more frames than this (a resource ceiling).
+        frame: "body" (the wrist relative to its shoulder in the torso's axes, where the
+            capture has both shoulders: :mod:`mdb.capture.body`) or "world" (the room's).
     """
 
     rate: float = 0.85
@@ -54,6 +56,7 @@ class IngestOptions:
     frame_rate: float | None = None
     workers: int | None = None
     max_frames: int = 2_000_000
+    frame: str = "body"
 
     def fingerprint(self) -> str:
         """The options that shape the stored tracks, as canonical JSON: a capture stored with
@@ -69,6 +72,7 @@ class IngestOptions:
             "max_gap": self.max_gap,
             "units": self.units,
             "frame_rate": self.frame_rate,
+            "frame": self.frame,
         }
         return json.dumps(shaping, sort_keys=True, separators=(",", ":"))
 
@@ -120,6 +124,8 @@ class TrackChoice:
     clip: str
     points: tuple[str, ...]
     found: str
+    frame: str = "world"
+    frame_note: str = ""
 
 
 @dataclass
@@ -154,7 +160,14 @@ class IngestSummary:
             "skipped": [{"path": k.path, "reason": k.reason} for k in self.skipped],
             "reprocessed": self.reprocessed,
             "tracks": [
-                {"clip": t.clip, "points": list(t.points), "found": t.found} for t in self.tracks
+                {
+                    "clip": t.clip,
+                    "points": list(t.points),
+                    "found": t.found,
+                    "frame": t.frame,
+                    "frame_note": t.frame_note,
+                }
+                for t in self.tracks
             ],
         }
 
@@ -246,6 +259,7 @@ def process_file(
         markers=list(options.markers) or None,
         effector=options.effector,
         max_gap=options.max_gap,
+        frame=options.frame,
     )
     records = []
     notes = list(capture.notes)
@@ -272,6 +286,10 @@ def process_file(
                 solver=a.solver,
                 descriptors=track_descriptors(times, a.points, describe),
                 found=tr.found,
+                frame=tr.frame,
+                frame_note=tr.frame_note,
+                up=tr.up,
+                extras=tr.extras,
             )
         )
     info = CaptureInfo(
@@ -284,7 +302,7 @@ def process_file(
         points=capture.n_points,
         units=capture.units,
         notes=tuple(notes),
-        vertical=vertical_axis(capture),
+        vertical=tracks[0].up[-1:] or vertical_axis(capture),
         options=options.fingerprint(),
     )
     return info, records
@@ -405,7 +423,10 @@ def ingest(
                     summary.reprocessed.append(key)
                 summary.clips.extend(names[Path(key)] + t.suffix for t in tracks)
                 summary.tracks.extend(
-                    TrackChoice(names[Path(key)] + t.suffix, t.points, t.found) for t in tracks
+                    TrackChoice(
+                        names[Path(key)] + t.suffix, t.points, t.found, t.frame, t.frame_note
+                    )
+                    for t in tracks
                 )
                 summary.frames += info.frames
         if progress:

@@ -1,10 +1,11 @@
 """Motor babbling: random postures and small joint displacements, and the wrist's response.
 
-The arm is placed at a random posture ``q`` of its working region (postures whose wrist lies
-within the workspace ball grown by ``margin``), displaced by a small random ``dq``, and the
-wrist's displacement ``dx`` is sensed. Postures and displacements involve the arm's position
-joints only (the others stay at rest). The set is cached as an ``.npz`` keyed by the model's
-hash, the side, the seed and the size, so playback does not wait for it.
+The arm is placed at a random posture ``q`` drawn uniformly over its position joints' ranges
+(the whole reachable workspace: a real arm motion played at its real size goes anywhere the
+arm reaches, not only near the chest), displaced by a small random ``dq``, and the wrist's
+displacement ``dx`` is sensed. Postures and displacements involve the arm's position joints
+only (the others stay at rest). The set is cached as an ``.npz`` keyed by the model's hash,
+the side, the seed and the size, so playback does not wait for it.
 """
 
 from __future__ import annotations
@@ -29,10 +30,9 @@ log = logging.getLogger(__name__)
 
 #: Standard deviation of a babbling joint displacement, radians.
 STEP = 0.03
-#: How far beyond the workspace ball a babbled wrist may lie, metres.
-MARGIN = 0.1
-#: The babbling algorithm's version, part of the cache key (v2: postures drawn in batches).
-VERSION = "v2"
+#: The babbling algorithm's version, part of the cache key (v3: postures over the whole joint
+#: ranges, no longer only those whose wrist lies near the workspace ball).
+VERSION = "v3"
 
 
 @dataclass(frozen=True, eq=False)
@@ -82,27 +82,15 @@ def babble(model: mujoco.MjModel, arm: Arm, *, n: int, seed: int, step: float = 
     data.qpos[arm.qpos] = arm.rest
     cols = arm.qpos[arm.position]
     lo, hi = arm.lower[arm.position], arm.upper[arm.position]
+    if not np.all(hi > lo):
+        raise InvalidInputError(f"arm {arm.side!r}: a position joint has an empty range")
     site = arm.site
-    reach = arm.radius + MARGIN
-    batch = max(64, n)
-    out_q, out_x = np.zeros((0, cols.size)), np.zeros((0, 3))
-    tries = 0
-    while out_q.shape[0] < n:  # postures in the working region, drawn in batches
-        if tries > 200 * n:
-            raise InvalidInputError(
-                f"arm {arm.side!r}: its joint ranges barely reach the workspace ball"
-            )
-        qs = rng.uniform(lo, hi, size=(batch, cols.size))
-        tries += batch
-        xs = np.empty((batch, 3))
-        for i, q in enumerate(qs):
-            data.qpos[cols] = q
-            mujoco.mj_kinematics(model, data)
-            xs[i] = data.site_xpos[site]
-        keep = np.linalg.norm(xs - arm.centre, axis=1) <= reach
-        out_q = np.vstack([out_q, qs[keep]])
-        out_x = np.vstack([out_x, xs[keep]])
-    q_all, x_all = out_q[:n], out_x[:n]
+    q_all = rng.uniform(lo, hi, size=(n, cols.size))
+    x_all = np.empty((n, 3))
+    for i, q in enumerate(q_all):
+        data.qpos[cols] = q
+        mujoco.mj_kinematics(model, data)
+        x_all[i] = data.site_xpos[site]
     dq_all = np.clip(q_all + rng.normal(0.0, step, size=q_all.shape), lo, hi) - q_all
     dx_all = np.empty((n, 3))
     for i, q in enumerate(q_all + dq_all):

@@ -24,7 +24,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mdb.errors import InvalidInputError
-from mdb.smm.babbling import MARGIN as BABBLE_MARGIN
 from mdb.smm.controllers import CONTROLLERS, ArmController, HandSense, KinematicGains, Learning
 from mdb.smm.errors import SmmError
 from mdb.smm.inverse import KnnInverse, damped_pinv, solve_posture
@@ -411,16 +410,9 @@ def _plan(
     t1 = min(float(tr.times[-1]) for tr in tracks)
     n_ticks = max(1, math.ceil((t1 - t0) / h - 1e-9))
     ticks: NDArray[np.float64] = t0 + h * np.arange(n_ticks + 3, dtype=np.float64)
-    # what each arm can reach: the shell about its shoulder, and for the learned inverse the
-    # babbled region too (far from every babbled posture its local fits are wrong)
-    reaches = [
-        arm_reach(
-            model,
-            arm,
-            learned=arm.radius + BABBLE_MARGIN if isinstance(c.inverse, KnnInverse) else None,
-        )
-        for arm, c in zip(arms, controllers, strict=True)
-    ]
+    # what each arm can reach: the shell about its shoulder (the learned inverse babbled over
+    # the whole joint ranges, so its region is the same)
+    reaches = [arm_reach(model, arm) for arm in arms]
     wanted, target_sets = [], []
     hand_wanted: list[NDArray[np.float64] | None] = []
     for tr, rt, reach in zip(tracks, targeting, reaches, strict=True):
@@ -780,10 +772,13 @@ def clip_tracks(store: Store, name: str, *, both: bool = True) -> list[ArmTrack]
     """The tracks of clip ``name``: its wrist on the matching arm (``.L`` is the left), and
     with ``both`` the other wrist of the same capture (``X.R`` with ``X.L``) when stored.
 
-    A clip's first point is the wrist; further stacked points (``mdb ingest --marker
-    RWRA+RWRB --marker RFIN``) are recognised by label: a hand marker (a finger, ``FIN``,
-    ``HND``, ``Hand``, ...) becomes the track's ``hand``, a shoulder marker (``SHO``,
-    ``Shoulder``) its ``shoulder`` (shoulder retargeting).
+    A clip in the body frame (the wrist relative to its shoulder in the torso's axes, the
+    default of ``mdb ingest``) is played relative to the arm's shoulder: its ``shoulder`` is the
+    origin, so :func:`play_tracks` retargets it at the arm-length ratio. Otherwise the clip's
+    first point is the wrist; further stacked points (``mdb ingest --marker RWRA+RWRB
+    --marker RFIN``) are recognised by label: a hand marker (a finger, ``FIN``, ``HND``,
+    ``Hand``, ...) becomes the track's ``hand``, a shoulder marker (``SHO``, ``Shoulder``) its
+    ``shoulder`` (shoulder retargeting).
 
     Raises:
         UnknownClipError: no clip ``name``.
@@ -820,6 +815,8 @@ def clip_tracks(store: Store, name: str, *, both: bool = True) -> list[ArmTrack]
                 )
             extra[kind] = data.samples[:, 3 * j : 3 * j + 3]
         side = wrist_side(n)[0].lower()
+        if data.clip.frame == "body":  # shoulder-relative already: the origin is the shoulder
+            extra.setdefault("shoulder", np.zeros((data.samples.shape[0], 3)))
         tracks.append(
             ArmTrack(
                 side,
@@ -836,7 +833,8 @@ def clip_tracks(store: Store, name: str, *, both: bool = True) -> list[ArmTrack]
 
 def play_clip(store: Store, name: str, *, both: bool = True, **options: object) -> PlayResult:
     """Play a stored clip (both wrists of a capture with ``both``); options of
-    :func:`play_tracks`. A BVH clip is taken as y-up unless ``up`` is given."""
+    :func:`play_tracks`. The clip is taken with its stored vertical axis unless ``up`` is
+    given (body-frame clips: z)."""
     tracks = clip_tracks(store, name, both=both)
     options.setdefault("up", store.clip(name).vertical)
     return play_tracks(tracks, **options)  # type: ignore[arg-type]

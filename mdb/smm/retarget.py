@@ -2,10 +2,10 @@
 
 Two ways, reported as :attr:`Retargeting.kind`:
 
-* ``"shoulder"``: with a shoulder marker on the same side, the wrist relative to the shoulder,
-  scaled by the arm-length ratio (the model's reach, 1 % inside its straight-arm length, over
-  the subject's, taken as the longest shoulder-wrist distance in the capture), is placed at
-  the model's shoulder.
+* ``"shoulder"``: with a shoulder (a marker, or the origin of a body-frame clip), the wrist
+  relative to the shoulder, scaled by the arm-length ratio (:data:`REACH` of the model's
+  straight-arm length over the subject's, taken as the longest shoulder-wrist distance in the
+  capture), is placed at the model's shoulder.
 * ``"centred"``: otherwise (stored clips hold the wrist only) the path's bounding-box centre
   goes to the centre of the arm's workspace ball and the path is scaled down, never up, to
   fit in the ball. Arms played together share the smallest scale.
@@ -24,7 +24,12 @@ from numpy.typing import NDArray
 
 from mdb.errors import InvalidInputError
 from mdb.smm.model import Arm
-from mdb.smm.reach import OUTER_MARGIN
+
+#: The subject's longest shoulder-wrist distance maps to this share of the model's straight
+#: arm. Not 1: the straight arm is singular, and near it the learned inverse's local fits
+#: degrade; at 0.99 the CMU 131 walks played with bursts of 40-200 mm error, at 0.9 the elbow
+#: keeps about 0.5 rad of flexion and they play at 5-16 mm (docs/smm.md).
+REACH = 0.9
 
 #: capture axes -> model axes, as a matrix applied to column vectors
 AXES: dict[str, NDArray[np.float64]] = {
@@ -97,6 +102,5 @@ def from_shoulder(
     if not reach > 0.0:
         raise InvalidInputError("the shoulder marker coincides with the wrist")
     rot = _axes(up)
-    # to the arm's trackable reach: the straight arm is singular (mdb.smm.reach)
-    scale = arm.length * (1.0 - OUTER_MARGIN) / reach
+    scale = arm.length * REACH / reach
     return Retargeting("shoulder", scale, rot, np.zeros(3), arm.shoulder.copy())

@@ -12,7 +12,7 @@ import os
 import sqlite3
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path, PurePath
 from typing import Any, Protocol
@@ -78,6 +78,9 @@ class TrackRecord:
         compression / tolerance: what was asked (one of them is None).
         band, sse (m^2), solver: from the approximation.
         found: how the points were chosen ("convention: RWRA+RWRB", "skeleton: ...").
+        frame, frame_note, up: the track's frame (``"body"`` or ``"world"``), how it was made
+            or why the room's, and the room's vertical with its sign (``mdb.capture.Track``).
+        extras: named ``(n, q)`` series kept with the samples (``track_points``).
     """
 
     suffix: str
@@ -95,6 +98,10 @@ class TrackRecord:
     solver: str
     descriptors: Sequence[Descriptor] = ()
     found: str = ""
+    frame: str = "world"
+    frame_note: str = ""
+    up: str = ""
+    extras: Mapping[str, NDArray[np.float64]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -117,8 +124,17 @@ class Clip:
     filled: int
     track_id: int
     dims: int  # p, the number of columns of the samples
-    vertical: str  # the capture's vertical axis, "x", "y" or "z"
+    room_vertical: str  # the capture's vertical axis in the room, "x", "y" or "z"
     found: str = ""  # how the points were chosen ("convention: RWRA+RWRB"); "" if unknown
+    frame: str = "world"  # "body" or "world": the frame of the samples and targets
+    frame_note: str = ""  # how the body frame was made, or why the track is in the room's
+    up: str = ""  # the capture's vertical in the room with its sign ("+z"), "" if unknown
+
+    @property
+    def vertical(self) -> str:
+        """The vertical axis of the clip's samples: ``"z"`` in the body frame (its z is up),
+        else the room's (``room_vertical``)."""
+        return "z" if self.frame == "body" else self.room_vertical
 
     @property
     def duration(self) -> float:
@@ -149,7 +165,7 @@ class ClipData:
 
 _CLIP_COLUMNS = """t.name, c.path, c.format, t.frames, t.rate, t.n_targets, t.rms, t.points,
     t.band, t.compression, t.tolerance, t.start_time, t.solver, t.filled, t.id, t.dims,
-    c.vertical, t.found"""
+    c.vertical, t.found, t.frame, t.frame_note, t.up"""
 
 
 def to_db(text: str) -> str | bytes:
@@ -318,8 +334,8 @@ class Store:
             cur = conn.execute(
                 """INSERT INTO tracks (capture_id, name, suffix, points, dims, start_frame,
                    frames, rate, start_time, compression, tolerance, band, n_targets, sse,
-                   rms, solver, filled, found) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?,
-                   ?, ?, ?, ?)""",
+                   rms, solver, filled, found, frame, frame_note, up)
+                   VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)""",
                 (
                     capture_id,
                     to_db(name),
@@ -339,6 +355,9 @@ class Store:
                     tr.solver,
                     int(tr.filled.sum()),
                     tr.found,
+                    tr.frame,
+                    tr.frame_note,
+                    tr.up,
                 ),
             )
         except sqlite3.IntegrityError:
@@ -360,6 +379,13 @@ class Store:
                 track_id,
                 np.ascontiguousarray(tr.samples, dtype="<f4").tobytes(),
                 tr.filled.astype(np.uint8).tobytes(),
+            ),
+        )
+        conn.executemany(
+            "INSERT INTO track_points (track_id, name, data) VALUES (?, ?, ?)",
+            (
+                (track_id, key, np.ascontiguousarray(value, dtype="<f4").tobytes())
+                for key, value in tr.extras.items()
             ),
         )
 
@@ -503,6 +529,19 @@ class Store:
         ):
             out[int(r[0])] = DescriptorRow(int(r[0]), from_db(r[1]), r[2], r[3], r[4])
         return out
+
+    def track_points(self, name: str) -> dict[str, NDArray[np.float64]]:
+        """The named series kept with a clip (see ``schemas/store-5.sql``): ``(frames, q)``
+        float64 metres each, NaN where missing; empty for clips stored before version 5."""
+        clip = self.clip(name)
+        rows = self.conn.execute(
+            "SELECT name, data FROM track_points WHERE track_id = ? ORDER BY name",
+            (clip.track_id,),
+        ).fetchall()
+        return {
+            str(r[0]): np.frombuffer(r[1], dtype="<f4").astype(np.float64).reshape(clip.frames, -1)
+            for r in rows
+        }
 
     def targets_of(self, name: str) -> TargetPath:
         """The targets of a clip: times ``(K,)`` (s) and positions ``(K, p)`` (m)."""

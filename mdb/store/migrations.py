@@ -39,6 +39,7 @@ MIGRATIONS: dict[int, Callable[[sqlite3.Connection], None]] = {
     2: _script("store-2.sql"),
     3: _script("store-3.sql"),
     4: _script("store-4.sql"),
+    5: _script("store-5.sql"),
 }
 SCHEMA_VERSION = max(MIGRATIONS)
 

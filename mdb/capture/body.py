@@ -1,0 +1,175 @@
+"""The body frame: an end-effector relative to its shoulder, in the torso's axes.
+
+The axes, frame by frame: **z** up (the capture's vertical, found from the data by
+:func:`find_up`); **y** from the right shoulder to the left one, made horizontal; **x** = y x z,
+forward. The origin is the same-side shoulder: the right wrist is expressed relative to the
+right shoulder, the left wrist to the left one, both in the same torso axes. These are the axes
+of the simulated humanoid (``mdb/smm/humanoid.xml``: x forward, y left, z up), so a body-frame
+path plays on the arm as it is, at the arm-length ratio.
+
+What the frame removes: where the person stands in the room and which way they face (a walk's
+heading changes do not leak into the path); what it keeps: the arm's motion about its shoulder,
+including what the torso's own lean adds (the axes follow the shoulders' line, not the spine).
+
+The vertical is the room axis along which the torso points: the mean, over the frames, of the
+vector from the pelvis (else the chest) to the shoulders' midpoint (else the neck, else the
+head); its largest component, with its sign, is up, when the torso is upright enough (that
+component at least :data:`UPRIGHT` of the vector's length). A capture with no torso points
+takes its format's convention (:func:`mdb.capture.vertical.vertical_axis`), and says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mdb.capture.base import Capture
+from mdb.capture.landmarks import Landmark, Landmarks
+from mdb.capture.vertical import vertical_axis
+from mdb.targets import AXES
+
+#: The vertical's share of the mean torso vector below which the torso is not taken as upright.
+UPRIGHT = 0.7
+#: Shoulders closer than this horizontally (metres) give no heading: the frame is missing there.
+MIN_SHOULDER_SPAN = 0.05
+#: The share of frames that must have a frame for a capture to be played in the body frame.
+MIN_COVERAGE = 0.5
+
+_LETTERS = "xyz"
+
+
+@dataclass(frozen=True)
+class Up:
+    """The capture's vertical: the room ``axis`` (0, 1, 2) that points up, its ``sign``, and
+    how it was found."""
+
+    axis: int
+    sign: float
+    how: str
+
+    @property
+    def letter(self) -> str:
+        """``"x"``, ``"y"`` or ``"z"``."""
+        return _LETTERS[self.axis]
+
+    @property
+    def vector(self) -> NDArray[np.float64]:
+        """``(3,)`` the unit vector up, room coordinates."""
+        v = np.zeros(3)
+        v[self.axis] = self.sign
+        return v
+
+    @property
+    def text(self) -> str:
+        """``"+z"``, ``"-y"``..."""
+        return ("+" if self.sign > 0 else "-") + self.letter
+
+
+def _mean_point(capture: Capture, mark: Landmark) -> NDArray[np.float64] | None:
+    """``(n, 3)`` positions of a landmark (NaN where missing), or None when not found."""
+    if not mark:
+        return None
+    return np.asarray(capture.positions[:, list(mark.indices), :].mean(axis=1), dtype=np.float64)
+
+
+def find_up(capture: Capture, marks: Landmarks) -> Up:
+    """The capture's vertical (see the module docstring)."""
+    low = _mean_point(capture, marks.pelvis)
+    low_name = "pelvis"
+    if low is None:
+        low, low_name = _mean_point(capture, marks.chest), "chest"
+    high, high_name = None, ""
+    right, left = _mean_point(capture, marks.shoulder), _mean_point(capture, marks.other_shoulder)
+    if right is not None and left is not None:
+        high, high_name = 0.5 * (right + left), "shoulders"
+    for mark, name in ((marks.neck, "neck"), (marks.head, "head")):
+        if high is None:
+            high, high_name = _mean_point(capture, mark), name
+    if low is not None and high is not None:
+        d = high - low
+        ok = np.isfinite(d).all(axis=1)
+        if ok.any():
+            mean = d[ok].mean(axis=0)
+            length = float(np.linalg.norm(mean))
+            axis = int(np.argmax(np.abs(mean)))
+            if length > 0 and abs(mean[axis]) >= UPRIGHT * length:
+                sign = 1.0 if mean[axis] > 0 else -1.0
+                text = ("+" if sign > 0 else "-") + _LETTERS[axis]
+                return Up(axis, sign, f"{text}: {low_name} to {high_name}")
+    letter = vertical_axis(capture)
+    return Up(AXES[letter], 1.0, f"+{letter}: the {capture.format} convention (no torso points)")
+
+
+@dataclass(frozen=True, eq=False)
+class BodyFrame:
+    """The torso's axes at every frame of a capture.
+
+    Attributes:
+        up: the capture's vertical.
+        right: ``(n, 3)`` the right shoulder, room coordinates, metres (NaN where missing).
+        left: ``(n, 3)`` the left shoulder, likewise.
+        how: what the frame was made from, e.g. ``"shoulders RSHO / LSHO, up +z: pelvis to
+            shoulders"``.
+    """
+
+    up: Up
+    right: NDArray[np.float64]
+    left: NDArray[np.float64]
+    how: str
+
+    def axes(self) -> NDArray[np.float64]:
+        """``(n, 3, 3)``: per frame the rows x (forward), y (left), z (up) as room unit
+        vectors; NaN where a shoulder is missing or the shoulders are too close horizontally."""
+        z = self.up.vector
+        s = self.left - self.right
+        y = s - np.outer(s @ z, z)
+        norm = np.linalg.norm(y, axis=1)
+        bad = ~(norm >= MIN_SHOULDER_SPAN)  # NaN compares False: missing frames are bad
+        y = y / np.where(bad, 1.0, norm)[:, None]
+        x = np.cross(y, z)
+        out = np.stack([x, y, np.broadcast_to(z, x.shape)], axis=1)
+        out[bad] = np.nan
+        return out
+
+    def shoulder(self, side: str) -> NDArray[np.float64]:
+        """``(n, 3)`` the shoulder of ``side`` (``"R"`` or ``"L"``), room coordinates."""
+        return self.right if side == "R" else self.left
+
+    def to_body(self, points: NDArray[np.float64], side: str) -> NDArray[np.float64]:
+        """Room points ``(n, 3)`` (one per frame) relative to the shoulder of ``side``, in the
+        torso's axes: ``(n, 3)`` metres, NaN where the frame or the point is missing."""
+        rel = points - self.shoulder(side)
+        return np.asarray(np.einsum("nij,nj->ni", self.axes(), rel))
+
+    def coverage(self) -> float:
+        """The share of frames that have a frame."""
+        return float(np.mean(np.isfinite(self.axes()[:, 0, 0])))
+
+
+def body_frame(capture: Capture, marks: Landmarks) -> BodyFrame | str:
+    """The body frame of a capture, from the landmarks of either side; or why there is none
+    (a one-line reason, for the note of a track kept in the room's frame)."""
+    own, other = _mean_point(capture, marks.shoulder), _mean_point(capture, marks.other_shoulder)
+    if own is None or other is None:
+        missing = [
+            w for w, m in ((marks.side, marks.shoulder), ("other", marks.other_shoulder)) if not m
+        ]
+        which = " and ".join(
+            "the " + ("right" if w == "R" else "left" if w == "L" else "other") for w in missing
+        )
+        return f"no body frame: {which} shoulder not found"
+    right, left = (own, other) if marks.side == "R" else (other, own)
+    up = find_up(capture, marks)
+    names = (marks.shoulder.name, marks.other_shoulder.name)
+    if marks.side != "R":
+        names = names[::-1]
+    frame = BodyFrame(up, right, left, f"shoulders {names[0]} / {names[1]}, up {up.how}")
+    covered = frame.coverage()
+    if covered < MIN_COVERAGE:
+        return (
+            f"no body frame: the shoulders ({names[0]}, {names[1]}) are present in only "
+            f"{100 * covered:.0f} % of the frames"
+        )
+    return frame
