@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.interpolate import PchipInterpolator
 
+from mdb.capture import labels as vocab
 from mdb.capture.base import Capture, Track
 from mdb.capture.landmarks import Landmarks, closest_labels, find_landmarks
 from mdb.errors import InvalidInputError, TrackError
@@ -81,6 +82,10 @@ def wrist_error(capture: Capture, marks: Landmarks) -> TrackError:
     skeleton = "; no arm chain of that side in the hierarchy" if capture.parents is not None else ""
     close = closest_labels(capture, side)
     near = f"; closest labels: {', '.join(close)}" if close else ""
+    labelled = vocab.match(capture.labels, vocab.WRIST, side)
+    if labelled is not None:  # the labels are there, the data is not
+        names = "+".join(capture.labels[i] for i in labelled[0])
+        near = f"; {names} is labelled but never recorded" + near
     return TrackError(
         f"no {_SIDE_WORD[side]} wrist in {capture.path.name} (tried {tried}, ... "
         f"{len(marks.considered)} conventions in any side form{skeleton}){near}; "

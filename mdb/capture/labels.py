@@ -4,8 +4,9 @@ A label is read as ``(side, core)``: any ``Subject:`` (or ``mixamorig:``) prefix
 side is taken from a prefix or suffix, and the core is what is left, lower case, without
 separators. Side forms (any case): ``Right``/``Left`` in front or behind (``RightHand``,
 ``WristRight``), a separated one-letter token in front, behind or inside (``R_Wrist``, ``R.Wrist``,
-``r-wrist``, ``Hand_R``, ``Hand.r``, ``Bip01 R Hand``), and a bare one-letter prefix, optionally
-followed by ``x`` (``RWRA``, ``rwra``, ``RxWrist``). A bare prefix is only believed when the rest
+``r-wrist``, ``Hand_R``, ``Hand.r``, ``Bip01 R Hand``), a capital letter stuck behind a word
+(``RadialStyloidR``, ``HandL``), and a bare one-letter prefix, optionally followed by ``x``
+(``RWRA``, ``rwra``, ``RxWrist``). A bare prefix is only believed when the rest
 is a core of the vocabulary (``RWRA`` is ``R`` + ``wra``; ``Lower`` is not ``L`` + ``ower``),
 so :func:`readings` returns every way a label can be read and the matcher picks the one the
 vocabulary knows.
@@ -101,6 +102,7 @@ HAND: tuple[tuple[str, ...], ...] = (
 ELBOW: tuple[tuple[str, ...], ...] = (
     ("lel", "mel"),
     ("epicl", "epicm"),
+    ("lateralepicondyle", "medialepicondyle"),
     ("elbowlat", "elbowmed"),
     ("elbow", "melbow"),
     ("lelbowstudy", "melbowstudy"),
@@ -111,6 +113,7 @@ ELBOW: tuple[tuple[str, ...], ...] = (
     ("lel",),
     ("elbowlat",),
     ("humerusepicondyle",),
+    ("lateralepicondyle",),
     ("lelbowstudy",),
     ("lelbstudy",),
     ("epl",),
@@ -238,6 +241,8 @@ def readings(label: str) -> list[tuple[str | None, str]]:
     match = _WORD_END.match(core)
     if match and match[1]:
         out.append((_SIDES[match[2]], match[1]))
+    if len(text) >= 3 and text[-1] in "RL" and text[-2].islower():  # "RadialStyloidR"
+        out.append((_SIDES[text[-1].lower()], _core(text[:-1])))
     if len(core) >= 2 and core[0] in "rl":
         out.append((_SIDES[core[0]], core[1:]))
         if len(core) >= 3 and core[1] == "x":  # "RxWrist"
@@ -262,6 +267,8 @@ def side_of(label: str) -> str | None:
         found = pattern.match(core)
         if found and len(found[0]) > len(found[group]):
             return _SIDES[found[group]]
+    if len(text) >= 3 and text[-1] in "RL" and text[-2].islower():
+        return _SIDES[text[-1].lower()]
     rest = text[2:] if text[1:2] == "x" else text[1:]
     if text[:1] in ("R", "L") and len(rest) >= 2 and rest[0].isupper() and rest[1].islower():
         return _SIDES[text[0].lower()]

@@ -9,7 +9,9 @@ Chest>RightCollar>RightShoulder>RightElbow>RightWrist"``.
 
 Rules worth knowing:
 
-* Several points of one entry are averaged (``RWRA+RWRB``: the wrist-bar midpoint).
+* Several points of one entry are averaged (``RWRA+RWRB``: the wrist-bar midpoint). An entry
+  whose points are never all present together (a marker labelled but not recorded) is passed
+  over for the next one (``RWRA`` alone).
 * With several subjects (``Derrick:RWRA``, ``Other:RWRA``), the first subject in label order.
 * Skeleton shoulders are the upper-arm joint (``RightArm``, ``rhumerus``), not the collar
   (Mixamo's ``RightShoulder`` is a clavicle); a label ``RightShoulder`` counts as the shoulder
@@ -133,9 +135,10 @@ def _by_convention(
         if found is None:
             return Landmark()
         indices, entry = found
-        if not set(indices) & set(avoid):
+        seen = ~capture.gaps[:, list(indices)].any(axis=1)
+        if not set(indices) & set(avoid) and (seen.any() or capture.n_frames == 0):
             return _mark(capture, indices, "convention: {}")
-        entries = entries[entries.index(entry) + 1 :]
+        entries = entries[entries.index(entry) + 1 :]  # used, or never seen: the next one
     return Landmark()
 
 

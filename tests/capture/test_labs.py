@@ -430,3 +430,18 @@ def test_unreadable_formats_say_why(tmp_path: Path) -> None:
     fbx.write_bytes(b"Kaydara FBX Binary  \x00")
     with pytest.raises(CaptureError, match=r"take.fbx: FBX needs Autodesk's proprietary"):
         read_capture(fbx)
+
+
+def test_a_wrist_labelled_but_never_recorded() -> None:
+    cap = _capture(["RWRA", "RWRB", "RSHO"])
+    gaps = cap.gaps.copy()
+    gaps[:, 1] = True
+    pos = cap.positions.copy()
+    pos[:, 1] = np.nan
+    cap = Capture(**{**cap.__dict__, "gaps": gaps, "positions": pos})
+    assert find_landmarks(cap, "R").wrist.labels == ("RWRA",)  # the pair is never whole
+    gaps[:, 0] = True
+    pos[:, 0] = np.nan
+    cap = Capture(**{**cap.__dict__, "gaps": gaps, "positions": pos})
+    with pytest.raises(TrackError, match="RWRA\\+RWRB is labelled but never recorded"):
+        extract_tracks(cap)
