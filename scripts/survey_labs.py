@@ -1,7 +1,8 @@
 """Survey: do real captures from other labs go in with default options?
 
-Reads ``MANIFEST.tsv`` in a collection folder (columns: ``path`` relative to the folder or
-absolute, ``source``, ``licence``, ``right_wrist``: the right-wrist label(s) a person reads in
+Reads ``MANIFEST.tsv`` in a collection folder (a copy is kept as
+``tests/data/survey/MANIFEST.tsv``; columns: ``path`` relative to the folder, absolute, or
+under ``$MDB_CORPUS`` (the shared corpus), ``source``, ``licence``, ``right_wrist``: the right-wrist label(s) a person reads in
 the file, ``A+B`` for a midpoint, ``-`` when the file holds none), ingests every file into a
 temporary database with default options, and reports:
 
@@ -58,6 +59,9 @@ def plausible(path: Path, clip_samples: np.ndarray, rate: float) -> tuple[bool, 
 
 
 def survey(folder: Path) -> str:
+    import os
+
+    corpus = Path(os.environ.get("MDB_CORPUS", ROOT.parent / "shared" / "data" / "captures"))
     with (folder / "MANIFEST.tsv").open(newline="") as f:
         rows = list(csv.DictReader(f, delimiter="\t"))
     out = [
@@ -72,7 +76,8 @@ def survey(folder: Path) -> str:
     with tempfile.TemporaryDirectory() as tmp:
         for k, row in enumerate(rows):
             store = Store(Path(tmp) / f"survey{k}.sqlite")  # one each: copies are not "unchanged"
-            path = Path(row["path"]) if Path(row["path"]).is_absolute() else folder / row["path"]
+            text = row["path"].replace("$MDB_CORPUS", str(corpus))
+            path = Path(text) if Path(text).is_absolute() else folder / text
             expected = row["right_wrist"].strip()
             summary = ingest(store, [path], IngestOptions(workers=1))
             name = path.name
