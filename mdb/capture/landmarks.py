@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from mdb.capture import labels as vocab
 from mdb.capture.base import Capture
 from mdb.capture.skeleton import SkeletonArm, find_arm
+from mdb.errors import InvalidInputError
 
 _SKELETON_SHOULDER: tuple[tuple[str, ...], ...] = (
     ("arm",),
@@ -44,6 +45,18 @@ _SKELETON_ELBOW: tuple[tuple[str, ...], ...] = (
     ("elbow",),
     ("radius",),
     ("elb",),
+)
+#: The landmark names of :class:`Landmarks`, in order.
+LANDMARKS = (
+    "wrist",
+    "hand",
+    "elbow",
+    "shoulder",
+    "other_shoulder",
+    "neck",
+    "chest",
+    "head",
+    "pelvis",
 )
 _PAIRED_PELVIS = ("asi", "asis", "psi", "psis", "hip", "hipjc")
 _PAIRED_HEAD = ("fhd", "bhd", "head", "ear")
@@ -105,11 +118,7 @@ class Landmarks:
     def as_dict(self) -> dict[str, dict[str, object]]:
         """``{landmark: {"points": [...], "how": ...}}`` for the found ones (JSON output)."""
         out: dict[str, dict[str, object]] = {}
-        for key in ("wrist", "hand", "elbow", "shoulder", "other_shoulder"):
-            mark = getattr(self, key)
-            if mark:
-                out[key] = {"points": list(mark.labels), "how": mark.how}
-        for key in ("neck", "chest", "head", "pelvis"):
+        for key in LANDMARKS:
             mark = getattr(self, key)
             if mark:
                 out[key] = {"points": list(mark.labels), "how": mark.how}
@@ -129,7 +138,7 @@ def _by_convention(
     *,
     avoid: Sequence[int] = (),
 ) -> Landmark:
-    entries = [e for e in vocabulary]
+    entries = list(vocabulary)
     while entries:
         found = vocab.match(capture.labels, entries, side, index=index)
         if found is None:
@@ -235,10 +244,10 @@ def find_landmarks(capture: Capture, side: str) -> Landmarks:
         ``(n_frames, 3)`` metres, NaN where any of its points is missing.
 
     Raises:
-        ValueError: ``side`` is not "R" or "L".
+        InvalidInputError: ``side`` is not "R" or "L".
     """
     if side not in ("R", "L"):
-        raise ValueError(f"side must be 'R' or 'L', not {side!r}")
+        raise InvalidInputError(f"side must be 'R' or 'L', not {side!r}")
     index = vocab.index_cores(capture.labels)
     skeleton = capture.parents is not None
     arm = find_arm(capture, side) if skeleton else None

@@ -82,7 +82,7 @@ def _band(value: str | None) -> BandArg:
     type=click.FloatRange(min=0, min_open=True),
     default=None,
     metavar="HZ",
-    help="Frame rate of CSV files that have no time column.",
+    help="Frame rate of files that do not state it (CSV without a time column; AMC, else 120).",
 )
 @click.option(
     "--max-frames",

@@ -154,7 +154,7 @@ def test_max_frames_and_suffix(tmp_path: Path) -> None:
         read_capture(other)
     with pytest.raises(CaptureError, match="no such file"):
         read_capture(tmp_path / "missing.c3d")
-    assert SUFFIXES == (".bvh", ".c3d", ".csv", ".svc", ".trc")
+    assert SUFFIXES == (".amc", ".bvh", ".c3d", ".csv", ".mvnx", ".svc", ".trc", ".tsv")
 
 
 def test_units_override_and_unknown(tmp_path: Path) -> None:

@@ -445,3 +445,10 @@ def test_a_wrist_labelled_but_never_recorded() -> None:
     cap = Capture(**{**cap.__dict__, "gaps": gaps, "positions": pos})
     with pytest.raises(TrackError, match="RWRA\\+RWRB is labelled but never recorded"):
         extract_tracks(cap)
+
+
+def test_find_landmarks_side_is_checked() -> None:
+    from mdb.errors import InvalidInputError
+
+    with pytest.raises(InvalidInputError, match="side must be 'R' or 'L'"):
+        find_landmarks(_capture(["RWRA"]), "right")
