@@ -122,6 +122,7 @@ ELBOW: tuple[tuple[str, ...], ...] = (
     ("forearm",),
     ("lowerarm",),
     ("radius",),
+    ("farm",),
 )
 
 #: Shoulder cores: acromion markers and the upper-arm joint (which sits at the shoulder).
@@ -143,6 +144,7 @@ SHOULDER: tuple[tuple[str, ...], ...] = (
     ("humerus",),
     ("uparm",),
     ("shoulderjc",),
+    ("uarm",),
 )
 
 #: Skeleton joints that are the collar (the clavicle), not the shoulder: skipped for shoulders
@@ -160,6 +162,7 @@ NECK: tuple[tuple[str, ...], ...] = (
     ("upperneck",),
     ("spine3",),
     ("t1",),
+    ("spineshoulder",),
 )
 CHEST: tuple[tuple[str, ...], ...] = (
     ("strn",),
@@ -178,6 +181,8 @@ CHEST: tuple[tuple[str, ...], ...] = (
     ("t8jc",),
     ("l5",),
     ("lowerback",),
+    ("spinemid",),
+    ("ab",),
 )
 HEAD: tuple[tuple[str, ...], ...] = (
     ("head",),
@@ -201,6 +206,7 @@ PELVIS: tuple[tuple[str, ...], ...] = (
     ("pelvis",),
     ("root",),
     ("reference",),
+    ("spinebase",),
 )
 
 
@@ -221,7 +227,7 @@ def readings(label: str) -> list[tuple[str | None, str]]:
     """
     text = bare(label)
     head = _SEPARATORS.split(text, maxsplit=1)
-    if len(head) == 2 and len(head[0]) <= 2 and head[0].lower() not in _SIDES and head[1]:
+    if len(head) == 2 and len(head[0]) == 1 and head[0].lower() not in _SIDES and head[1]:
         text = head[1]  # a rig prefix such as QTM's "x_RWristOut"
     low = text.lower()
     out: list[tuple[str | None, str]] = []

@@ -58,7 +58,7 @@ LANDMARKS = (
     "head",
     "pelvis",
 )
-_PAIRED_PELVIS = ("asi", "asis", "psi", "psis", "hip", "hipjc")
+_PAIRED_PELVIS = ("asi", "asis", "psi", "psis", "asisstudy", "psisstudy", "hip", "hipjc")
 _PAIRED_HEAD = ("fhd", "bhd", "head", "ear")
 
 

@@ -452,3 +452,54 @@ def test_find_landmarks_side_is_checked() -> None:
 
     with pytest.raises(InvalidInputError, match="side must be 'R' or 'L'"):
         find_landmarks(_capture(["RWRA"]), "right")
+
+
+@pytest.mark.parametrize(
+    ("labels", "expected"),
+    [
+        (  # Kinect v2
+            ["SpineBase", "SpineMid", "SpineShoulder", "Head", "ShoulderRight", "ElbowRight"]
+            + ["WristRight", "HandRight", "HandTipRight", "ShoulderLeft"],
+            {
+                "wrist": ("WristRight",),
+                "hand": ("HandRight",),
+                "elbow": ("ElbowRight",),
+                "shoulder": ("ShoulderRight",),
+                "other_shoulder": ("ShoulderLeft",),
+                "neck": ("SpineShoulder",),
+                "chest": ("SpineMid",),
+                "head": ("Head",),
+                "pelvis": ("SpineBase",),
+            },
+        ),
+        (  # Motive skeleton bones
+            ["S:Hip", "S:Ab", "S:Chest", "S:Neck", "S:Head", "S:RShoulder", "S:RUArm"]
+            + ["S:RFArm", "S:RHand", "S:LUArm"],
+            {
+                "wrist": ("S:RHand",),
+                "elbow": ("S:RFArm",),
+                "shoulder": ("S:RShoulder",),
+                "other_shoulder": ("S:LUArm",),
+                "neck": ("S:Neck",),
+                "chest": ("S:Chest",),
+                "head": ("S:Head",),
+                "pelvis": ("S:Hip",),
+            },
+        ),
+        (  # OpenCap / AddBiomechanics
+            ["r.ASIS_study", "L.ASIS_study", "C7_study", "r_shoulder_study", "L_shoulder_study"]
+            + ["r_lelbow_study", "r_melbow_study", "r_lwrist_study", "r_mwrist_study"],
+            {
+                "wrist": ("r_lwrist_study", "r_mwrist_study"),
+                "elbow": ("r_lelbow_study", "r_melbow_study"),
+                "shoulder": ("r_shoulder_study",),
+                "other_shoulder": ("L_shoulder_study",),
+                "neck": ("C7_study",),
+                "pelvis": ("r.ASIS_study", "L.ASIS_study"),
+            },
+        ),
+    ],
+)
+def test_marker_sets_give_every_landmark(labels: list[str], expected: dict) -> None:
+    marks = find_landmarks(_capture(labels), "R")
+    assert {k: tuple(v["points"]) for k, v in marks.as_dict().items()} == expected
