@@ -5,11 +5,13 @@ side (read with :func:`mdb.capture.labels.side_of`) hanging from a joint of no s
 side (the spine). Legs hang from the pelvis, arms from higher up the spine, so of the chains of a
 side with at least three distinct joints, the arm is the one attached deepest in the tree (eyes
 and other one-joint leaves are too short to count; a chain hanging from the root itself is a
-leg). Along the arm, each joint is followed by
-the child with the largest subtree (the fingers branch off the hand), and joints that coincide
-(closer than :data:`SAME_POINT_M`, like a zero OFFSET) count once. The upper arm and the forearm
-are the two longest consecutive segments of that chain (the collar and the hand are shorter), so
-their three joints are the shoulder, the elbow and the wrist; the next joint is the hand.
+leg). Along the arm, each joint is followed by the child with the largest subtree (the fingers
+branch off the hand), a joint with no side of its own takes its parent's (CMU's ``rhand``
+under ``RightWrist``), and joints that coincide (closer than :data:`SAME_POINT_M`, like a zero
+OFFSET) count once. Lengths are medians over frames of the per-frame distances. The upper arm
+and the forearm are the two longest consecutive segments of that chain (the collar and the
+hand are shorter), so their three joints are the shoulder, the elbow and the wrist; the next
+joint is the hand.
 
 The torso: the joints from the arm's attachment up to the root are the spine (the root is the
 pelvis); the neck and head are the main chain of the attachment's child that has no side.
@@ -25,7 +27,7 @@ from numpy.typing import NDArray
 from mdb.capture.base import Capture
 from mdb.capture.labels import side_of
 
-#: Joints closer than this (metres, in the median pose) are one point of the chain.
+#: Joints closer than this (metres, median over frames) are one point of the chain.
 SAME_POINT_M = 0.01
 
 
@@ -77,18 +79,19 @@ def _depth(parents: tuple[int, ...], i: int) -> int:
     return d
 
 
-def median_pose(capture: Capture) -> NDArray[np.float64]:
-    """``(n_points, 3)`` median position of each point over the frames (0 where never seen)."""
-    pos = capture.positions
-    if pos.shape[0] == 0:
-        return np.zeros((capture.n_points, 3))
-    step = max(1, pos.shape[0] // 200)  # a few hundred frames are plenty for a median
-    sample = pos[::step]
-    out = np.zeros((capture.n_points, 3))
-    seen = np.isfinite(sample).all(axis=2).any(axis=0)
-    if seen.any():
-        out[seen] = np.nanmedian(sample[:, seen], axis=0)
-    return out
+def frame_sample(capture: Capture, most: int = 200) -> NDArray[np.float64]:
+    """``(k, n_points, 3)``: at most ``most`` evenly spaced frames (enough for medians)."""
+    step = max(1, capture.n_frames // most)
+    return np.asarray(capture.positions[::step], dtype=np.float64)
+
+
+def distance(sample: NDArray[np.float64], a: int, b: int) -> float:
+    """Median over the sampled frames of the distance between points ``a`` and ``b``, metres
+    (0 where they are never seen together). A median of per-frame distances, not the distance
+    of median positions, which shrinks for a body that walks and turns."""
+    d = np.linalg.norm(sample[:, b] - sample[:, a], axis=1)
+    d = d[np.isfinite(d)]
+    return float(np.median(d)) if d.size else 0.0
 
 
 def _main_chain(start: int, kids: list[list[int]], sizes: list[int], keep: set[int]) -> list[int]:
@@ -102,10 +105,10 @@ def _main_chain(start: int, kids: list[list[int]], sizes: list[int], keep: set[i
         chain.append(node)
 
 
-def _distinct(chain: list[int], pose: NDArray[np.float64]) -> list[int]:
+def _distinct(chain: list[int], sample: NDArray[np.float64]) -> list[int]:
     out = [chain[0]]
     for j in chain[1:]:
-        if np.linalg.norm(pose[j] - pose[out[-1]]) >= SAME_POINT_M:
+        if distance(sample, out[-1], j) >= SAME_POINT_M:
             out.append(j)
     return out
 
@@ -119,25 +122,26 @@ def find_arm(capture: Capture, side: str) -> SkeletonArm | None:
     kids = _children(parents)
     sizes = _subtree_sizes(parents)
     sides = [side_of(label) for label in capture.labels]
+    for i, p in enumerate(parents):  # a joint with no side of its own takes its parent's
+        if sides[i] is None and 0 <= p < i and sides[p] is not None and p != i:
+            sides[i] = sides[p]
     mine = {i for i, s in enumerate(sides) if s == side}
-    pose = median_pose(capture)
+    sample = frame_sample(capture)
     best: tuple[int, float, list[int], int] | None = None
     for j in sorted(mine):
         if parents[j] >= 0 and parents[j] in mine:
             continue
-        chain = _distinct(_main_chain(j, kids, sizes, mine), pose)
+        chain = _distinct(_main_chain(j, kids, sizes, mine), sample)
         if len(chain) < 3 or _depth(parents, j) < 2:  # legs hang from the root itself
             continue
-        length = float(
-            sum(np.linalg.norm(pose[b] - pose[a]) for a, b in zip(chain, chain[1:], strict=False))
-        )
+        length = sum(distance(sample, a, b) for a, b in zip(chain, chain[1:], strict=False))
         key = (_depth(parents, j), length)
         if best is None or key > (best[0], best[1]):
             best = (key[0], key[1], chain, j)
     if best is None:
         return None
     chain, attach = best[2], best[3]
-    seg = [float(np.linalg.norm(pose[b] - pose[a])) for a, b in zip(chain, chain[1:], strict=False)]
+    seg = [distance(sample, a, b) for a, b in zip(chain, chain[1:], strict=False)]
     k = max(range(len(seg) - 1), key=lambda i: seg[i] + seg[i + 1]) if len(seg) >= 2 else 0
     shoulder, elbow = chain[k], chain[k + 1]
     wrist = chain[k + 2] if k + 2 < len(chain) else chain[-1]

@@ -503,3 +503,34 @@ def test_find_landmarks_side_is_checked() -> None:
 def test_marker_sets_give_every_landmark(labels: list[str], expected: dict) -> None:
     marks = find_landmarks(_capture(labels), "R")
     assert {k: tuple(v["points"]) for k, v in marks.as_dict().items()} == expected
+
+
+@pytest.mark.parametrize(
+    ("file", "wrist", "elbow", "shoulder"),
+    [
+        ("bvh11-cmu131/131_01.bvh", "RightWrist", "RightElbow", "RightShoulder"),
+        (
+            "bvh-python/test_freebvh.bvh",
+            "mixamorig:RightHand",
+            "mixamorig:RightForeArm",
+            "mixamorig:RightArm",
+        ),
+        ("PyMO/AV_8Walk_Meredith_HVHA_Rep1.bvh", "RightHand", "RightForeArm", "RightArm"),
+    ],
+)
+def test_chain_on_real_skeletons_with_names_hidden(
+    corpus: Path, file: str, wrist: str, elbow: str, shoulder: str
+) -> None:
+    """Real BVH skeletons whose joint names are replaced by opaque ones that keep only the
+    side: the hierarchy finds the same shoulder, elbow and wrist the names give."""
+    cap = read_capture(corpus / file)
+    hidden = []
+    for k, label in enumerate(cap.labels):
+        side = side_of(label)
+        hidden.append(f"{side}_q{k}" if side else f"q{k}")
+    opaque = Capture(**{**cap.__dict__, "labels": tuple(hidden)})
+    marks = find_landmarks(opaque, "R")
+    assert marks.wrist.how.startswith("skeleton: chain")
+    assert cap.labels[marks.wrist.indices[0]] == wrist
+    assert cap.labels[marks.elbow.indices[0]] == elbow
+    assert cap.labels[marks.shoulder.indices[0]] == shoulder
