@@ -179,8 +179,9 @@ def walk(paths: Iterable[Path | str]) -> list[Path]:
 def scan(paths: Iterable[Path | str]) -> tuple[list[Path], list[Skipped]]:
     """:func:`walk`, and the files under the folders that no reader takes, with the reason
     (:func:`mdb.capture.registry.skip_reason`). A file named explicitly is always tried (its
-    reader gives the error); hidden files (``.name``) under folders are not listed."""
-    from mdb.capture.registry import skip_reason
+    reader gives the error); hidden files (``.name``) and companions read with another file (an
+    ASF skeleton beside its AMC motions) are not listed."""
+    from mdb.capture.registry import is_companion, skip_reason
 
     found: set[Path] = set()
     skipped: dict[Path, str] = {}
@@ -203,7 +204,7 @@ def scan(paths: Iterable[Path | str]) -> tuple[list[Path], list[Skipped]]:
                 path = (Path(root) / f).absolute()
                 if f.lower().endswith(INGEST_SUFFIXES):
                     found.add(path)
-                elif not f.startswith("."):
+                elif not f.startswith(".") and not is_companion(path, siblings=files):
                     skipped[path] = skip_reason(path, siblings=files)
     for path in found:
         skipped.pop(path, None)

@@ -75,12 +75,7 @@ def test_asf_beside_its_amc_is_read_with_it(runner, tmp_path) -> None:
     assert summary["tracks"] == [
         {"clip": "02_01", "points": ["rwrist"], "found": "convention: rwrist"}
     ]
-    assert summary["skipped"] == [
-        {
-            "path": str(folder / "02.asf"),
-            "reason": "ASF skeleton: read with the AMC motions beside it",
-        }
-    ]
+    assert summary["skipped"] == []  # the ASF is read with its AMC, not listed
     shown = json.loads(run(runner, tmp_path / "db.sqlite", "show", "02_01", "--json").stdout)
     assert shown["found"] == "convention: rwrist" and shown["format"] == "asf"
     text = run(runner, tmp_path / "db.sqlite", "show", "02_01").output

@@ -178,11 +178,17 @@ def reader_for(path: Path, display: str) -> Reader:
     return reader
 
 
+def is_companion(path: Path, *, siblings: Sequence[str] = ()) -> bool:
+    """Whether ``path`` is read with another file of its folder (``siblings``: the names
+    there), not by itself: an ASF skeleton beside AMC motions."""
+    return path.suffix.lower() == ".asf" and any(s.lower().endswith(".amc") for s in siblings)
+
+
 def skip_reason(path: Path, *, siblings: Sequence[str] = ()) -> str:
     """Why ingest skips ``path`` (a file no reader takes): a known format's explanation from
     :data:`NOT_READ`, an ASF read with its AMC motions, or an unknown suffix."""
     suffix = path.suffix.lower()
-    if suffix == ".asf" and any(s.lower().endswith(".amc") for s in siblings):
+    if is_companion(path, siblings=siblings):
         return "ASF skeleton: read with the AMC motions beside it"
     if suffix in NOT_READ:
         return NOT_READ[suffix]
