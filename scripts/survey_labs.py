@@ -2,9 +2,10 @@
 
 Reads ``MANIFEST.tsv`` in a collection folder (a copy is kept as
 ``tests/data/survey/MANIFEST.tsv``; columns: ``path`` relative to the folder, absolute, or
-under ``$MDB_CORPUS`` (the shared corpus), ``source``, ``licence``, ``right_wrist``: the right-wrist label(s) a person reads in
-the file, ``A+B`` for a midpoint, ``-`` when the file holds none), ingests every file into a
-temporary database with default options, and reports:
+under ``$MDB_CORPUS`` (the shared corpus), ``source``, ``licence``, ``right_wrist``: the
+right-wrist label(s) a person reads in the file, ``A+B`` for a midpoint, ``-`` when the file
+holds none), ingests every file into a temporary database of its own with default options,
+and reports:
 
 * the share of the files holding a right wrist that ingest, with the expected wrist chosen,
   in plausible units (the median wrist-to-shoulder distance 0.2-0.9 m where a shoulder is
