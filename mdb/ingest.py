@@ -245,7 +245,6 @@ def process_file(
         max_gap=options.max_gap,
     )
     records = []
-    notes = list(capture.notes)
     for tr in tracks:
         if options.tolerance is not None:
             a = approximate(tr.samples, tolerance=options.tolerance, band=options.band)
@@ -280,7 +279,7 @@ def process_file(
         frames=capture.n_frames,
         points=capture.n_points,
         units=capture.units,
-        notes=tuple(notes),
+        notes=capture.notes,
         options=options.fingerprint(),
     )
     return info, records
