@@ -4,8 +4,9 @@ A label is read as ``(side, core)``: any ``Subject:`` (or ``mixamorig:``) prefix
 side is taken from a prefix or suffix, and the core is what is left, lower case, without
 separators. Side forms (any case): ``Right``/``Left`` in front or behind (``RightHand``,
 ``WristRight``), a separated one-letter token in front, behind or inside (``R_Wrist``, ``R.Wrist``,
-``r-wrist``, ``Hand_R``, ``Hand.r``, ``Bip01 R Hand``), and a bare one-letter prefix, optionally
-followed by ``x`` (``RWRA``, ``rwra``, ``RxWrist``). A bare prefix is only believed when the rest
+``r-wrist``, ``Hand_R``, ``Hand.r``, ``Bip01 R Hand``), a capital letter stuck behind a word
+(``RadialStyloidR``, ``HandL``), and a bare one-letter prefix, optionally followed by ``x``
+(``RWRA``, ``rwra``, ``RxWrist``). A bare prefix is only believed when the rest
 is a core of the vocabulary (``RWRA`` is ``R`` + ``wra``; ``Lower`` is not ``L`` + ``ower``),
 so :func:`readings` returns every way a label can be read and the matcher picks the one the
 vocabulary knows.
@@ -101,6 +102,7 @@ HAND: tuple[tuple[str, ...], ...] = (
 ELBOW: tuple[tuple[str, ...], ...] = (
     ("lel", "mel"),
     ("epicl", "epicm"),
+    ("lateralepicondyle", "medialepicondyle"),
     ("elbowlat", "elbowmed"),
     ("elbow", "melbow"),
     ("lelbowstudy", "melbowstudy"),
@@ -111,6 +113,7 @@ ELBOW: tuple[tuple[str, ...], ...] = (
     ("lel",),
     ("elbowlat",),
     ("humerusepicondyle",),
+    ("lateralepicondyle",),
     ("lelbowstudy",),
     ("lelbstudy",),
     ("epl",),
@@ -119,6 +122,7 @@ ELBOW: tuple[tuple[str, ...], ...] = (
     ("forearm",),
     ("lowerarm",),
     ("radius",),
+    ("farm",),
 )
 
 #: Shoulder cores: acromion markers and the upper-arm joint (which sits at the shoulder).
@@ -140,6 +144,7 @@ SHOULDER: tuple[tuple[str, ...], ...] = (
     ("humerus",),
     ("uparm",),
     ("shoulderjc",),
+    ("uarm",),
 )
 
 #: Skeleton joints that are the collar (the clavicle), not the shoulder: skipped for shoulders
@@ -157,6 +162,7 @@ NECK: tuple[tuple[str, ...], ...] = (
     ("upperneck",),
     ("spine3",),
     ("t1",),
+    ("spineshoulder",),
 )
 CHEST: tuple[tuple[str, ...], ...] = (
     ("strn",),
@@ -175,6 +181,8 @@ CHEST: tuple[tuple[str, ...], ...] = (
     ("t8jc",),
     ("l5",),
     ("lowerback",),
+    ("spinemid",),
+    ("ab",),
 )
 HEAD: tuple[tuple[str, ...], ...] = (
     ("head",),
@@ -198,6 +206,7 @@ PELVIS: tuple[tuple[str, ...], ...] = (
     ("pelvis",),
     ("root",),
     ("reference",),
+    ("spinebase",),
 )
 
 
@@ -218,7 +227,7 @@ def readings(label: str) -> list[tuple[str | None, str]]:
     """
     text = bare(label)
     head = _SEPARATORS.split(text, maxsplit=1)
-    if len(head) == 2 and len(head[0]) <= 2 and head[0].lower() not in _SIDES and head[1]:
+    if len(head) == 2 and len(head[0]) == 1 and head[0].lower() not in _SIDES and head[1]:
         text = head[1]  # a rig prefix such as QTM's "x_RWristOut"
     low = text.lower()
     out: list[tuple[str | None, str]] = []
@@ -238,6 +247,8 @@ def readings(label: str) -> list[tuple[str | None, str]]:
     match = _WORD_END.match(core)
     if match and match[1]:
         out.append((_SIDES[match[2]], match[1]))
+    if len(text) >= 3 and text[-1] in "RL" and text[-2].islower():  # "RadialStyloidR"
+        out.append((_SIDES[text[-1].lower()], _core(text[:-1])))
     if len(core) >= 2 and core[0] in "rl":
         out.append((_SIDES[core[0]], core[1:]))
         if len(core) >= 3 and core[1] == "x":  # "RxWrist"
@@ -262,6 +273,8 @@ def side_of(label: str) -> str | None:
         found = pattern.match(core)
         if found and len(found[0]) > len(found[group]):
             return _SIDES[found[group]]
+    if len(text) >= 3 and text[-1] in "RL" and text[-2].islower():
+        return _SIDES[text[-1].lower()]
     rest = text[2:] if text[1:2] == "x" else text[1:]
     if text[:1] in ("R", "L") and len(rest) >= 2 and rest[0].isupper() and rest[1].islower():
         return _SIDES[text[0].lower()]

@@ -195,8 +195,9 @@ def walk(paths: Iterable[Path | str]) -> list[Path]:
 def scan(paths: Iterable[Path | str]) -> tuple[list[Path], list[Skipped]]:
     """:func:`walk`, and the files under the folders that no reader takes, with the reason
     (:func:`mdb.capture.registry.skip_reason`). A file named explicitly is always tried (its
-    reader gives the error); hidden files (``.name``) under folders are not listed."""
-    from mdb.capture.registry import skip_reason
+    reader gives the error); hidden files (``.name``) and companions read with another file (an
+    ASF skeleton beside its AMC motions) are not listed."""
+    from mdb.capture.registry import is_companion, skip_reason
 
     suffixes = ingest_suffixes()
     found: set[Path] = set()
@@ -220,7 +221,7 @@ def scan(paths: Iterable[Path | str]) -> tuple[list[Path], list[Skipped]]:
                 path = (Path(root) / f).absolute()
                 if f.lower().endswith(suffixes):
                     found.add(path)
-                elif not f.startswith("."):
+                elif not f.startswith(".") and not is_companion(path, siblings=files):
                     skipped[path] = skip_reason(path, siblings=files)
     for path in found:
         skipped.pop(path, None)
@@ -262,7 +263,6 @@ def process_file(
         frame=options.frame,
     )
     records = []
-    notes = list(capture.notes)
     for tr in tracks:
         if options.tolerance is not None:
             a = approximate(tr.samples, tolerance=options.tolerance, band=options.band)
@@ -301,7 +301,7 @@ def process_file(
         frames=capture.n_frames,
         points=capture.n_points,
         units=capture.units,
-        notes=tuple(notes),
+        notes=capture.notes,
         vertical=tracks[0].up[-1:] or vertical_axis(capture),
         options=options.fingerprint(),
     )

@@ -430,3 +430,107 @@ def test_unreadable_formats_say_why(tmp_path: Path) -> None:
     fbx.write_bytes(b"Kaydara FBX Binary  \x00")
     with pytest.raises(CaptureError, match=r"take.fbx: FBX needs Autodesk's proprietary"):
         read_capture(fbx)
+
+
+def test_a_wrist_labelled_but_never_recorded() -> None:
+    cap = _capture(["RWRA", "RWRB", "RSHO"])
+    gaps = cap.gaps.copy()
+    gaps[:, 1] = True
+    pos = cap.positions.copy()
+    pos[:, 1] = np.nan
+    cap = Capture(**{**cap.__dict__, "gaps": gaps, "positions": pos})
+    assert find_landmarks(cap, "R").wrist.labels == ("RWRA",)  # the pair is never whole
+    gaps[:, 0] = True
+    pos[:, 0] = np.nan
+    cap = Capture(**{**cap.__dict__, "gaps": gaps, "positions": pos})
+    with pytest.raises(TrackError, match="RWRA\\+RWRB is labelled but never recorded"):
+        extract_tracks(cap)
+
+
+def test_find_landmarks_side_is_checked() -> None:
+    from mdb.errors import InvalidInputError
+
+    with pytest.raises(InvalidInputError, match="side must be 'R' or 'L'"):
+        find_landmarks(_capture(["RWRA"]), "right")
+
+
+@pytest.mark.parametrize(
+    ("labels", "expected"),
+    [
+        (  # Kinect v2
+            ["SpineBase", "SpineMid", "SpineShoulder", "Head", "ShoulderRight", "ElbowRight"]
+            + ["WristRight", "HandRight", "HandTipRight", "ShoulderLeft"],
+            {
+                "wrist": ("WristRight",),
+                "hand": ("HandRight",),
+                "elbow": ("ElbowRight",),
+                "shoulder": ("ShoulderRight",),
+                "other_shoulder": ("ShoulderLeft",),
+                "neck": ("SpineShoulder",),
+                "chest": ("SpineMid",),
+                "head": ("Head",),
+                "pelvis": ("SpineBase",),
+            },
+        ),
+        (  # Motive skeleton bones
+            ["S:Hip", "S:Ab", "S:Chest", "S:Neck", "S:Head", "S:RShoulder", "S:RUArm"]
+            + ["S:RFArm", "S:RHand", "S:LUArm"],
+            {
+                "wrist": ("S:RHand",),
+                "elbow": ("S:RFArm",),
+                "shoulder": ("S:RShoulder",),
+                "other_shoulder": ("S:LUArm",),
+                "neck": ("S:Neck",),
+                "chest": ("S:Chest",),
+                "head": ("S:Head",),
+                "pelvis": ("S:Hip",),
+            },
+        ),
+        (  # OpenCap / AddBiomechanics
+            ["r.ASIS_study", "L.ASIS_study", "C7_study", "r_shoulder_study", "L_shoulder_study"]
+            + ["r_lelbow_study", "r_melbow_study", "r_lwrist_study", "r_mwrist_study"],
+            {
+                "wrist": ("r_lwrist_study", "r_mwrist_study"),
+                "elbow": ("r_lelbow_study", "r_melbow_study"),
+                "shoulder": ("r_shoulder_study",),
+                "other_shoulder": ("L_shoulder_study",),
+                "neck": ("C7_study",),
+                "pelvis": ("r.ASIS_study", "L.ASIS_study"),
+            },
+        ),
+    ],
+)
+def test_marker_sets_give_every_landmark(labels: list[str], expected: dict) -> None:
+    marks = find_landmarks(_capture(labels), "R")
+    assert {k: tuple(v["points"]) for k, v in marks.as_dict().items()} == expected
+
+
+@pytest.mark.parametrize(
+    ("file", "wrist", "elbow", "shoulder"),
+    [
+        ("bvh11-cmu131/131_01.bvh", "RightWrist", "RightElbow", "RightShoulder"),
+        (
+            "bvh-python/test_freebvh.bvh",
+            "mixamorig:RightHand",
+            "mixamorig:RightForeArm",
+            "mixamorig:RightArm",
+        ),
+        ("PyMO/AV_8Walk_Meredith_HVHA_Rep1.bvh", "RightHand", "RightForeArm", "RightArm"),
+    ],
+)
+def test_chain_on_real_skeletons_with_names_hidden(
+    corpus: Path, file: str, wrist: str, elbow: str, shoulder: str
+) -> None:
+    """Real BVH skeletons whose joint names are replaced by opaque ones that keep only the
+    side: the hierarchy finds the same shoulder, elbow and wrist the names give."""
+    cap = read_capture(corpus / file)
+    hidden = []
+    for k, label in enumerate(cap.labels):
+        side = side_of(label)
+        hidden.append(f"{side}_q{k}" if side else f"q{k}")
+    opaque = Capture(**{**cap.__dict__, "labels": tuple(hidden)})
+    marks = find_landmarks(opaque, "R")
+    assert marks.wrist.how.startswith("skeleton: chain")
+    assert cap.labels[marks.wrist.indices[0]] == wrist
+    assert cap.labels[marks.elbow.indices[0]] == elbow
+    assert cap.labels[marks.shoulder.indices[0]] == shoulder
