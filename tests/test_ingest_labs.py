@@ -72,7 +72,7 @@ def test_asf_beside_its_amc_is_read_with_it(runner, tmp_path) -> None:
     summary = json.loads(result.stdout)
     jsonschema.validate(summary, SCHEMA)
     assert summary["clips"] == ["02_01"]
-    assert summary["tracks"] == [
+    assert [{k: t[k] for k in ("clip", "points", "found")} for t in summary["tracks"]] == [
         {"clip": "02_01", "points": ["rwrist"], "found": "convention: rwrist"}
     ]
     assert summary["skipped"] == []  # the ASF is read with its AMC, not listed

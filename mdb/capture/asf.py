@@ -101,7 +101,7 @@ def _euler(order: str, angles: NDArray[np.float64]) -> NDArray[np.float64]:
     return out
 
 
-def parse_asf(path: Path, display: str) -> Skeleton:
+def parse_asf(path: Path, display: str) -> Skeleton:  # noqa: C901 - one keyword grammar, one pass
     """Read an ASF skeleton; raise a one-line CaptureError naming ``display`` if malformed."""
     size = file_size(path, display)
     if size > MAX_ASF_BYTES:
@@ -221,7 +221,7 @@ def _frames(lines: list[str], display: str, max_frames: int) -> list[dict[str, l
     return frames
 
 
-def read_amc(
+def read_amc(  # noqa: C901, PLR0915 - checks, then frames, then FK: one reader
     path: Path,
     *,
     display: str,

@@ -26,6 +26,7 @@ from __future__ import annotations
 import difflib
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from mdb.capture import labels as vocab
 from mdb.capture.base import Capture
@@ -115,9 +116,9 @@ class Landmarks:
     pelvis: Landmark
     considered: tuple[str, ...] = ()
 
-    def as_dict(self) -> dict[str, dict[str, object]]:
+    def as_dict(self) -> dict[str, dict[str, Any]]:
         """``{landmark: {"points": [...], "how": ...}}`` for the found ones (JSON output)."""
-        out: dict[str, dict[str, object]] = {}
+        out: dict[str, dict[str, Any]] = {}
         for key in LANDMARKS:
             mark = getattr(self, key)
             if mark:
@@ -289,6 +290,29 @@ def find_landmarks(capture: Capture, side: str) -> Landmarks:
     other = vocab.other(side)
     other_shoulder = shoulder_of(other, find_arm(capture, other) if skeleton else None)
 
+    neck, chest, head, pelvis = _torso(capture, index, arm)
+    return Landmarks(
+        side=side,
+        wrist=wrist,
+        hand=hand,
+        elbow=elbow,
+        shoulder=shoulder,
+        other_shoulder=other_shoulder,
+        neck=neck,
+        chest=chest,
+        head=head,
+        pelvis=pelvis,
+        considered=considered_wrists(side),
+    )
+
+
+def _torso(
+    capture: Capture,
+    index: dict[tuple[str | None, str], list[int]],
+    arm: SkeletonArm | None,
+) -> tuple[Landmark, Landmark, Landmark, Landmark]:
+    """The neck, chest, head and pelvis: by convention, then (skeletons) by the hierarchy."""
+    skeleton = capture.parents is not None
     neck = _by_convention(capture, index, vocab.NECK, None)
     if not neck and arm is not None and arm.neck >= 0:
         neck = _skeleton_mark(capture, arm, arm.neck, "the branch beside the arms")
@@ -311,19 +335,7 @@ def find_landmarks(capture: Capture, side: str) -> Landmarks:
         roots = [i for i, p in enumerate(capture.parents) if p < 0]
         if roots:
             pelvis = _mark(capture, roots[:1], "skeleton: root joint")
-    return Landmarks(
-        side=side,
-        wrist=wrist,
-        hand=hand,
-        elbow=elbow,
-        shoulder=shoulder,
-        other_shoulder=other_shoulder,
-        neck=neck,
-        chest=chest,
-        head=head,
-        pelvis=pelvis,
-        considered=considered_wrists(side),
-    )
+    return neck, chest, head, pelvis
 
 
 def _hand_child(capture: Capture, wrist: int) -> int:

@@ -39,7 +39,7 @@ def _local(tag: str) -> str:
     return tag.rsplit("}", 1)[-1]
 
 
-def read_mvnx(
+def read_mvnx(  # noqa: C901, PLR0915 - the XML is walked once, element by element
     path: Path,
     *,
     display: str,

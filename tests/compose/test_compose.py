@@ -200,7 +200,9 @@ def test_two_wrist_items(both_db: Path) -> None:
         assert comp.clips[1].endswith(".R") and not comp.clips[1].startswith("131_01")
         # a one-wrist item makes it one wrist, the one each item names
         comp = compose_items(s, parsed(["gait.L", "pig_motion"]))
-        assert comp.clips == ("gait.L", "pig_motion") and len(comp.notices) == 1
+        assert comp.clips == ("gait.L", "pig_motion") and comp.notices[0].startswith("one wrist")
+        # gait keeps the room's frame (its shoulders are missing), pig_motion is in the body's
+        assert comp.notices[1].startswith("room-frame pieces among body-frame ones")
         assert compose_items(s, parsed(["gait", "131_01"]), both=False).clips == (
             "gait.R",
             "131_01.R",

@@ -8,6 +8,7 @@ import pytest
 from mdb.errors import InvalidInputError
 from mdb.smm import desired_path, play
 from mdb.smm.errors import SmmError
+from mdb.smm.retarget import REACH
 from tests.smm.conftest import TINY_ARM, ellipse_track
 
 SMALL = {"babbling": 3000, "neighbours": 24}
@@ -91,7 +92,9 @@ def test_shoulder_retargeting_scales_by_arm_length(cache_dir):
     arm = result.arms[0]
     assert result.retargeting == "shoulder"
     reach = np.max(np.linalg.norm(wrist - shoulder, axis=1))
-    assert arm.retargeting.scale == pytest.approx(0.99 * 0.57 / reach, rel=1e-3)  # trackable reach
+    assert arm.retargeting.scale == pytest.approx(
+        REACH * 0.57 / reach, rel=1e-3
+    )  # off the straight arm
 
 
 def test_minimum_jerk_profile_passes_targets_at_rest():

@@ -17,7 +17,7 @@ from tests.conftest import ROOT
 
 #: the identity: paths given in the model frame are played where they are (not centred)
 AS_GIVEN = Retargeting("centred", 1.0, np.eye(3), np.zeros(3), np.zeros(3))
-SMALL = {"babbling": 3000, "neighbours": 24}
+SMALL = {"babbling": 8000, "neighbours": 24}
 
 
 @pytest.fixture(scope="module")
@@ -64,7 +64,8 @@ def test_a_path_starting_beyond_reach_is_tracked_where_reachable(arm, controller
     # the error is what is out of reach, no more (plus the tracking error)
     assert np.all(a.error <= a.unreachable + 3e-3)
     assert a.reach_error.max() < 3e-3
-    assert a.error[a.times > 0.5].max() < 1.5e-3  # tracking again
+    # tracking again (knn: babbled over the whole joint ranges, sparser near this ball)
+    assert a.error[a.times > 0.5].max() < (2.5e-3 if controller == "knn" else 1.5e-3)
 
 
 @pytest.mark.parametrize("controller", ["knn", "dls"])
@@ -86,11 +87,11 @@ def test_a_large_error_is_closed_without_running_away(arm, controller, cache_dir
     assert a.error[a.times > 1.8].max() < 3e-3  # and tracking again after the jump back
 
 
-def test_the_learned_inverse_stays_where_it_babbled(arm, cache_dir):
+def test_the_learned_inverse_tracks_the_whole_reach(arm, cache_dir):
     # up above the shoulder and back, 0.71 m from the workspace centre: reachable (the exact
-    # Jacobian tracks it), but far from every babbled posture; the learned inverse's fits
-    # were wrong there and the arm swung away (670 mm); now it stops at the babbled region's
-    # edge and comes back
+    # Jacobian tracks it); with babbling only near the workspace ball the learned inverse's
+    # fits were wrong there (the arm swung 670 mm away, later it stopped at the ball's edge);
+    # babbling over the whole joint ranges, it follows the path there too
     t = np.arange(0.0, 2.0, 0.01)
     top = arm.shoulder + np.array([0.1, 0.0, 0.5])
     x = arm.centre + (0.5 - 0.5 * np.cos(np.pi * t))[:, None] * (top - arm.centre)
@@ -99,15 +100,13 @@ def test_the_learned_inverse_stays_where_it_babbled(arm, cache_dir):
     assert exact.rms < 1e-3
     played = _play(t, x, "knn", cache_dir)
     learned = played.arms[0]
-    assert learned.unreachable_max > 0.4
-    # (4 mm where the path meets the edge and turns a corner, with 3000 babbling samples)
-    assert np.all(learned.error <= learned.unreachable + 5e-3)
-    assert learned.error[learned.times > 1.8].max() < 2e-3  # back inside: tracking again
+    assert learned.unreachable_fraction == 0.0
+    assert learned.rms < 5e-3
     report = result_dict(played, "up")
     schema = json.loads((ROOT / "schemas" / "play.schema.json").read_text())
     jsonschema = pytest.importorskip("jsonschema")
     jsonschema.validate(report, schema)
     arm_report = report["arms"][0]
-    assert arm_report["unreachable_fraction"] == pytest.approx(learned.unreachable_fraction)
-    assert arm_report["reach_rms_mm"] < 2.0 < arm_report["rms_mm"]
-    assert "of the path out of reach" in text_lines(report)[1]
+    assert arm_report["unreachable_fraction"] == 0.0
+    assert arm_report["reach_rms_mm"] == pytest.approx(arm_report["rms_mm"])
+    assert "out of reach" not in text_lines(report)[1]

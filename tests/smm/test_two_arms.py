@@ -48,7 +48,7 @@ def test_both_wrists_drive_both_arms(db, cache_dir):
     right = next(n for n in names if n.endswith(".R"))
     with open_store(path) as store:
         tracks = clip_tracks(store, right)
-        result = play_clip(store, right, babbling=1500, neighbours=16, cache_dir=cache_dir)
+        result = play_clip(store, right, cache_dir=cache_dir)
     assert [t.side for t in tracks] == ["r", "l"]
     assert [a.side for a in result.arms] == ["r", "l"]
     for arm in result.arms:

@@ -142,8 +142,9 @@ def test_clip_samples_are_thinned_and_keep_the_last(client, schemas, web_db, max
     np.testing.assert_allclose(body["targets_data"]["points"], data.targets[:, :3])
 
 
-def test_bvh_clip_is_y_up(client):
-    assert client.get("/clips/131_01.json").json()["vertical"] == "y"
+def test_a_body_frame_clip_is_z_up(client):
+    # a BVH capture (y-up in the room) is stored in the body frame, whose z is up
+    assert client.get("/clips/131_01.json").json()["vertical"] == "z"
 
 
 def test_unknown_clip_is_404_with_suggestions(client, schemas):
