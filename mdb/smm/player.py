@@ -58,6 +58,8 @@ class ArmTrack:
         name: the clip's name, if any.
         hand: ``(n, 3)`` a hand marker (a finger) of the same side, metres, or None: the
             direction wrist to hand is then the forearm and wrist joints' task.
+        elbow: ``(n, 3)`` the captured elbow, metres (NaN where missing), or None: drawn in
+            the video beside the arm, never played.
     """
 
     side: str
@@ -67,6 +69,7 @@ class ArmTrack:
     shoulder: NDArray[np.float64] | None = None
     name: str | None = None
     hand: NDArray[np.float64] | None = None
+    elbow: NDArray[np.float64] | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,6 +91,7 @@ class ArmResult:
         reachable: ``(n, 3)`` the desired path's nearest points the arm can reach (its
             :class:`~mdb.smm.reach.Reach` shell), what the arm was steered along; None: the
             desired path itself.
+        capture_elbow: ``(n, 3)`` the retargeted captured elbow (NaN where missing), or None.
     """
 
     side: str
@@ -102,6 +106,7 @@ class ArmResult:
     hand_desired: NDArray[np.float64] | None = None
     hand_simulated: NDArray[np.float64] | None = None
     reachable: NDArray[np.float64] | None = None
+    capture_elbow: NDArray[np.float64] | None = None
 
     @property
     def unreachable(self) -> NDArray[np.float64]:
@@ -619,6 +624,9 @@ def _arm_results(plan: _Plan, logs: _Logs, profile: str) -> list[ArmResult]:
                 hand_desired=hand_dir,
                 hand_simulated=hand_sim,
                 reachable=plan.reaches[i].project(desired),
+                capture_elbow=None
+                if tr.elbow is None
+                else rt.apply(_relative(tr, tr.elbow))[inside],
             )
         )
     return results
@@ -815,8 +823,10 @@ def clip_tracks(store: Store, name: str, *, both: bool = True) -> list[ArmTrack]
                 )
             extra[kind] = data.samples[:, 3 * j : 3 * j + 3]
         side = wrist_side(n)[0].lower()
+        elbow = None
         if data.clip.frame == "body":  # shoulder-relative already: the origin is the shoulder
             extra.setdefault("shoulder", np.zeros((data.samples.shape[0], 3)))
+            elbow = store.track_points(n).get("elbow")
         tracks.append(
             ArmTrack(
                 side,
@@ -826,6 +836,7 @@ def clip_tracks(store: Store, name: str, *, both: bool = True) -> list[ArmTrack]
                 shoulder=extra.get("shoulder"),
                 name=n,
                 hand=extra.get("hand"),
+                elbow=elbow,
             )
         )
     return tracks

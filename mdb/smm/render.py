@@ -3,8 +3,11 @@
 Frames are sampled at a fixed video rate from the postures logged at every control tick
 (hinge joints, so linear interpolation is exact enough) and rendered with MuJoCo's offscreen
 renderer (``MUJOCO_GL=egl`` by default); the desired path is drawn as line segments and the
-targets as small spheres added to the scene (``mjv_initGeom``). MP4 is encoded by
-imageio-ffmpeg; a ``.gif`` suffix writes a GIF.
+targets as small spheres added to the scene (``mjv_initGeom``). Beside the arm, at the same
+size and moving with it, the captured arm of that moment (shifted :data:`BESIDE` metres
+outward, so it does not hide inside the model's arm): its wrist as an orange sphere and, when
+the clip keeps its elbow, the captured shoulder-elbow-wrist as orange lines, so that a viewer
+sees whether the arm does what the person did. MP4 is encoded by imageio-ffmpeg; a ``.gif`` suffix writes a GIF.
 """
 
 from __future__ import annotations
@@ -74,7 +77,10 @@ def render(
         ) from None
     camera = mujoco.MjvCamera()
     camera.lookat[:] = (0.15, 0.0, 1.15)
-    camera.distance, camera.azimuth, camera.elevation = 2.0, 200.0, -15.0
+    # from the front, turned 20 degrees toward the side that plays (both: straight on)
+    sides = {arm.side for arm in result.arms}
+    azimuth = 160.0 if sides == {"r"} else 200.0 if sides == {"l"} else 180.0
+    camera.distance, camera.azimuth, camera.elevation = 2.2, azimuth, -15.0
     kwargs: dict[str, Any] = (
         {"duration": 1000.0 / fps, "loop": 0}
         if out.suffix.lower() == ".gif"
@@ -84,11 +90,12 @@ def render(
     try:
         writer: Any
         with imageio.get_writer(str(out), **kwargs) as writer:
-            for q in qpos:
+            for t, q in zip(frame_times, qpos, strict=True):
                 data.qpos[:] = q
                 mujoco.mj_kinematics(model, data)
                 renderer.update_scene(data, camera)
                 _draw_path(renderer.scene, result)
+                _draw_capture(renderer.scene, result, float(t))
                 writer.append_data(renderer.render())
     except (OSError, RuntimeError, ValueError) as exc:
         raise SmmError(f"could not write {out}: {exc}") from None
@@ -129,3 +136,44 @@ def _draw_path(scene: object, result: PlayResult) -> None:
                 np.array([0.85, 0.15, 0.1, 1.0], dtype=np.float32),
             )
             scene.ngeom += 1  # type: ignore[attr-defined]
+
+
+#: the captured arm's colour in the video
+CAPTURE_RGBA = np.array([0.95, 0.55, 0.1, 1.0], dtype=np.float32)
+#: how far outward (metres, along the model's y) the captured arm is drawn beside the arm
+BESIDE = 0.7
+
+
+def _draw_capture(scene: object, result: PlayResult, t: float) -> None:
+    """The captured arm at time ``t``: the (retargeted) wrist, and shoulder-elbow-wrist when
+    the elbow was kept."""
+    import mujoco
+
+    eye = np.eye(3).ravel()
+    for arm in result.arms:
+        i = int(np.clip(np.searchsorted(arm.times, t), 0, len(arm.times) - 1))
+        shift = np.array([0.0, -BESIDE if arm.side == "r" else BESIDE, 0.0])
+        wrist = arm.capture[i] + shift
+        points = [wrist]
+        if arm.capture_elbow is not None and np.all(np.isfinite(arm.capture_elbow[i])):
+            points = [arm.retargeting.offset + shift, arm.capture_elbow[i] + shift, wrist]
+        for a, b in zip(points[:-1], points[1:], strict=True):
+            if scene.ngeom >= scene.maxgeom:  # type: ignore[attr-defined]
+                return
+            g = scene.geoms[scene.ngeom]  # type: ignore[attr-defined]
+            mujoco.mjv_initGeom(
+                g, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), eye, CAPTURE_RGBA
+            )
+            mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, 5.0, a, b)
+            scene.ngeom += 1  # type: ignore[attr-defined]
+        if scene.ngeom >= scene.maxgeom:  # type: ignore[attr-defined]
+            return
+        mujoco.mjv_initGeom(
+            scene.geoms[scene.ngeom],  # type: ignore[attr-defined]
+            mujoco.mjtGeom.mjGEOM_SPHERE,
+            np.array([0.015, 0.0, 0.0]),
+            wrist,
+            eye,
+            CAPTURE_RGBA,
+        )
+        scene.ngeom += 1  # type: ignore[attr-defined]
