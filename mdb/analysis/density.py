@@ -92,9 +92,35 @@ def target_density(
     if not (math.isfinite(bandwidth) and bandwidth > 0):
         raise InvalidInputError(f"bandwidth must be > 0 mean spacings, not {bandwidth!r}")
     start, end = (float(tt[0]), float(tt[-1])) if span is None else span
+    return kernel_density(tt, at, width=bandwidth * mean_spacing(tt), span=(start, end))
+
+
+def kernel_density(
+    positions: ArrayLike, at: ArrayLike, *, width: float, span: tuple[float, float]
+) -> NDArray[np.float64]:
+    """The mirrored Gaussian kernel estimate of the module docstring, in any coordinate.
+
+    Args:
+        positions: ``(K,)`` non-decreasing target positions (seconds, or metres of arc length;
+            equal positions are allowed, as where the path stands still).
+        at: ``(m,)`` positions at which to evaluate it, same unit.
+        width: the kernel's standard deviation h, same unit, ``> 0``.
+        span: ``(start, end)`` of the track in that coordinate, the mirrors.
+
+    Returns:
+        ``(m,)`` float64 targets per unit of the coordinate.
+
+    Raises:
+        InvalidInputError: a width that is not positive or a span that does not run forwards.
+    """
+    tt = np.asarray(positions, dtype=np.float64)
+    at = np.asarray(at, dtype=np.float64)
+    start, end = span
     if not start < end:
         raise InvalidInputError(f"span must run forwards; got {span!r}")
-    h = bandwidth * mean_spacing(tt)
+    if not (math.isfinite(width) and width > 0):
+        raise InvalidInputError(f"kernel width must be > 0, not {width!r}")
+    h = width
     inner = tt[(tt > start) & (tt < end)]
     centres = np.concatenate([2 * start - inner, tt, 2 * end - inner])
     out = np.empty(at.shape, dtype=np.float64)

@@ -32,47 +32,110 @@ def db(tmp_path_factory):
     return path
 
 
+FAST = ["--resamples", "20"]
+
+
 def test_default_prints_a_table(runner, db):
-    result = runner.invoke(main, ["--db", str(db), "analyze", "loop"])
+    result = runner.invoke(main, ["--db", str(db), "analyze", "loop", *FAST])
     assert result.exit_code == 0, result.output
     lines = result.output.splitlines()
     assert lines[0] == "loop: 450 frames at 100 Hz"
-    assert [ln.split()[0] for ln in lines[2:5]] == ["0.65", "0.75", "0.85"]
-    assert lines[5].split()[:2] == ["beta", "0.333"]
+    assert lines[1].startswith("  intervals: 95%, moving-block bootstrap (20 resamples, seed 0")
+    assert lines[2].split()[:2] == ["beta", "0.333"]
+    heads = [ln.split(":")[0] for ln in lines if ln.startswith("rate ")]
+    assert heads == ["rate 0.65", "rate 0.75", "rate 0.85"]
+    assert sum(ln.startswith("  time ") for ln in lines) == 3
+    assert sum(ln.startswith("  length ") for ln in lines) == 3
+    warnings = [ln for ln in lines if ln.startswith("  warning: ")]
+    assert len(warnings) == 1 and "1 / (1 - 0.75) = 4 samples" in warnings[0]
+
+
+def _json(runner, db, *args):
+    result = runner.invoke(main, ["--db", str(db), "analyze", "loop", "--json", *FAST, *args])
+    assert result.exit_code == 0, result.output
+    return json.loads(result.output)
+
+
+SCHEMA = json.loads((ROOT / "schemas" / "analyze.schema.json").read_text())
 
 
 def test_json_matches_the_schema(runner, db):
-    result = runner.invoke(
-        main, ["--db", str(db), "analyze", "loop", "--json", "--rates", "0.7,0.85"]
-    )
-    assert result.exit_code == 0, result.output
-    data = json.loads(result.output)
-    schema = json.loads((ROOT / "schemas" / "analyze.schema.json").read_text())
-    jsonschema.validate(data, schema)
+    data = _json(runner, db, "--rates", "0.7,0.85")
+    jsonschema.validate(data, SCHEMA)
     assert [r["rate"] for r in data["rates"]] == [0.7, 0.85]
     assert [r["targets"] for r in data["rates"]] == [135, 68]
     assert data["beta"]["exponent"] == pytest.approx(1 / 3, abs=2e-3)
-    assert data["gamma"]["rate"] == 0.85
-    assert data["rates"][1]["correlation"]["r"] > 0.8
+    assert data["uncertainty"]["method"] == "moving-block bootstrap, percentile interval"
+    assert data["uncertainty"]["resamples"] == 20
+    top = data["rates"][1]["readings"]
+    assert set(top) == {"time", "length"}
+    assert top["time"]["unit"] == "targets per second"
+    assert top["length"]["unit"] == "targets per metre"
+    assert top["time"]["curvature"]["pearson"]["value"] > 0.8
+    assert abs(top["time"]["control"]["curvature"]["pearson"]["value"]) < 0.5
+    assert set(top["time"]["control"]) == {"curvature", "acceleration", "alpha", "gamma"}
+    assert top["time"]["gamma_definition"].startswith("1/D_s = segment duration")
+    assert top["length"]["gamma_definition"].startswith("1/D_s = chord length")
+
+
+def test_every_option_reaches_the_json(runner, db):
+    data = _json(
+        runner,
+        db,
+        "--rates",
+        "0.85",
+        "--density",
+        "spacing",
+        "--density",
+        "at-targets",
+        "--curvature",
+        "smoothed",
+        "--corr",
+        "loglog",
+        "--window",
+        "0.15",
+        "--trim-still",
+        "0",
+        "--bandwidth",
+        "1.5",
+        "--seed",
+        "7",
+    )
+    jsonschema.validate(data, SCHEMA)
+    s = data["settings"]
+    assert s["readings"] == ["spacing", "at-targets"]
+    assert (s["curvature"], s["correlations"]) == ("smoothed", ["loglog"])
+    assert (s["window_s"], s["mask_speed"], s["bandwidth_spacings"]) == (0.15, 0.0, 1.5)
+    assert data["uncertainty"]["seed"] == 7
+    at = data["rates"][0]["readings"]["at-targets"]
+    assert set(at["curvature"]) == {"loglog"}
+    assert at["curvature"]["loglog"]["n"] <= data["rates"][0]["targets"]
+
+
+def test_the_cli_offers_the_library_choices():
+    from mdb.analysis import CORRELATIONS, CURVATURE_FORMS, READINGS
+    from mdb.cli import analyze
+
+    assert analyze._READINGS == READINGS
+    assert analyze._CURVATURE == CURVATURE_FORMS
+    assert analyze._CORRELATIONS == CORRELATIONS
 
 
 @pytest.mark.parametrize("change", ["missing key", "extra key"])
 def test_schema_rejects_a_wrong_document(db, runner, change):
-    result = runner.invoke(main, ["--db", str(db), "analyze", "loop", "--json", "--rates", "0.85"])
-    data = json.loads(result.output)
+    data = _json(runner, db, "--rates", "0.85")
     if change == "missing key":
-        del data["rates"][0]["correlation"]
+        del data["rates"][0]["readings"]["time"]["control"]["alpha"]
     else:
-        data["beta"]["rate"] = 0.85
-    schema = json.loads((ROOT / "schemas" / "analyze.schema.json").read_text())
+        data["rates"][0]["readings"]["length"]["control"]["unit"] = "targets per metre"
     with pytest.raises(jsonschema.ValidationError):
-        jsonschema.validate(data, schema)
+        jsonschema.validate(data, SCHEMA)
 
 
 def test_plot_writes_a_png(runner, db, tmp_path):
     out = tmp_path / "fig.png"
     result = runner.invoke(
-        main, ["--db", str(db), "analyze", "loop", "--rates", "0.85", "--plot", str(out)]
+        main, ["--db", str(db), "analyze", "loop", "--rates", "0.85", *FAST, "--plot", str(out)]
     )
     assert result.exit_code == 0, result.output
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -102,10 +165,28 @@ def test_bad_rates_are_a_usage_error(runner, db, rates, message):
     assert message in result.output
 
 
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--density", "area"], "Invalid value for '--density'"),
+        (["--corr", "kendall"], "Invalid value for '--corr'"),
+        (["--curvature", "median"], "Invalid value for '--curvature'"),
+        (["--window", "0"], "Invalid value for '--window'"),
+        (["--trim-still", "1"], "Invalid value for '--trim-still'"),
+        (["--resamples", "-1"], "Invalid value for '--resamples'"),
+    ],
+)
+def test_bad_options_are_a_usage_error(runner, db, args, message):
+    result = runner.invoke(main, ["--db", str(db), "analyze", "loop", *args])
+    assert result.exit_code == 2
+    assert message in result.output
+
+
 def test_help(runner):
     result = runner.invoke(main, ["analyze", "--help"])
     assert result.exit_code == 0
-    assert "--rates" in result.output and "--plot" in result.output
+    for option in ("--rates", "--plot", "--density", "--curvature", "--corr", "--trim-still"):
+        assert option in result.output
 
 
 def test_module_imports_nothing_heavy():

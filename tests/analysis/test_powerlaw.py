@@ -9,6 +9,7 @@ import pytest
 
 from mdb import InvalidInputError
 from mdb.analysis import (
+    Uncertainty,
     analyze_track,
     fit_line,
     fit_power_law,
@@ -19,9 +20,9 @@ from mdb.analysis import (
 )
 from mdb.datasets import ellipse
 
-#: gamma on the ellipse below at rho = 0.85 with the default estimators (docs/paper-results.md);
-#: the paper reports about 1.2.
-ELLIPSE_GAMMA = 3.79
+#: gamma per time (1/D_s = segment duration) on the ellipse below at rho = 0.85
+#: (docs/paper-results.md); the paper reports about 1.2.
+ELLIPSE_GAMMA = 1.81
 
 
 def test_ellipse_at_constant_phase_speed_has_beta_one_third():
@@ -87,8 +88,11 @@ def test_target_law_drops_still_segments():
 
 def test_gamma_on_the_ellipse():
     _, X = ellipse(600)
-    result = analyze_track(X, 100.0, rates=(0.85,))
-    gamma = result.gamma
-    assert gamma.exponent == pytest.approx(ELLIPSE_GAMMA, abs=0.05)
-    assert gamma.ci[0] < gamma.exponent < gamma.ci[1]
-    assert result.rates[0].correlation.r > 0.85
+    result = analyze_track(X, 100.0, rates=(0.85,), uncertainty=Uncertainty(resamples=40))
+    res = result.rates[0].readings["time"]
+    gamma = res.dppla.gamma
+    assert gamma.value == pytest.approx(ELLIPSE_GAMMA, abs=0.05)
+    assert gamma.interval.low < gamma.value < gamma.interval.high
+    # DPPLA shortens the segments where the ellipse is slow (high |x''| at the ends of the
+    # major axis): v_T grows with the duration. Evenly timed segments have no such trend.
+    assert abs(res.control.gamma.value) < 0.2
