@@ -37,7 +37,8 @@ DEFAULT_BANDWIDTH = 2.0
 DensityMethod = Literal["kde", "spacing"]
 METHODS: tuple[str, ...] = ("kde", "spacing")
 
-_CHUNK = 2048
+_CHUNK = 256
+_REACH = 8.0
 
 
 def _checked_targets(target_times: ArrayLike) -> NDArray[np.float64]:
@@ -123,11 +124,20 @@ def kernel_density(
     h = width
     inner = tt[(tt > start) & (tt < end)]
     centres = np.concatenate([2 * start - inner, tt, 2 * end - inner])
+    centres.sort()
     out = np.empty(at.shape, dtype=np.float64)
     flat_in, flat_out = at.reshape(-1), out.reshape(-1)
-    for lo in range(0, flat_in.shape[0], _CHUNK):
-        u = (flat_in[lo : lo + _CHUNK, None] - centres[None, :]) / h
-        flat_out[lo : lo + _CHUNK] = np.exp(-0.5 * u * u).sum(axis=1)
+    order = np.argsort(flat_in, kind="stable")
+    sorted_in = flat_in[order]
+    values = np.empty_like(sorted_in)
+    for lo in range(0, sorted_in.shape[0], _CHUNK):
+        chunk = sorted_in[lo : lo + _CHUNK]
+        # kernels beyond _REACH widths add less than exp(-32) = 1e-14 of a kernel's peak
+        first = np.searchsorted(centres, chunk[0] - _REACH * h, side="left")
+        last = np.searchsorted(centres, chunk[-1] + _REACH * h, side="right")
+        u = (chunk[:, None] - centres[None, first:last]) / h
+        values[lo : lo + _CHUNK] = np.exp(-0.5 * u * u).sum(axis=1)
+    flat_out[order] = values
     return out / (math.sqrt(2 * math.pi) * h)
 
 

@@ -64,7 +64,10 @@ def fig4(ax: Axes, analysis: ClipAnalysis, reading: str, rates: Sequence[RateAna
         )
     ax.set_xlabel("time (s)")
     ax.set_ylabel("normalised")
-    ax.set_title(f"{analysis.name}: {reading} density ({UNITS[reading]}) and curvature".lstrip())
+    short = analysis.name.rsplit("/", 1)[-1]
+    ax.set_title(
+        f"{short}: {reading} density ({UNITS[reading]}), curvature".lstrip(": "), fontsize=9
+    )
     ax.legend(fontsize=7, loc="upper right")
 
 
@@ -78,7 +81,7 @@ def fig5_targets(ax: Axes, rate: RateAnalysis, reading: str) -> None:
         ax.loglog(x, v, style, ms=3, alpha=0.5, label=f"{who}: gamma {stats.gamma.value:.2f}")
     ax.set_xlabel(GAMMA_DEFINITIONS[reading])
     ax.set_ylabel("target velocity v_T (m/s)")
-    ax.set_title(f"v_T = k (1/D_s)^gamma, rho={rate.rate:g}")
+    ax.set_title(f"v_T = k (1/D_s)^gamma, rho={rate.rate:g}", fontsize=9)
     ax.legend(fontsize=7)
 
 
@@ -138,5 +141,5 @@ def plot_reading(path: Path, analyses: Sequence[ClipAnalysis], reading: str, rat
         fig4(row[0], analysis, reading, [at])
         fig5_targets(row[1], at, reading)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=70)
     plt.close(fig)
