@@ -1,12 +1,24 @@
-"""Recompute the paper's Table 1 and power laws on the corpus, and write docs/paper-results.md.
+"""Settle the paper's claims: every reading of target density, each with its control, on
+ellipses, handwriting and wrist tracks; write docs/paper-results.md and docs/figures/.
 
-    .venv/bin/python scripts/reproduce_paper.py [--corpus DIR] [--out docs/paper-results.md]
+    .venv/bin/python scripts/reproduce_paper.py [--corpus DIR] [--handwriting DIR]
+        [--out docs/paper-results.md] [--figures docs/figures] [--resamples 200]
 
-Every capture of the corpus (``$MDB_CORPUS``, default ``../shared/data/captures``) is read with
-``read_capture`` and ``extract_tracks``; files that fail (some are broken on purpose) are
-counted and skipped, and so are tracks shorter than 200 frames and exact duplicates. Wrist
-tracks and handwriting pen traces (``.svc``) are reported apart, next to a synthetic ellipse
-drawn with two-thirds-law kinematics. Deterministic; a few minutes on two cores.
+Three kinds of data:
+
+- (a) ellipses traced under the two-thirds law (constant phase speed), 4 laps at 100, 110
+  and 200 Hz (``mdb.datasets.ellipse``);
+- (b) real handwriting: the corpus' pen traces (``BDALab-handwriting/*.svc``) and the PaHaW
+  sample of BDALab's ``handwriting-features`` repository (MIT), fetched outside the repo; pass
+  its ``examples/data`` folder as ``--handwriting`` (default
+  ``/work/data/BDALab-handwriting-features/examples/data``); the part is skipped, with a line
+  saying so, when the folder is absent;
+- (c) real 3-D wrist tracks of the corpus (C3D, TRC, BVH, CSV with a wrist), in the world
+  frame. Body-frame rows are marked "pending": tracks get a body frame in a later change.
+
+Every capture is read with ``read_capture`` and ``extract_tracks``; files that fail (some are
+broken on purpose) are counted and skipped, and so are tracks under 200 frames and exact
+duplicates. Deterministic (seeded bootstrap); a few minutes on two cores.
 """
 
 from __future__ import annotations
@@ -18,13 +30,15 @@ import platform
 import statistics
 import sys
 import time
-from dataclasses import dataclass
+from collections.abc import Iterable
+from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
 
-from mdb.analysis import PAPER_RATES, ClipAnalysis, Settings, analyze_track
+from mdb.analysis import PAPER_RATES, ClipAnalysis, Settings, Uncertainty, analyze_track
+from mdb.analysis.figures import plot_reading
 from mdb.capture import SUFFIXES, extract_tracks, read_capture
 from mdb.datasets import ellipse
 from mdb.errors import InvalidInputError, MdbError
@@ -33,236 +47,469 @@ ROOT = Path(__file__).resolve().parents[1]
 MIN_FRAMES = 200
 PAPER_R = {0.65: 0.90, 0.75: 0.88, 0.85: 0.84}
 PAPER_GAMMA = 1.2
-HUMAN_BETA = 1 / 3
+READINGS = ("time", "length", "spacing", "at-targets")
+ELLIPSES = ((100.0, 600), (110.0, 660), (200.0, 1200))  # 4 laps of 1.5 s
+DEFAULT_HANDWRITING = Path("/work/data/BDALab-handwriting-features/examples/data")
+FIGURE_RATE = 0.85
+
+#: (key, label, reading, statistic) of the rows of the settled table, per rate.
+ROWS: tuple[tuple[str, str, str, str], ...] = (
+    ("r", "Table 1: Pearson r(density, curvature)", "time", "pearson"),
+    ("r", "Table 1: Pearson r(density, curvature)", "length", "pearson"),
+    ("r", "Table 1: Pearson r(density, curvature)", "spacing", "pearson"),
+    ("r", "Table 1: Pearson r(density, curvature)", "at-targets", "pearson"),
+    ("r", "Spearman r(density, curvature)", "time", "spearman"),
+    ("r", "Spearman r(density, curvature)", "length", "spearman"),
+    ("rs", "Pearson r(density, smoothed curvature)", "time", "pearson"),
+    ("rs", "Pearson r(density, smoothed curvature)", "length", "pearson"),
+    ("rs", "log-log r(density, smoothed curvature)", "time", "loglog"),
+    ("rs", "log-log r(density, smoothed curvature)", "length", "loglog"),
+    ("acc", "Pearson r(density, abs(x'')^(2/5))", "time", "pearson"),
+    ("acc", "Pearson r(density, abs(x'')^(2/5))", "length", "pearson"),
+    ("alpha", "alpha of density ~ abs(x'')^alpha (theory per time: 0.40)", "time", ""),
+    ("gamma", "gamma, 1/D_s = segment duration", "time", ""),
+    ("gamma", "gamma, 1/D_s = chord length", "length", ""),
+)
 
 
 @dataclass
 class Row:
-    """One analysed track with the estimator variants the discussion needs."""
+    """One analysed track: its numbers (DPPLA and control) by (key, reading, stat, rate)."""
 
     name: str
-    kind: str  # "wrist", "pen" or "synthetic"
-    result: ClipAnalysis
-    r_accel: dict[float, float]  # r(density, |x''|**(2/5)) per rate
-    gamma_bw1: float
-    gamma_spacing: float
+    kind: str  # "ellipse", "pen" or "wrist"
+    frames: int
+    rate_hz: float
+    beta: float
+    beta_ci: tuple[float, float]
+    values: dict[tuple[str, str, str, float, str], float] = field(default_factory=dict)
+    cis: dict[tuple[str, str, str, float, str], tuple[float, float]] = field(default_factory=dict)
+
+    def get(self, key: str, reading: str, stat: str, rate: float, who: str) -> float:
+        return self.values.get((key, reading, stat, rate, who), float("nan"))
 
 
-def _accel_r(result: ClipAnalysis) -> dict[float, float]:
-    """Pearson r of each rate's density with |x''|**(2/5), DPPLA's optimal density shape."""
-    shape = np.linalg.norm(result.kinematics.acceleration, axis=1) ** 0.4
-    return {r.rate: float(np.corrcoef(r.density, shape)[0, 1]) for r in result.rates}
+def summarise(name: str, kind: str, result: ClipAnalysis, smoothed: ClipAnalysis) -> Row:
+    """The numbers of a track; ``smoothed`` is its analysis against smoothed curvature, kept
+    under the key ``"rs"``."""
+    row = Row(
+        name,
+        kind,
+        result.n_frames,
+        result.rate_hz,
+        result.beta.exponent,
+        result.beta_interval.ci,
+    )
+    for r in result.rates:
+        for reading, res in r.readings.items():
+            for who, stats in (("dppla", res.dppla), ("control", res.control)):
+                entries = [("r", k, s) for k, s in stats.curvature.items()]
+                entries += [("acc", k, s) for k, s in stats.acceleration.items()]
+                entries += [("alpha", "", stats.alpha), ("gamma", "", stats.gamma)]
+                for key, stat, s in entries:
+                    row.values[(key, reading, stat, r.rate, who)] = s.value
+                    row.cis[(key, reading, stat, r.rate, who)] = s.interval.ci
+    for r in smoothed.rates:
+        for reading, res in r.readings.items():
+            for who, stats in (("dppla", res.dppla), ("control", res.control)):
+                for stat, s in stats.curvature.items():
+                    row.values[("rs", reading, stat, r.rate, who)] = s.value
+    return row
 
 
-def analyse(name: str, kind: str, samples: np.ndarray, rate: float) -> Row:
-    result = analyze_track(samples, rate, name=name, rates=PAPER_RATES)
-    top = max(PAPER_RATES)
-    bw1 = analyze_track(samples, rate, rates=(top,), settings=Settings(bandwidth=1.0))
-    spacing = analyze_track(samples, rate, rates=(top,), settings=Settings(method="spacing"))
-    return Row(name, kind, result, _accel_r(result), bw1.gamma.exponent, spacing.gamma.exponent)
+def analyse(
+    samples: np.ndarray, rate: float, name: str, resamples: int
+) -> tuple[ClipAnalysis, ClipAnalysis]:
+    """The analysis with every reading, and the one against smoothed curvature (no
+    intervals: the table shows its values only)."""
+    full = analyze_track(
+        samples,
+        rate,
+        name=name,
+        rates=PAPER_RATES,
+        settings=Settings(readings=READINGS),  # type: ignore[arg-type]
+        uncertainty=Uncertainty(resamples=resamples, seed=0),
+    )
+    smoothed = analyze_track(
+        samples,
+        rate,
+        name=name,
+        rates=PAPER_RATES,
+        settings=Settings(curvature="smoothed", correlations=("pearson", "loglog")),
+        uncertainty=Uncertainty(resamples=0),
+    )
+    return full, smoothed
 
 
-def corpus_rows(corpus: Path) -> tuple[list[Row], dict[str, int]]:
-    counts = {"files": 0, "unreadable": 0, "short": 0, "duplicate": 0, "still": 0}
+@dataclass
+class Counts:
+    files: int = 0
+    unreadable: int = 0
+    short: int = 0
+    duplicate: int = 0
+    still: int = 0
+
+    def line(self) -> str:
+        return (
+            f"{self.files} capture files; {self.unreadable} unreadable or without a wrist "
+            f"(skipped), {self.short} tracks under {MIN_FRAMES} frames, {self.duplicate} exact "
+            f"duplicates, {self.still} too still to fit"
+        )
+
+
+def capture_rows(
+    paths: Iterable[Path], base: Path, prefix: str, resamples: int, keep: dict[str, ClipAnalysis]
+) -> tuple[list[Row], Counts]:
+    counts = Counts()
     seen: set[str] = set()
     rows: list[Row] = []
-    for path in sorted(p for p in corpus.rglob("*") if p.suffix.lower() in SUFFIXES):
-        counts["files"] += 1
+    for path in paths:
+        counts.files += 1
         try:
             tracks = extract_tracks(read_capture(path))
         except MdbError:
-            counts["unreadable"] += 1
+            counts.unreadable += 1
             continue
         for track in tracks:
             if track.n_frames < MIN_FRAMES:
-                counts["short"] += 1
+                counts.short += 1
                 continue
             digest = hashlib.sha256(track.samples.tobytes()).hexdigest()
             if digest in seen:
-                counts["duplicate"] += 1
+                counts.duplicate += 1
                 continue
             seen.add(digest)
-            name = str(path.relative_to(corpus)) + track.suffix
+            name = prefix + str(path.relative_to(base)) + track.suffix
             kind = "pen" if path.suffix.lower() == ".svc" else "wrist"
             try:
-                rows.append(analyse(name, kind, track.samples, track.rate))
+                result, smoothed = analyse(track.samples, track.rate, name, resamples)
             except InvalidInputError:
-                counts["still"] += 1
+                counts.still += 1
+                continue
+            rows.append(summarise(name, kind, result, smoothed))
+            if name in FIGURE_TRACKS or (
+                kind == "pen" and "pen" not in keep and name.endswith(".1_1.svc")
+            ):
+                keep.setdefault(kind, result)
+            if name in FIGURE_TRACKS:
+                keep[kind] = result
     return rows, counts
 
 
-def synthetic_rows() -> list[Row]:
-    out = []
-    for n, rate in ((600, 100.0), (3000, 200.0)):
-        _, X = ellipse(n, rate=rate)
-        out.append(analyse(f"ellipse n={n} @ {rate:g} Hz", "synthetic", X, rate))
-    return out
+#: The real tracks drawn in the figures (and the first PaHaW spiral, task 1, if present).
+FIGURE_TRACKS = ("kineticstoolkit/kinematics_tennis_serve.c3d",)
 
 
 def _f(x: float, digits: int = 2) -> str:
     return "n/a" if not np.isfinite(x) else f"{x:.{digits}f}"
 
 
-def _ci(law_exponent: float, ci: tuple[float, float], digits: int = 2) -> str:
-    return f"{_f(law_exponent, digits)} [{_f(ci[0], digits)}, {_f(ci[1], digits)}]"
-
-
-def _median(values: list[float]) -> str:
+def _median(values: list[float]) -> float:
     vals = [v for v in values if np.isfinite(v)]
-    if not vals:
-        return "n/a"
-    return f"{statistics.median(vals):.2f} ({min(vals):.2f} to {max(vals):.2f})"
+    return statistics.median(vals) if vals else float("nan")
 
 
-def _rate_r(row: Row, rate: float) -> float:
-    return next(r.correlation.r for r in row.result.rates if r.rate == rate)
+def _pair(a: float, b: float) -> str:
+    return f"{_f(a)} / {_f(b)}"
 
 
-def render(rows: list[Row], counts: dict[str, int], seconds: float, command: str) -> str:
-    wrist = [r for r in rows if r.kind == "wrist"]
-    pen = [r for r in rows if r.kind == "pen"]
-    synth = [r for r in rows if r.kind == "synthetic"]
-    e600 = synth[0]
+def _group_cell(group: list[Row], key: str, reading: str, stat: str, rate: float) -> str:
+    if not group:
+        return "absent"
+    d = _median([r.get(key, reading, stat, rate, "dppla") for r in group])
+    c = _median([r.get(key, reading, stat, rate, "control") for r in group])
+    return _pair(d, c)
+
+
+def settled_table(ellipses: list[Row], pen: list[Row], wrist: list[Row]) -> list[str]:
+    head = (
+        "| claim | reading | rho | paper | "
+        + " | ".join(f"ellipse {r.rate_hz:g} Hz" for r in ellipses)
+        + f" | handwriting, median of {len(pen)} | wrist (world), median of {len(wrist)} "
+        "| wrist (body frame) |"
+    )
+    lines = [head, "|" + "---|" * (8 + len(ellipses) - 1)]
+    for key, label, reading, stat in ROWS:
+        for rate in PAPER_RATES:
+            paper = ""
+            if key == "r" and stat == "pearson":
+                paper = f"{PAPER_R[rate]:.2f}"
+            if key == "gamma":
+                paper = f"~{PAPER_GAMMA} (ellipse)"
+            cells = [
+                _pair(
+                    e.get(key, reading, stat, rate, "dppla"),
+                    e.get(key, reading, stat, rate, "control"),
+                )
+                for e in ellipses
+            ]
+            lines.append(
+                f"| {label} | {reading} | {rate:.0%} | {paper} | "
+                + " | ".join(cells)
+                + f" | {_group_cell(pen, key, reading, stat, rate)} "
+                f"| {_group_cell(wrist, key, reading, stat, rate)} | pending |"
+            )
+    beta_e = " | ".join(
+        f"{_f(e.beta, 3)} [{_f(e.beta_ci[0], 3)}, {_f(e.beta_ci[1], 3)}]" for e in ellipses
+    )
+    lines.append(
+        f"| beta of v = k r^beta (samples) | - | - | ~1/3 (drawing) | {beta_e} "
+        f"| {_f(_median([r.beta for r in pen]), 3)} | {_f(_median([r.beta for r in wrist]), 3)} "
+        "| pending |"
+    )
+    return lines
+
+
+def doing_table(groups: dict[str, list[Row]]) -> list[str]:
+    """Per data set and reading: the median of DPPLA minus control, and how often DPPLA's
+    number is the larger, at each rate."""
     lines = [
-        "# The paper's results, recomputed",
+        "| data | statistic | reading | "
+        + " | ".join(f"{rate:.0%}: median DPPLA - control (DPPLA larger)" for rate in PAPER_RATES)
+        + " |",
+        "|---|---|---|" + "---|" * len(PAPER_RATES),
+    ]
+    for gname, group in groups.items():
+        if not group:
+            continue
+        for key, stat, reading, label in (
+            ("r", "pearson", "time", "Pearson r(curvature)"),
+            ("r", "pearson", "length", "Pearson r(curvature)"),
+            ("r", "spearman", "length", "Spearman r(curvature)"),
+            ("acc", "pearson", "time", "Pearson r(abs(x'')^(2/5))"),
+        ):
+            cells = []
+            for rate in PAPER_RATES:
+                diffs = [
+                    r.get(key, reading, stat, rate, "dppla")
+                    - r.get(key, reading, stat, rate, "control")
+                    for r in group
+                ]
+                diffs = [d for d in diffs if np.isfinite(d)]
+                share = sum(d > 0 for d in diffs)
+                cells.append(f"{_f(_median(diffs))} ({share}/{len(diffs)})")
+            lines.append(f"| {gname} | {label} | {reading} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _ci_cell(r: Row, reading: str, rate: float) -> str:
+    key = ("r", reading, "pearson", rate, "dppla")
+    lo, hi = r.cis.get(key, (float("nan"), float("nan")))
+    control = r.get("r", reading, "pearson", rate, "control")
+    return f"{_f(r.values.get(key, float('nan')))} [{_f(lo)}, {_f(hi)}] / {_f(control)}"
+
+
+def track_table(rows: list[Row]) -> list[str]:
+    rate = FIGURE_RATE
+    lines = [
+        f"| track | kind | frames | Hz | beta [95 % CI] | r time {rate:.0%} [CI] / control "
+        f"| r length {rate:.0%} [CI] / control | gamma time / control | gamma length / control |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        gt = _pair(
+            r.get("gamma", "time", "", rate, "dppla"), r.get("gamma", "time", "", rate, "control")
+        )
+        gl = _pair(
+            r.get("gamma", "length", "", rate, "dppla"),
+            r.get("gamma", "length", "", rate, "control"),
+        )
+        lines.append(
+            f"| {r.name} | {r.kind} | {r.frames} | {r.rate_hz:g} "
+            f"| {_f(r.beta, 3)} [{_f(r.beta_ci[0], 3)}, {_f(r.beta_ci[1], 3)}] "
+            f"| {_ci_cell(r, 'time', rate)} | {_ci_cell(r, 'length', rate)} | {gt} | {gl} |"
+        )
+    return lines
+
+
+def draw_figures(keep: dict[str, ClipAnalysis], folder: Path) -> list[str]:
+    folder.mkdir(parents=True, exist_ok=True)
+    analyses = [keep[k] for k in ("ellipse", "pen", "wrist") if k in keep]
+    names = []
+    for reading in READINGS:
+        path = folder / f"fig4-5-{reading}.png"
+        plot_reading(path, analyses, reading, FIGURE_RATE)
+        names.append(path.name)
+    return names
+
+
+def render(
+    rows: list[Row],
+    notes: list[str],
+    figures: list[str],
+    seconds: float,
+    command: str,
+    resamples: int,
+) -> str:
+    ellipses = [r for r in rows if r.kind == "ellipse"]
+    pen = [r for r in rows if r.kind == "pen"]
+    wrist = [r for r in rows if r.kind == "wrist"]
+    lines = [
+        "# The paper's claims, settled: every reading, each with its control",
         "",
-        "Written by `scripts/reproduce_paper.py`; do not edit by hand. Method: `docs/analysis.md`.",
+        "Written by `scripts/reproduce_paper.py`; do not edit by hand. Definitions and formulas: "
+        "`docs/analysis.md`.",
         "",
         f"- date: {datetime.now(UTC).strftime('%Y-%m-%d %H:%M UTC')}",
         f"- command: `{command}`",
         f"- machine: {platform.platform()}, {os.cpu_count()} cores, Python "
         f"{platform.python_version()}, numpy {np.__version__}; run time {seconds:.0f} s",
-        f"- corpus: {counts['files']} capture files; {counts['unreadable']} unreadable or "
-        f"without a wrist (skipped), {counts['short']} tracks under {MIN_FRAMES} frames, "
-        f"{counts['duplicate']} exact duplicates, {counts['still']} too still to fit; "
-        f"{len(wrist)} wrist tracks and {len(pen)} handwriting pen traces analysed",
+        *[f"- {n}" for n in notes],
         "- estimators (defaults of `mdb analyze`): Savitzky-Golay derivatives (cubic, 0.1 s); "
-        "curvature masked below 5 % of the median speed; Gaussian kernel density over the "
-        "target times, bandwidth 2 mean spacings, mirrored at the ends; laws fitted by least "
-        "squares in log-log space on samples above 10 % of the median speed and curvature; "
-        "95 % intervals from the regression's standard error",
+        "samples slower than 5 % of the median speed left out; kernel densities with a "
+        "bandwidth of 2 mean target spacings, mirrored at the ends; intervals: 95 %, "
+        f"moving-block bootstrap, {resamples} resamples, Politis-White blocks, seed 0",
+        "- control: evenly timed targets of the same K, `round(j (n - 1) / (K - 1))`",
         "",
-        "## Table 1: correlation of target density with curvature (Pearson r)",
+        "## The settled table",
         "",
-        "| rho | paper | ellipse (600 @ 100 Hz) | wrist tracks, median (range) "
-        "| handwriting, median (range) |",
-        "|---|---|---|---|---|",
+        "Each cell is **DPPLA / control** (the control: evenly timed targets of the same "
+        "count). Medians over tracks for the real data. At rho = 75 % a segment spans exactly "
+        "`1 / (1 - rho)` = 4 samples and DPPLA's optimum is nearly a regular grid (`mdb "
+        "analyze` warns). Body-frame rows are pending: tracks get a body frame (wrist "
+        "relative to the shoulder, torso axes) in a later change, and that column will be "
+        "filled by rerunning this script.",
+        "",
+        *settled_table(ellipses, pen, wrist),
+        "",
+        "## Is it DPPLA's doing?",
+        "",
+        "Median over tracks of DPPLA's statistic minus the control's, and in how many tracks "
+        "DPPLA's is the larger. A statistic that the control matches is not made by DPPLA.",
+        "",
+        *doing_table({"handwriting": pen, "wrist (world)": wrist}),
+        "",
+        "## Figures",
+        "",
+        f"Figs. 4 and 5 for each reading at rho = {FIGURE_RATE:.0%}: one row per track "
+        "(the ellipse at 100 Hz, a handwriting trace, a wrist track); left, curvature and the "
+        "density of DPPLA's targets and of the control (dashed), each divided by its maximum; "
+        "right, `v_T` against `1/D_s` in log-log axes with gamma for both target sets.",
+        "",
+        *[f"![{f}](figures/{f})" for f in figures],
+        "",
+        "## Per track (rho = 85 %)",
+        "",
+        *track_table(rows),
+        "",
+        conclusion(ellipses, pen, wrist),
     ]
-    for rate in PAPER_RATES:
-        lines.append(
-            f"| {rate:.0%} | {PAPER_R[rate]:.2f} | {_f(_rate_r(e600, rate))} "
-            f"| {_median([_rate_r(r, rate) for r in wrist])} "
-            f"| {_median([_rate_r(r, rate) for r in pen])} |"
-        )
-    lines += [
-        "",
-        "The same densities against `|x''|^(2/5)`, the shape DPPLA's optimum predicts "
-        "(see the discussion):",
-        "",
-        "| rho | ellipse | wrist tracks, median (range) | handwriting, median (range) |",
-        "|---|---|---|---|",
-    ]
-    for rate in PAPER_RATES:
-        lines.append(
-            f"| {rate:.0%} | {_f(e600.r_accel[rate])} "
-            f"| {_median([r.r_accel[rate] for r in wrist])} "
-            f"| {_median([r.r_accel[rate] for r in pen])} |"
-        )
-    lines += [
-        "",
-        "## Power laws",
-        "",
-        "beta: `v = k r^beta` on the samples; gamma: `v_T = k (1/D_s)^gamma` on the segments "
-        "at rho = 85 %, with the default density (kernel, 2 spacings), a 1-spacing kernel, "
-        "and the segment durations themselves (`spacing`).",
-        "",
-        "| | beta [95 % CI] | gamma [95 % CI] | gamma, 1-spacing kernel | gamma, spacing |",
-        "|---|---|---|---|---|",
-        f"| paper | ~1/3 (human drawing) | ~{PAPER_GAMMA} (ellipse) | | |",
-    ]
-    for r in synth:
-        b, g = r.result.beta, r.result.gamma
-        lines.append(
-            f"| {r.name} | {_ci(b.exponent, b.ci, 3)} | {_ci(g.exponent, g.ci)} "
-            f"| {_f(r.gamma_bw1)} | {_f(r.gamma_spacing)} |"
-        )
-    for label, group in (("wrist tracks, median", wrist), ("handwriting, median", pen)):
-        lines.append(
-            f"| {label} | {_median([r.result.beta.exponent for r in group])} "
-            f"| {_median([r.result.gamma.exponent for r in group])} "
-            f"| {_median([r.gamma_bw1 for r in group])} "
-            f"| {_median([r.gamma_spacing for r in group])} |"
-        )
-    lines += [
-        "",
-        "## Per track",
-        "",
-        "| track | kind | frames | Hz | r 65 % | r 75 % | r 85 % | beta [95 % CI] "
-        "| gamma 85 % [95 % CI] |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
-    for r in rows:
-        res = r.result
-        b, g = res.beta, res.gamma
-        rs = " | ".join(_f(_rate_r(r, rate)) for rate in PAPER_RATES)
-        lines.append(
-            f"| {r.name} | {r.kind} | {res.n_frames} | {res.rate_hz:g} | {rs} "
-            f"| {_ci(b.exponent, b.ci, 3)} | {_ci(g.exponent, g.ci)} |"
-        )
-    lines += ["", DISCUSSION]
     return "\n".join(lines) + "\n"
 
 
-DISCUSSION = """## Discussion: where and why the numbers differ
+def _m(group: list[Row], key: str, reading: str, stat: str, rate: float, who: str) -> str:
+    return _f(_median([r.get(key, reading, stat, rate, who) for r in group]))
 
-**Table 1 holds on the ellipse, not on real motion.** On the ellipse at constant phase speed the
-density follows curvature closely at 65 and 85 % (r about 0.9, as the paper reports). On the
-wrist tracks and the pen traces the correlation with curvature is near zero or slightly
-negative at every rate. The reason is what DPPLA optimises. The squared error of a chord over
-a segment of duration dt is about `|x''|^2 dt^5 / 120`, so for K targets the optimum spacing is
-`dt ~ |x''|^(-2/5)`: targets crowd where *acceleration* is high, not where the path bends. On
-the ellipse the two coincide: acceleration `w^2 R` and curvature both peak at the ends of the
-major axis, and both are monotone functions of the position on the ellipse. In human motion
-curvature peaks where the hand slows down to turn (the two-thirds law: `v ~ kappa^(-1/3)`),
-acceleration there is moderate, and a few samples of very high curvature near stops dominate
-Pearson's r. The second table shows the same densities against
-`|x''|^(2/5)`. On real data that correlation is clearly positive: a median of about 0.9 on
-the wrist tracks and about 0.55 on the pen traces. Stated as the paper states it, the claim
-does not survive on this corpus. What holds is the claim about acceleration.
 
-**The ellipse at 75 % is a quantisation artefact.** At rho = 1 - K/n a segment spans on average
-`1 / (1 - rho)` samples: 2.9, 4 and 6.7 at 65, 75 and 85 %, whatever the sampling rate. At 75 %
-with n = 600 the mean spacing is exactly 4 samples, and the optimum is 146 gaps of 4 and 3 of 5:
-a flat density, because a 25 % step (3 or 5 samples) costs more than it saves. The density
-variation the ellipse calls for (about 30 % from `|x''|^(2/5)`) then cannot show up. At 65 and
-85 % the optimum mixes two or three gap lengths, and where they fall follows the curvature.
+def _share_above(group: list[Row], key: str, reading: str, stat: str, rate: float) -> str:
+    diffs = [
+        r.get(key, reading, stat, rate, "dppla") - r.get(key, reading, stat, rate, "control")
+        for r in group
+    ]
+    diffs = [d for d in diffs if np.isfinite(d)]
+    return f"{sum(d > 0 for d in diffs)}/{len(diffs)}"
 
-**gamma depends on the estimator as much as on the motion.** For the ellipse the continuum
-argument above predicts about 2.5 (`v` ranges over a/b, `dt` over `(a/b)^(2/5)`). The kernel
-density with a 2-spacing bandwidth flattens the density variation, which inflates gamma. The
-raw segment durations are quantised to whole samples, and that noise in x biases the slope
-towards 0. The three variants (1.8 to 3.8 at 85 %) bracket the continuum value, and they move
-with the sampling of the ellipse. We could not reproduce the paper's 1.2: it is below all of
-them at 85 %. Only the raw durations at 75 % give 1.2, and that rate is degenerate (see
-above). The paper may define `D_s` differently; its text is not specific enough to tell.
-On real motion gamma is *negative*, because fast movement has high acceleration
-and gets dense targets, the opposite of the ellipse at constant phase speed. So the paper's
-target law is a property of its ellipse, not a general one.
 
-**beta.** The estimator recovers 1/3 exactly on the synthetic ellipse, and 0, 0.2 or 0.5 on
-re-timed ones (tests). On the two handwriting traces beta is about 0.39 to 0.40. That is a
-little above 1/3, the usual range for real drawing, which runs at a varying gain and includes
-pen-up hovering (kept here). Wrist tracks of gait and sport give a median of 0.42 (0.28 to
-0.84). They are not drawing movements, and the law is not expected to hold there.
+def conclusion(ellipses: list[Row], pen: list[Row], wrist: list[Row]) -> str:
+    """The conclusion, with the numbers this run measured."""
+    e = ellipses[0]
 
-**Caveats.** The intervals come from the regressions' standard errors, which treat the samples
-(or segments) as independent. Neighbouring samples of a smoothed track are strongly correlated,
-so the true uncertainty is several times wider, roughly by the square root of the number of
-samples in a smoothing window. Only two handwriting traces are in the corpus, so the
-handwriting medians are medians of two. The corpus holds gait, sport and calibration
-recordings, not the drawing and reaching motions the paper used, and some files are
-near-copies of one another (the tennis serve as C3D, CSV and with gaps; a rescaled CMU walk).
-Only exact copies were removed.
+    def ev(key: str, reading: str, stat: str, rate: float, who: str = "dppla") -> str:
+        return _f(e.get(key, reading, stat, rate, who))
+
+    hi = max(PAPER_RATES)
+    lo = min(PAPER_RATES)
+    span = " / ".join(ev("gamma", "time", "", rate) for rate in PAPER_RATES)
+    span_c = " / ".join(ev("gamma", "time", "", rate, "control") for rate in PAPER_RATES)
+    span_l = " / ".join(ev("gamma", "length", "", rate) for rate in PAPER_RATES)
+    span_lc = " / ".join(ev("gamma", "length", "", rate, "control") for rate in PAPER_RATES)
+    real = [("handwriting", pen), ("wrist tracks", wrist)]
+
+    def both(key: str, reading: str, stat: str, rate: float, who: str = "dppla") -> str:
+        return ", ".join(f"{_m(g, key, reading, stat, rate, who)} ({n})" for n, g in real if g)
+
+    def both_diff(key: str, reading: str, stat: str, rate: float) -> str:
+        out = []
+        for n, g in real:
+            d = [
+                r.get(key, reading, stat, rate, "dppla")
+                - r.get(key, reading, stat, rate, "control")
+                for r in g
+            ]
+            out.append(f"{_f(_median(d))} ({n})")
+        return ", ".join(out)
+
+    return f"""## Conclusion
+
+Numbers are medians over tracks (handwriting, wrist tracks in the world frame) at rho = {hi:.0%}
+unless said otherwise; "control" is evenly timed targets of the same K.
+
+**Table 1, read per time (targets per second).** It holds on the ellipse at {lo:.0%} and
+{hi:.0%} (r = {ev("r", "time", "pearson", lo)} and {ev("r", "time", "pearson", hi)}, paper 0.90
+and 0.84), and the control is near 0 there ({ev("r", "time", "pearson", lo, "control")},
+{ev("r", "time", "pearson", hi, "control")}): on the ellipse it is DPPLA's doing. It fails at
+75 % (r = {ev("r", "time", "pearson", 0.75)}), where a segment spans exactly 4 samples and the
+optimum is nearly a regular grid. It does not hold on real motion: r = {
+        both("r", "time", "pearson", hi)
+    }, no higher than the control's {both("r", "time", "pearson", hi, "control")}.
+Spearman's r and the other per-time readings (`spacing`, `at-targets`) say the same.
+
+**Table 1, read per length (targets per metre, the paper's words).** The correlation is high on
+the ellipse (r = {ev("r", "length", "pearson", hi)}, Spearman
+{ev("r", "length", "spearman", hi)}) and positive on real motion (Pearson {
+        both("r", "length", "pearson", hi)
+    }; Spearman {both("r", "length", "spearman", hi)}; against smoothed curvature
+{both("rs", "length", "pearson", hi)}). But evenly timed targets score almost the same: on the
+ellipse {ev("r", "length", "pearson", hi, "control")}, on real motion Pearson {
+        both("r", "length", "pearson", hi, "control")
+    }, Spearman {both("r", "length", "spearman", hi, "control")}. DPPLA adds {
+        both_diff("r", "length", "pearson", hi)
+    } to Pearson's r at the median (it is
+larger than the control's in
+{_share_above(pen, "r", "length", "pearson", hi)} handwriting and
+{_share_above(wrist, "r", "length", "pearson", hi)} wrist tracks). This number is **the
+two-thirds law's doing, not DPPLA's**: targets per metre are targets per second divided by
+speed, and speed falls where curvature rises, whoever places the targets.
+
+**What DPPLA does.** Its per-time density follows `|x''|^(2/5)`, the density of the
+error-optimal piecewise-linear interpolant: r = {both("acc", "time", "pearson", hi)}, against
+{both("acc", "time", "pearson", hi, "control")} for the control, and higher than the control on
+every track ({_share_above(pen, "acc", "time", "pearson", hi)} handwriting,
+{_share_above(wrist, "acc", "time", "pearson", hi)} wrist). The fitted exponent alpha is 0.40 on
+a path where the optimum is known in closed form (a test), but {both("alpha", "time", "", hi)}
+on real tracks and {ev("alpha", "time", "", hi)} on the ellipse: at these rates a segment spans
+3 to 7 samples, the rounding of the gaps to whole samples and the kernel's 2-spacing smoothing
+flatten the density. On the ellipse curvature and acceleration peak together, which is why
+Table 1 holds there per time and nowhere else.
+
+**gamma.** Per time (`1/D_s` = segment duration) the ellipse gives {span} at 65 / 75 / 85 %
+(control {span_c}): the paper's 1.2 appears at 75 % only, the rate whose optimum is a near
+regular grid, and moves with the rate, so it is not a constant of the motion. Per length
+(`1/D_s` = chord) gamma is {span_l} and evenly timed targets give {span_lc} (exactly 1 when all
+their gaps are equal, since then `v_T` is proportional to the chord): that value comes from
+the definition. On real motion per-time gamma is negative ({both("gamma", "time", "", hi)}):
+fast movement has high acceleration and gets short segments, the opposite of the ellipse at
+constant phase speed.
+
+**beta.** 0.333 on the ellipse (by construction, and recovered), {
+        _f(_median([r.beta for r in pen]), 3)
+    } on handwriting, {_f(_median([r.beta for r in wrist]), 3)} on wrist tracks (gait and
+sport, where the law is not expected to hold).
+
+**In one sentence.** DPPLA's targets per second follow curvature only on the paper's ellipse;
+targets per metre follow curvature on real handwriting and wrists too, but evenly timed targets
+do it equally well, so that is the two-thirds law's doing; what DPPLA itself does is crowd its
+targets where `|x''|^(2/5)` is high, and gamma of about 1.2 appears only on the ellipse at 75 %,
+per time.
+
+**Caveats.** The wrist tracks are in the world frame; body-frame rows are pending (tracks get a
+body frame in a later change; rerun this script then). The corpus holds gait, sport and
+calibration recordings, not the drawing and reaching motions the paper used; some files are
+near-copies (the tennis serve as C3D, CSV and with gaps; a rescaled CMU walk), and only exact
+copies were removed. The handwriting is 2 corpus traces and the PaHaW sample (4 writers, 2 of
+them with Parkinson's disease, spiral and writing tasks; pen-up hovering kept). Intervals are
+moving-block bootstrap intervals; on the periodic ellipse they only say how much a statistic
+varies between stretches of the path.
 """
 
 
@@ -270,17 +517,45 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     default_corpus = os.environ.get("MDB_CORPUS", str(ROOT.parent / "shared/data/captures"))
     parser.add_argument("--corpus", type=Path, default=Path(default_corpus))
+    parser.add_argument("--handwriting", type=Path, default=DEFAULT_HANDWRITING)
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "paper-results.md")
+    parser.add_argument("--figures", type=Path, default=ROOT / "docs" / "figures")
+    parser.add_argument("--resamples", type=int, default=200)
     args = parser.parse_args()
     if not args.corpus.is_dir():
         parser.error(f"no corpus at {args.corpus} (set MDB_CORPUS or pass --corpus)")
     t0 = time.perf_counter()
-    synth = synthetic_rows()
-    rows, counts = corpus_rows(args.corpus)
+    keep: dict[str, ClipAnalysis] = {}
+    rows: list[Row] = []
+    for rate, n in ELLIPSES:
+        _, X = ellipse(n, rate=rate)
+        result, smoothed = analyse(X, rate, f"ellipse {n} @ {rate:g} Hz", args.resamples)
+        keep.setdefault("ellipse", result)
+        rows.append(summarise(result.name, "ellipse", result, smoothed))
+    paths = sorted(p for p in args.corpus.rglob("*") if p.suffix.lower() in SUFFIXES)
+    corpus, counts = capture_rows(paths, args.corpus, "", args.resamples, keep)
+    notes = [f"corpus ({args.corpus.name}): {counts.line()}"]
+    if args.handwriting.is_dir():
+        svc = sorted(args.handwriting.rglob("*.svc"))
+        hand, hcounts = capture_rows(svc, args.handwriting, "PaHaW/", args.resamples, keep)
+        notes.append(
+            f"handwriting (PaHaW sample of BDALab/handwriting-features, MIT, from "
+            f"{args.handwriting}): {hcounts.line()}"
+        )
+    else:
+        hand = []
+        line = f"handwriting folder {args.handwriting} absent: PaHaW part skipped"
+        notes.append(line)
+        print(line)
+    rows += corpus + hand
+    n_pen = sum(r.kind == "pen" for r in rows)
+    n_wrist = sum(r.kind == "wrist" for r in rows)
+    notes.append(f"analysed: {len(ELLIPSES)} ellipses, {n_pen} pen traces, {n_wrist} wrist tracks")
+    figures = draw_figures(keep, args.figures)
     seconds = time.perf_counter() - t0
     command = "python scripts/reproduce_paper.py " + " ".join(sys.argv[1:])
-    args.out.write_text(render(synth + rows, counts, seconds, command.strip()))
-    print(f"wrote {args.out} ({len(rows)} tracks, {seconds:.0f} s)")
+    args.out.write_text(render(rows, notes, figures, seconds, command.strip(), args.resamples))
+    print(f"wrote {args.out} and {len(figures)} figures ({len(rows)} tracks, {seconds:.0f} s)")
     return 0
 
 
