@@ -54,6 +54,8 @@ FIGURE_RATE = 0.85
 
 #: (key, label, reading, statistic) of the rows of the settled table, per rate.
 ROWS: tuple[tuple[str, str, str, str], ...] = (
+    ("cv", "density variation (std / mean)", "time", ""),
+    ("cv", "density variation (std / mean)", "length", ""),
     ("r", "Table 1: Pearson r(density, curvature)", "time", "pearson"),
     ("r", "Table 1: Pearson r(density, curvature)", "length", "pearson"),
     ("r", "Table 1: Pearson r(density, curvature)", "spacing", "pearson"),
@@ -106,6 +108,7 @@ def summarise(name: str, kind: str, result: ClipAnalysis, smoothed: ClipAnalysis
                 entries = [("r", k, s) for k, s in stats.curvature.items()]
                 entries += [("acc", k, s) for k, s in stats.acceleration.items()]
                 entries += [("alpha", "", stats.alpha), ("gamma", "", stats.gamma)]
+                row.values[("cv", reading, "", r.rate, who)] = stats.variation
                 for key, stat, s in entries:
                     row.values[(key, reading, stat, r.rate, who)] = s.value
                     row.cis[(key, reading, stat, r.rate, who)] = s.interval.ci

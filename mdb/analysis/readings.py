@@ -120,6 +120,10 @@ class TargetStats:
         frames: ``(K,)`` sample indices of the targets.
         at: ``(m,)`` sample indices where the density was evaluated.
         density: ``(m,)`` the density there, in the reading's unit.
+        variation: the coefficient of variation (std / mean) of the density over the points
+            the statistics use: of the order of 0.01 for evenly timed targets
+            per time: the density is flat but for the rounding of the gaps to whole samples
+            (1.5 % with gaps of 2 or 3 samples), and its correlations describe that ripple.
         curvature: correlation of density with curvature, by kind.
         acceleration: correlation of density with ``|x''|**(2/5)``, by kind.
         alpha: exponent of ``density ~ |x''|**alpha``.
@@ -131,6 +135,7 @@ class TargetStats:
     frames: NDArray[np.int64]
     at: NDArray[np.int64]
     density: NDArray[np.float64]
+    variation: float
     curvature: dict[str, Statistic]
     acceleration: dict[str, Statistic]
     alpha: Statistic
@@ -140,6 +145,7 @@ class TargetStats:
 
     def to_json(self) -> dict[str, Any]:
         return {
+            "density_cv": self.variation,
             "curvature": {k: s.to_json() for k, s in self.curvature.items()},
             "acceleration": {k: s.to_json() for k, s in self.acceleration.items()},
             "alpha": self.alpha.to_json(),
@@ -314,7 +320,9 @@ def target_stats(
     inverse, velocity = segment_law_inputs(reading, frames, motion)
     ok = (velocity > min_speed * float(np.median(velocity))) & (velocity > 0) & (inverse > 0)
     gamma = _statistic(slope_rows, _logs(inverse[ok], velocity[ok]), uncertainty, stream + 9)
-    return TargetStats(frames, at, density, curv, accel, alpha, gamma, inverse, velocity)
+    mean = float(d_k.mean()) if d_k.size else math.nan
+    variation = float(d_k.std()) / mean if d_k.size and mean > 0 else math.nan
+    return TargetStats(frames, at, density, variation, curv, accel, alpha, gamma, inverse, velocity)
 
 
 def segment_law_inputs(

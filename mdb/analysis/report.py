@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+from mdb.analysis.bootstrap import Interval
 from mdb.analysis.clip import ClipAnalysis
 from mdb.analysis.readings import GAMMA_DEFINITIONS, Statistic, TargetStats
 
@@ -19,7 +20,9 @@ def _cell(stat: Statistic) -> str:
 
 
 def _rows(stats: TargetStats, reading: str) -> list[tuple[str, Statistic]]:
-    rows = [(f"{k} r(curvature)", s) for k, s in stats.curvature.items()]
+    cv = Statistic(stats.variation, Interval(math.nan, math.nan, 1), stats.density.shape[0])
+    rows = [("density variation (std/mean)", cv)]
+    rows += [(f"{k} r(curvature)", s) for k, s in stats.curvature.items()]
     rows += [(f"{k} r(|x''|^(2/5))", s) for k, s in stats.acceleration.items()]
     rows.append(("alpha (density ~ |x''|^alpha)", stats.alpha))
     short = GAMMA_DEFINITIONS[reading].split("=")[1].split("(")[0].strip()
@@ -31,7 +34,7 @@ def format_analysis(result: ClipAnalysis) -> list[str]:
     """The report's lines (no trailing newlines)."""
     u = result.uncertainty
     lines = [
-        f"{result.name}: {result.n_frames} frames at {result.rate_hz:g} Hz",
+        f"{result.name or 'track'}: {result.n_frames} frames at {result.rate_hz:g} Hz",
         f"  intervals: {u.confidence:.0%}, moving-block bootstrap "
         f"({u.resamples} resamples, seed {u.seed}, Politis-White blocks)",
     ]

@@ -73,7 +73,15 @@ def test_json_matches_the_schema(runner, db):
     assert top["length"]["unit"] == "targets per metre"
     assert top["time"]["curvature"]["pearson"]["value"] > 0.8
     assert abs(top["time"]["control"]["curvature"]["pearson"]["value"]) < 0.5
-    assert set(top["time"]["control"]) == {"curvature", "acceleration", "alpha", "gamma"}
+    assert set(top["time"]["control"]) == {
+        "density_cv",
+        "curvature",
+        "acceleration",
+        "alpha",
+        "gamma",
+    }
+    # evenly timed targets: flat per time but for the rounding of the gaps
+    assert top["time"]["control"]["density_cv"] < 0.01 < top["time"]["density_cv"]
     assert top["time"]["gamma_definition"].startswith("1/D_s = segment duration")
     assert top["length"]["gamma_definition"].startswith("1/D_s = chord length")
 

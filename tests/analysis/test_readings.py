@@ -66,6 +66,9 @@ def test_the_control_is_near_zero_per_time_on_a_constant_speed_path():
             # unrelated to curvature (measured |r| <= 0.01; Spearman ranks the ripple: 0.06)
             assert abs(res.control.curvature["pearson"].value) < 0.05
             assert abs(res.control.curvature["spearman"].value) < 0.1
+        # the rounding ripple: gaps of 2 or 3 samples at 65 % (1.5 %), 6 or 7 at 85 %
+        time = rate.readings["time"]
+        assert time.control.variation < 0.02 and time.dppla.variation > 5 * time.control.variation
 
 
 def test_on_the_ellipse_per_length_density_follows_curvature_for_both_target_sets():
