@@ -37,7 +37,8 @@ DEFAULT_BANDWIDTH = 2.0
 DensityMethod = Literal["kde", "spacing"]
 METHODS: tuple[str, ...] = ("kde", "spacing")
 
-_CHUNK = 2048
+_CHUNK = 256
+_REACH = 8.0
 
 
 def _checked_targets(target_times: ArrayLike) -> NDArray[np.float64]:
@@ -92,16 +93,51 @@ def target_density(
     if not (math.isfinite(bandwidth) and bandwidth > 0):
         raise InvalidInputError(f"bandwidth must be > 0 mean spacings, not {bandwidth!r}")
     start, end = (float(tt[0]), float(tt[-1])) if span is None else span
+    return kernel_density(tt, at, width=bandwidth * mean_spacing(tt), span=(start, end))
+
+
+def kernel_density(
+    positions: ArrayLike, at: ArrayLike, *, width: float, span: tuple[float, float]
+) -> NDArray[np.float64]:
+    """The mirrored Gaussian kernel estimate of the module docstring, in any coordinate.
+
+    Args:
+        positions: ``(K,)`` non-decreasing target positions (seconds, or metres of arc length;
+            equal positions are allowed, as where the path stands still).
+        at: ``(m,)`` positions at which to evaluate it, same unit.
+        width: the kernel's standard deviation h, same unit, ``> 0``.
+        span: ``(start, end)`` of the track in that coordinate, the mirrors.
+
+    Returns:
+        ``(m,)`` float64 targets per unit of the coordinate.
+
+    Raises:
+        InvalidInputError: a width that is not positive or a span that does not run forwards.
+    """
+    tt = np.asarray(positions, dtype=np.float64)
+    at = np.asarray(at, dtype=np.float64)
+    start, end = span
     if not start < end:
         raise InvalidInputError(f"span must run forwards; got {span!r}")
-    h = bandwidth * mean_spacing(tt)
+    if not (math.isfinite(width) and width > 0):
+        raise InvalidInputError(f"kernel width must be > 0, not {width!r}")
+    h = width
     inner = tt[(tt > start) & (tt < end)]
     centres = np.concatenate([2 * start - inner, tt, 2 * end - inner])
+    centres.sort()
     out = np.empty(at.shape, dtype=np.float64)
     flat_in, flat_out = at.reshape(-1), out.reshape(-1)
-    for lo in range(0, flat_in.shape[0], _CHUNK):
-        u = (flat_in[lo : lo + _CHUNK, None] - centres[None, :]) / h
-        flat_out[lo : lo + _CHUNK] = np.exp(-0.5 * u * u).sum(axis=1)
+    order = np.argsort(flat_in, kind="stable")
+    sorted_in = flat_in[order]
+    values = np.empty_like(sorted_in)
+    for lo in range(0, sorted_in.shape[0], _CHUNK):
+        chunk = sorted_in[lo : lo + _CHUNK]
+        # kernels beyond _REACH widths add less than exp(-32) = 1e-14 of a kernel's peak
+        first = np.searchsorted(centres, chunk[0] - _REACH * h, side="left")
+        last = np.searchsorted(centres, chunk[-1] + _REACH * h, side="right")
+        u = (chunk[:, None] - centres[None, first:last]) / h
+        values[lo : lo + _CHUNK] = np.exp(-0.5 * u * u).sum(axis=1)
+    flat_out[order] = values
     return out / (math.sqrt(2 * math.pi) * h)
 
 

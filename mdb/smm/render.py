@@ -7,7 +7,8 @@ targets as small spheres added to the scene (``mjv_initGeom``). Beside the arm, 
 size and moving with it, the captured arm of that moment (shifted :data:`BESIDE` metres
 outward, so it does not hide inside the model's arm): its wrist as an orange sphere and, when
 the clip keeps its elbow, the captured shoulder-elbow-wrist as orange lines, so that a viewer
-sees whether the arm does what the person did. MP4 is encoded by imageio-ffmpeg; a ``.gif`` suffix writes a GIF.
+sees whether the arm does what the person did. MP4 is encoded by imageio-ffmpeg; a ``.gif``
+suffix writes a GIF.
 """
 
 from __future__ import annotations
