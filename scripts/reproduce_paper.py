@@ -50,7 +50,9 @@ PAPER_R = {0.65: 0.90, 0.75: 0.88, 0.85: 0.84}
 PAPER_GAMMA = 1.2
 READINGS = ("time", "length", "spacing", "at-targets")
 ELLIPSES = ((100.0, 600), (110.0, 660), (200.0, 1200))  # 4 laps of 1.5 s
-DEFAULT_HANDWRITING = Path("/work/data/BDALab-handwriting-features/examples/data")
+#: the PaHaW sample's folder (BDALab/handwriting-features, examples/data): ``--handwriting`` or
+#: ``$MDB_HANDWRITING``; absent, that part is skipped with a line saying so
+DEFAULT_HANDWRITING = Path(os.environ.get("MDB_HANDWRITING", "handwriting-features/examples/data"))
 FIGURE_RATE = 0.85
 
 #: (key, label, reading, statistic) of the rows of the settled table, per rate.
@@ -515,12 +517,12 @@ per time.
 
 **Caveats.** The wrist tracks are in the room's frame in the conclusion's numbers; the last
 column of the table has the same statistics in the body frame (where a capture has both
-shoulders). The corpus holds gait, sport and calibration recordings, not the drawing and reaching motions the paper used; some files are
-near-copies (the tennis serve as C3D, CSV and with gaps; a rescaled CMU walk), and only exact
-copies were removed. The handwriting is 2 corpus traces and the PaHaW sample (4 writers, 2 of
-them with Parkinson's disease, spiral and writing tasks; pen-up hovering kept). Intervals are
-moving-block bootstrap intervals; on the periodic ellipse they only say how much a statistic
-varies between stretches of the path.
+shoulders). The corpus holds gait, sport and calibration recordings, not the drawing and
+reaching motions the paper used; some files are near-copies (the tennis serve as C3D, CSV and
+with gaps; a rescaled CMU walk), and only exact copies were removed. The handwriting is 2 corpus
+traces and the PaHaW sample (4 writers, 2 of them with Parkinson's disease, spiral and writing
+tasks; pen-up hovering kept). Intervals are moving-block bootstrap intervals; on the periodic
+ellipse they only say how much a statistic varies between stretches of the path.
 """
 
 
