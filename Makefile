@@ -37,6 +37,7 @@ demo: install
 	$(BIN)/mdb --db $(DEMO_DB) show tennis_serve --plot demo-out/tennis_serve-fig2.png
 	$(BIN)/mdb --db $(DEMO_DB) query --like 131_01 -k 3
 	$(BIN)/mdb --db $(DEMO_DB) query --like 131_03:2-4 -k 3
+	$(BIN)/mdb --db $(DEMO_DB) play 131_03 --one-arm --render demo-out/131_03.mp4
 	$(BIN)/mdb --db $(DEMO_DB) compose 131_01 like:131_01 tennis_serve:1-5 \
 	    --out demo-out/composed.c3d --plot demo-out/composed.png --render demo-out/composed.mp4
 
