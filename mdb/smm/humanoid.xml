@@ -6,7 +6,9 @@
   Frame: z up, x forward, y to the subject's left; metres, kilograms, radians.
   Per arm (prefix r_ / l_): shoulder flexion, abduction and internal rotation, elbow flexion,
   forearm pronation, wrist flexion and ulnar deviation; positive angles are the same anatomical
-  motion on both sides (axes mirrored). Ranges are the usual active ranges of motion.
+  motion on both sides (axes mirrored). Ranges are the usual active ranges of motion, the
+  elbow flexion to 2.75 rad (157 degrees, its passive range: a tennis serve cocks the arm
+  past the 2.5 rad of the active range).
   The tracked point is the site <side>_wrist, on the pronation axis, so only the shoulder and
   the elbow move it; <side>_hand marks the hand's direction. <side>_workspace is the ball
   that retargeting fits a captured path into. Motors are torque sources whose ctrlrange is the
@@ -50,7 +52,7 @@
         <joint name="r_shoulder_rot" class="shoulder" axis="0 0 1" range="-1.5 1.2"/>
         <geom type="capsule" fromto="0 0 0 0 0 -0.3" size="0.045" mass="2.0"/>
         <body name="r_forearm" pos="0 0 -0.3">
-          <joint name="r_elbow" class="elbow" axis="0 -1 0" range="0 2.5"/>
+          <joint name="r_elbow" class="elbow" axis="0 -1 0" range="0 2.75"/>
           <joint name="r_pronation" class="forearm" axis="0 0 1" range="-1.4 1.4"/>
           <geom type="capsule" fromto="0 0 0 0 0 -0.27" size="0.035" mass="1.2"/>
           <body name="r_hand" pos="0 0 -0.27">
@@ -69,7 +71,7 @@
         <joint name="l_shoulder_rot" class="shoulder" axis="0 0 -1" range="-1.5 1.2"/>
         <geom type="capsule" fromto="0 0 0 0 0 -0.3" size="0.045" mass="2.0"/>
         <body name="l_forearm" pos="0 0 -0.3">
-          <joint name="l_elbow" class="elbow" axis="0 -1 0" range="0 2.5"/>
+          <joint name="l_elbow" class="elbow" axis="0 -1 0" range="0 2.75"/>
           <joint name="l_pronation" class="forearm" axis="0 0 -1" range="-1.4 1.4"/>
           <geom type="capsule" fromto="0 0 0 0 0 -0.27" size="0.035" mass="1.2"/>
           <body name="l_hand" pos="0 0 -0.27">

@@ -41,7 +41,7 @@ if TYPE_CHECKING:
 
 
 #: changes whenever the same track and options play differently (a key for caches of renders)
-PLAYER_VERSION = "2026-12-12.3"
+PLAYER_VERSION = "2026-12-18.1"
 
 
 @dataclass(frozen=True, eq=False)

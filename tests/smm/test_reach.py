@@ -36,7 +36,7 @@ def _play(t, x, controller, cache_dir):
 def test_the_shell_is_the_arms_reach(arm):
     reach = arm_reach(load_model(), arm)
     assert reach.outer == pytest.approx(0.99 * 0.57, abs=1e-4)  # 1 % inside the straight arm
-    assert reach.inner == pytest.approx(0.1876, abs=2e-3)  # the elbow flexed to 2.5 rad
+    assert reach.inner == pytest.approx(0.1197, abs=2e-3)  # the elbow flexed to 2.75 rad
     inside = arm.centre + np.array([[0.0, 0.0, 0.0], [0.1, 0.05, -0.05]])
     np.testing.assert_array_equal(reach.project(inside), inside)
     far = arm.shoulder + np.array([[0.0, 0.0, -0.8], [0.05, 0.0, 0.0]])
