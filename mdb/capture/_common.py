@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -237,3 +238,61 @@ def read_lines(path: Path, display: str) -> list[str]:
     except UnicodeDecodeError:
         text = data.decode("latin-1")
     return text.splitlines()
+
+
+@dataclass(frozen=True)
+class TextTable:
+    """The numbers of delimited text lines, as :func:`parse_table` reads them.
+
+    Attributes:
+        values: ``(n_lines, n_cols)`` float64; NaN for empty, missing and NaN cells.
+        fields: ``(n_lines,)`` int64, the number of fields of each line.
+        blank: ``(n_lines,)`` bool, True where every field of the line is empty.
+        extra: ``(n_lines,)`` bool, True where a field beyond the first ``n_cols`` is not empty.
+    """
+
+    values: NDArray[np.float64]
+    fields: NDArray[np.int64]
+    blank: NDArray[np.bool_]
+    extra: NDArray[np.bool_]
+
+
+def parse_table(
+    lines: Sequence[str], *, delimiter: str, n_cols: int, empty: frozenset[str] = frozenset()
+) -> TextTable | None:
+    """Read the leading ``n_cols`` numbers of each delimited line in one compiled pass.
+
+    Decimal numbers are converted exactly as ``float()`` converts them; cells the compiled
+    parser does not take (``inf``, very long mantissas, the ``empty`` spellings) go through
+    ``float()`` one by one. Returns None where a cell is neither a number nor in ``empty``, so
+    that the caller's per-cell path can name the line and the cell in its error.
+    """
+    from mdb.capture._kernels import parse_table as compiled
+
+    text = "\n".join(lines)
+    data = text.encode("utf-8")
+    if len(data) == len(text):
+        lengths = np.fromiter((len(ln) + 1 for ln in lines), dtype=np.int64, count=len(lines))
+    else:
+        lengths = np.fromiter(
+            (len(ln.encode("utf-8")) + 1 for ln in lines), dtype=np.int64, count=len(lines)
+        )
+    starts = np.zeros(len(lines) + 1, dtype=np.int64)
+    np.cumsum(lengths, out=starts[1:])
+    starts[-1] = len(data)
+    buf = np.frombuffer(data, dtype=np.uint8)
+    values, fields, blank, extra, hard, n_hard = compiled(
+        buf, starts, ord(delimiter), n_cols, max(1024, len(lines))
+    )
+    if n_hard > hard.shape[0]:
+        return None
+    for row, col, lo, hi in hard.tolist():
+        cell = data[lo:hi].decode("utf-8")
+        if cell in empty:
+            values[row, col] = np.nan
+            continue
+        try:
+            values[row, col] = float(cell)
+        except ValueError:
+            return None
+    return TextTable(values=values, fields=fields, blank=blank, extra=extra)

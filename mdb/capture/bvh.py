@@ -8,12 +8,26 @@ Conventions (those of the Biovision format and of the CMU, Mixamo and Blender ex
   ``p_world(parent) + R_world(parent) @ t``, where ``t`` is the joint's position channels when
   it has them (they replace the OFFSET; the root's channels are absolute) and its OFFSET
   otherwise;
-* every joint and every End Site becomes a point; an End Site is named ``<joint>_End``.
+* every joint and every End Site becomes a point; an End Site is named ``<joint>_End``;
+* a ``Frames:`` count larger than the rows present is noted and the frames present are read.
 
-Units: BVH does not state them. Without ``units=``, the reader takes the rest pose (all
-rotations zero), measures its largest extent, and picks the unit among m, cm, mm, in and
-cmu (the CMU database unit, 1/0.45 inch) that makes that extent closest to 1.7 m (a human);
-the guess is recorded in ``Capture.notes``.
+Units: BVH does not state them. Without ``units=``, the reader builds the rest pose from the
+OFFSETs alone (all rotations zero; position channels, which some exporters give every joint,
+are ignored) below the first joint with two or more children (the hips: a root placed far
+from the body, as in the Bandai-Namco files, does not count), measures its largest extent, and
+picks the unit among m, cm, mm, in and cmu (the CMU database unit, 1/0.45 inch) that makes that
+extent closest to 1.7 m (a human). The guess is then checked: the body must be 0.5 m to 2.6 m
+tall and the hands (joints named hand or wrist, else all joints) must move slower than
+30 m/s (99th percentile over frames); the next closest unit that passes is taken otherwise.
+The guess is stated in ``Capture.notes`` as ``units guessed: cm (rest-pose height 1.72 m, peak
+hand speed 3.4 m/s)``.
+
+A first frame that is a rest pose (Xsens exports start with a T-pose): where the hands jump
+more than 1 m between frames 0 and 1 but move less than a quarter of that between frames 1 and
+2, frame 0 is dropped, with a note.
+
+The MOTION numbers are parsed and the forward kinematics run in compiled loops
+(:mod:`mdb.capture._kernels`).
 """
 
 from __future__ import annotations
@@ -40,6 +54,9 @@ from mdb.capture.base import Capture
 from mdb.capture.registry import FunctionReader, register
 
 _HUMAN_HEIGHT_M = 1.7
+_HEIGHT_RANGE_M = (0.5, 2.6)  # a plausible rest-pose extent, children to tall adults
+_MAX_HAND_SPEED_M_S = 30.0  # a pitcher's hand peaks near 25 m/s
+_REST_JUMP_M = 1.0  # a first-frame jump of the hands this large is a rest pose, not motion
 _GUESS_UNITS = ("m", "cm", "mm", "in", "cmu")
 _AXES = {"x": 0, "y": 1, "z": 2}
 
@@ -128,22 +145,26 @@ def parse_hierarchy(tokens: list[str], display: str) -> list[Joint]:
     return joints
 
 
-def _axis_rotation(axis: int, degrees: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``(n, 3, 3)`` rotation matrices about one axis."""
-    rad = np.deg2rad(degrees)
-    c, s = np.cos(rad), np.sin(rad)
-    out = np.zeros((degrees.shape[0], 3, 3))
-    i, j = [(1, 2), (2, 0), (0, 1)][axis]
-    out[:, axis, axis] = 1.0
-    out[:, i, i] = c
-    out[:, j, j] = c
-    out[:, i, j] = -s
-    out[:, j, i] = s
-    return out
+def _channel_table(
+    joints: list[Joint],
+) -> tuple[NDArray[np.int64], ...]:
+    """The hierarchy as arrays for the compiled forward kinematics."""
+    k = max(1, max(len(j.channels) for j in joints))
+    kinds = np.zeros((len(joints), k), dtype=np.int64)
+    axes = np.zeros((len(joints), k), dtype=np.int64)
+    columns = np.zeros((len(joints), k), dtype=np.int64)
+    for i, joint in enumerate(joints):
+        for c, ch in enumerate(joint.channels):
+            kinds[i, c] = 0 if ch.endswith("rotation") else 1
+            axes[i, c] = _AXES[ch[0]]
+            columns[i, c] = joint.first_channel + c
+    counts = np.array([len(j.channels) for j in joints], dtype=np.int64)
+    parents = np.array([j.parent for j in joints], dtype=np.int64)
+    return parents, kinds, axes, columns, counts
 
 
 def forward_kinematics(joints: list[Joint], motion: NDArray[np.float64]) -> NDArray[np.float64]:
-    """World positions of every joint over all frames (vectorised over frames).
+    """World positions of every joint over all frames.
 
     Args:
         joints: the hierarchy, parents before children.
@@ -152,44 +173,109 @@ def forward_kinematics(joints: list[Joint], motion: NDArray[np.float64]) -> NDAr
     Returns:
         ``(n_frames, n_joints, 3)`` positions in file units.
     """
-    n = motion.shape[0]
-    rot = np.empty((len(joints), n, 3, 3))
-    pos = np.empty((n, len(joints), 3))
+    from mdb.capture._kernels import forward_kinematics as compiled
+
+    parents, kinds, axes, columns, counts = _channel_table(joints)
+    offsets = np.array([j.offset for j in joints], dtype=np.float64).reshape(len(joints), 3)
+    result: NDArray[np.float64] = compiled(
+        np.ascontiguousarray(motion, dtype=np.float64),
+        parents,
+        offsets,
+        kinds,
+        axes,
+        columns,
+        counts,
+    )
+    return result
+
+
+def rest_pose(joints: list[Joint]) -> NDArray[np.float64]:
+    """``(n_joints, 3)`` positions (file units) from the OFFSETs alone, all rotations zero."""
+    pos = np.zeros((len(joints), 3))
     for k, joint in enumerate(joints):
-        local = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
-        trans = np.broadcast_to(joint.offset, (n, 3)).copy()
-        for c, ch in enumerate(joint.channels):
-            values = motion[:, joint.first_channel + c]
-            axis = _AXES[ch[0]]
-            if ch.endswith("rotation"):
-                local = local @ _axis_rotation(axis, values)
-            else:  # a position channel replaces the offset on its axis
-                trans[:, axis] = values
-        if joint.parent < 0:
-            rot[k] = local
-            pos[:, k] = trans
-        else:
-            parent_rot = rot[joint.parent]
-            rot[k] = parent_rot @ local
-            pos[:, k] = pos[:, joint.parent] + np.einsum("nij,nj->ni", parent_rot, trans)
+        pos[k] = joint.offset if joint.parent < 0 else pos[joint.parent] + joint.offset
     return pos
 
 
-def guess_bvh_units(joints: list[Joint]) -> tuple[str, str]:
-    """Guess the unit from the rest-pose extent (see the module docstring)."""
-    rest = forward_kinematics(joints, np.zeros((1, sum(len(j.channels) for j in joints))))[0]
+def _body(joints: list[Joint]) -> list[int]:
+    """Indices of the subtree of the first joint with two or more children (the hips)."""
+    children = [0] * len(joints)
+    for joint in joints:
+        if joint.parent >= 0:
+            children[joint.parent] += 1
+    top = next((k for k, c in enumerate(children) if c >= 2), 0)
+    inside = {top}
+    for k, joint in enumerate(joints):
+        if joint.parent in inside:
+            inside.add(k)
+    return sorted(inside)
+
+
+def _hands(labels: list[str]) -> list[int]:
+    """Indices of the joints named hand or wrist (all joints when none is)."""
+    words = ("hand", "wrist")
+    found = [k for k, name in enumerate(labels) if any(w in name.lower() for w in words)]
+    return found or list(range(len(labels)))
+
+
+def _peak_speed(raw: NDArray[np.float64], hands: list[int], rate: float) -> float:
+    """99th percentile over frames of the fastest hand's speed, file units per second."""
+    if raw.shape[0] < 3:
+        return 0.0
+    step = np.linalg.norm(np.diff(raw[:, hands], axis=0), axis=2).max(axis=1)
+    return float(np.percentile(step, 99.0)) * rate
+
+
+def guess_bvh_units(
+    joints: list[Joint], raw: NDArray[np.float64] | None = None, rate: float = 0.0
+) -> tuple[str, str]:
+    """Guess the unit from the rest pose and check it on the motion (see the module docstring).
+
+    Args:
+        joints: the hierarchy.
+        raw: ``(n_frames, n_joints, 3)`` positions in file units, for the hand-speed check.
+        rate: frame rate, Hz.
+
+    Returns:
+        ``(unit, note)``.
+    """
+    rest = rest_pose(joints)[_body(joints)]
     extent = float((rest.max(axis=0) - rest.min(axis=0)).max())
     if extent <= 0.0:
-        return "m", "units unknown (rest pose has no extent); assumed m"
-    unit = min(
-        _GUESS_UNITS,
-        key=lambda u: abs(math.log(extent * UNIT_SCALE[u] / _HUMAN_HEIGHT_M)),
+        return "m", "units unknown (rest-pose offsets have no extent); assumed m"
+    speed = 0.0
+    if raw is not None and rate > 0.0:
+        speed = _peak_speed(raw, _hands([j.name for j in joints]), rate)
+    ranked = sorted(
+        _GUESS_UNITS, key=lambda u: abs(math.log(extent * UNIT_SCALE[u] / _HUMAN_HEIGHT_M))
     )
-    metres = extent * UNIT_SCALE[unit]
-    return unit, (
-        f"units guessed as {unit} from the rest-pose extent ({extent:.3g} file units "
-        f"= {metres:.2f} m)"
-    )
+    plausible = [
+        u
+        for u in ranked
+        if _HEIGHT_RANGE_M[0] <= extent * UNIT_SCALE[u] <= _HEIGHT_RANGE_M[1]
+        and speed * UNIT_SCALE[u] <= _MAX_HAND_SPEED_M_S
+    ]
+    unit = plausible[0] if plausible else ranked[0]
+    scale = UNIT_SCALE[unit]
+    facts = f"rest-pose height {extent * scale:.2f} m"
+    if raw is not None and raw.shape[0] >= 3:
+        facts += f", peak hand speed {speed * scale:.1f} m/s"
+    if not plausible:
+        facts += "; implausible in every unit, pass units="
+    elif unit != ranked[0]:
+        facts += f"; {ranked[0]} would be implausible"
+    return unit, f"units guessed: {unit} ({facts})"
+
+
+def _rest_first_frame(positions: NDArray[np.float64], hands: list[int]) -> float | None:
+    """The hands' jump (m) from frame 0 to 1 where frame 0 is a rest pose, else None."""
+    if positions.shape[0] < 3:
+        return None
+    first = float(np.linalg.norm(positions[1, hands] - positions[0, hands], axis=1).max())
+    second = float(np.linalg.norm(positions[2, hands] - positions[1, hands], axis=1).max())
+    if first > _REST_JUMP_M and second < 0.25 * first:
+        return first
+    return None
 
 
 def _motion_header(lines: list[str], start: int, display: str) -> tuple[int, float, int]:
@@ -218,6 +304,27 @@ def _motion_header(lines: list[str], start: int, display: str) -> tuple[int, flo
     return frames, frame_time, i
 
 
+def _motion_values(lines: list[str], display: str) -> NDArray[np.float64]:
+    """All numbers of the MOTION rows, in order (one compiled pass, ``float()`` for the rare
+    tokens it does not take)."""
+    from mdb.capture._kernels import parse_flat
+
+    data = "\n".join(lines).encode("utf-8")
+    buf = np.frombuffer(data, dtype=np.uint8)
+    parts: list[NDArray[np.float64]] = []
+    while True:
+        values, bad, lo, hi = parse_flat(buf)
+        parts.append(values)
+        if bad < 0:
+            break
+        try:
+            parts.append(np.array([float(buf[lo:hi].tobytes().decode("utf-8"))]))
+        except (ValueError, UnicodeDecodeError):
+            raise fail(display, "BVH motion data holds a value that is not a number") from None
+        buf = buf[hi:]
+    return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+
 def _rate_from_frame_time(frame_time: float) -> float:
     rate = 1.0 / frame_time
     # ".0083333" means 120 Hz: snap to a whole rate within 0.01 %.
@@ -237,7 +344,7 @@ def read_bvh(
     Returns:
         A Capture with ``positions`` ``(n_frames, n_joints + n_end_sites, 3)`` in metres.
     """
-    size = file_size(path, display)
+    file_size(path, display)
     lines = read_lines(path, display)
     if not lines or lines[0].strip().upper() != "HIERARCHY":
         raise fail(display, "is not a BVH file (no HIERARCHY on the first line)")
@@ -249,20 +356,9 @@ def read_bvh(
     if n_channels == 0:
         raise fail(display, "BVH hierarchy has no channels")
     frames, frame_time, data_at = _motion_header(lines, motion_at + 1, display)
-    if frames * n_channels * 2 > size:
-        raise fail(
-            display,
-            f"'Frames: {frames}' of {n_channels} channels is more than the {size}-byte file "
-            "can hold",
-        )
-    check_frame_count(display, frames, max_frames)
     notes: list[str] = []
 
-    rows = [ln for ln in lines[data_at:] if ln.strip()]
-    try:
-        values = np.array(" ".join(rows).split(), dtype=np.float64)
-    except ValueError:
-        raise fail(display, "BVH motion data holds a value that is not a number") from None
+    values = _motion_values(lines[data_at:], display)
     if values.size % n_channels:
         raise fail(
             display,
@@ -271,7 +367,12 @@ def read_bvh(
     motion = values.reshape(-1, n_channels)
     if motion.shape[0] == 0:
         raise fail(display, "BVH file has no frames")
-    if motion.shape[0] != frames:
+    check_frame_count(display, motion.shape[0], max_frames)
+    if motion.shape[0] < frames:
+        notes.append(
+            f"'Frames: {frames}' but {motion.shape[0]} frames found: read the frames present"
+        )
+    elif motion.shape[0] != frames:
         notes.append(f"'Frames: {frames}' but {motion.shape[0]} frames found")
     if rate is None:
         if not frame_time > 0.0:
@@ -280,13 +381,17 @@ def read_bvh(
     else:
         frame_rate = check_rate(display, rate)
 
+    raw = forward_kinematics(joints, motion)
+    labels = tuple(j.name for j in joints)
     if units is None:
-        unit, note = guess_bvh_units(joints)
+        unit, note = guess_bvh_units(joints, raw, frame_rate)
         notes.append(note)
     else:
         unit = checked_unit(display, units)
-    raw = forward_kinematics(joints, motion)
-    labels = tuple(j.name for j in joints)
+    jump = _rest_first_frame(raw * UNIT_SCALE[unit], _hands(list(labels)))
+    if jump is not None:
+        raw = raw[1:]
+        notes.append(f"frame 0 dropped: a rest pose (the hands jump {jump:.2f} m to frame 1)")
     gaps = np.zeros(raw.shape[:2], dtype=bool)
     return build_capture(
         path=path,

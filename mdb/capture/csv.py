@@ -5,6 +5,10 @@ Point columns are recognised by name, case-insensitively: ``<label>_x``, ``<labe
 that kineticstoolkit writes, is ignored). Times come from a ``time``, ``time_s``, ``t`` or
 ``time (s)`` column, or from ``rate=``. Empty and ``NaN`` cells are gaps.
 
+Rows without quotes are parsed in one compiled pass
+(:func:`mdb.capture._common.parse_table`); a quoted file, or one with a bad cell, goes through
+the csv module and the per-cell path, which names the line.
+
 Units: ``units=`` if given. Otherwise a kineticstoolkit export (``[0]..[3]`` columns whose
 ``[3]`` is 1) is in metres, as kineticstoolkit always is; any other file is taken as mm, and a
 note says so (with a hint when the data spread looks like metres).
@@ -21,6 +25,7 @@ import numpy as np
 from mdb.capture._common import (
     MAX_FRAMES,
     UNIT_SCALE,
+    TextTable,
     build_capture,
     check_frame_count,
     check_rate,
@@ -28,6 +33,7 @@ from mdb.capture._common import (
     fail,
     file_size,
     guess_units,
+    parse_table,
     read_lines,
 )
 from mdb.capture.base import Capture
@@ -39,7 +45,7 @@ _AXIS_PATTERNS = (
     re.compile(r"^(?P<label>.+?)\[(?P<axis>[0-3])\]$"),
 )
 _INDEX_AXIS = {"0": "x", "1": "y", "2": "z", "3": "w"}
-_EMPTY = ("", "nan", "NaN", "NAN", "-nan", "NA", "null")
+_EMPTY = frozenset(("", "nan", "NaN", "NAN", "-nan", "NA", "null"))
 
 
 def _split_header(name: str) -> tuple[str, str] | None:
@@ -85,9 +91,15 @@ def read_csv(
     lines = read_lines(path, display)
     if not lines or not lines[0].strip():
         raise fail(display, "has no header row")
-    rows = list(csv.reader(lines, delimiter=_delimiter(lines[0])))
-    header = [h.strip() for h in rows[0]]
-    body = [r for r in rows[1:] if any(c.strip() for c in r)]
+    delim = _delimiter(lines[0])
+    header = [h.strip() for h in next(csv.reader(lines[:1], delimiter=delim))]
+    quoted = any('"' in ln for ln in lines[1:])
+    if quoted:
+        body = [r for r in csv.reader(lines[1:], delimiter=delim) if any(c.strip() for c in r)]
+    else:
+        blank = " \t\r" + delim
+        body_lines = [ln for ln in lines[1:] if ln.strip(blank)]
+        body = [[]] * len(body_lines)  # rows split only if the per-cell path is needed
     if not body:
         raise fail(display, "has a header but no data rows")
     check_frame_count(display, len(body), max_frames)
@@ -112,11 +124,21 @@ def read_csv(
         notes.append(f"ignored {len(incomplete)} labels without x, y and z columns")
 
     width = len(header)
-    table = np.full((len(body), width), np.nan)
-    for r, row in enumerate(body):
-        if len(row) > width:
-            raise fail(display, f"line {r + 2} has {len(row)} cells, the header {width}")
-        table[r, : len(row)] = [_cell(c, display, r + 2) for c in row]
+    table_text: TextTable | None = None
+    if not quoted:
+        table_text = parse_table(body_lines, delimiter=delim, n_cols=width, empty=_EMPTY)
+        if table_text is not None and table_text.fields.max() > width:
+            table_text = None
+        if table_text is None:  # the per-cell path names the bad line
+            body = [ln.split(delim) for ln in body_lines]
+    if table_text is not None:
+        table: np.ndarray = table_text.values
+    else:
+        table = np.full((len(body), width), np.nan)
+        for r, row in enumerate(body):
+            if len(row) > width:
+                raise fail(display, f"line {r + 2} has {len(row)} cells, the header {width}")
+            table[r, : len(row)] = [_cell(c, display, r + 2) for c in row]
 
     index = np.array([[columns[lab][a] for a in "xyz"] for lab in labels])
     raw = table[:, index]  # (n_frames, n_points, 3)

@@ -9,7 +9,15 @@ Headers lie, so the reader trusts the data where it is unambiguous:
 * empty header fields (double tabs) are skipped before names and values are paired;
 * times come from the ``Frame#`` column and the rate, so a file may start at frame 23;
 * a file without marker names is read only if every row has the same number of coordinates
-  (points are then called ``M1``, ``M2``...); otherwise the columns cannot be assigned.
+  (points are then called ``M1``, ``M2``...); otherwise the columns cannot be assigned;
+* a header ``NumFrames`` larger (or smaller) than the rows present is noted and the rows present
+  are read;
+* fields are tab-separated, or comma-separated where line 2 holds commas and no tab;
+* a marker whose three coordinates are exactly ``0 0 0`` in a row is a gap there (the
+  convention of Motion Analysis and of C3D), as are empty cells.
+
+The numbers are parsed in one compiled pass (:func:`mdb.capture._common.parse_table`); only a
+file with a cell that is not a number goes through the per-cell path, which names the line.
 """
 
 from __future__ import annotations
@@ -27,6 +35,7 @@ from mdb.capture._common import (
     check_rate,
     fail,
     file_size,
+    parse_table,
     read_lines,
     resolve_units,
 )
@@ -36,11 +45,17 @@ from mdb.capture.registry import FunctionReader, register
 _HEADER_LINES = 5  # PathFileType, field names, values, marker names, X1 Y1 Z1...
 
 
-def _header(lines: list[str], display: str) -> dict[str, str]:
+def _delimiter(lines: list[str]) -> str:
+    """Tab, or comma where the field-name line holds commas and no tab."""
+    names = lines[1] if len(lines) > 1 else ""
+    return "," if "\t" not in names and "," in names else "\t"
+
+
+def _header(lines: list[str], display: str, delim: str) -> dict[str, str]:
     if len(lines) < 3:
         raise fail(display, f"truncated TRC header ({len(lines)} of {_HEADER_LINES} lines)")
-    keys = [k.strip() for k in lines[1].split("\t") if k.strip()]
-    values = [v.strip() for v in lines[2].split("\t") if v.strip()]
+    keys = [k.strip() for k in lines[1].split(delim) if k.strip()]
+    values = [v.strip() for v in lines[2].split(delim) if v.strip()]
     if "DataRate" not in keys and "CameraRate" not in keys:
         raise fail(display, "is not a TRC file (no DataRate field on line 2)")
     if len(keys) != len(values):
@@ -102,34 +117,29 @@ def read_trc(
     Returns:
         A Capture with ``positions`` ``(n_frames, n_points, 3)`` in metres.
     """
-    size = file_size(path, display)
+    file_size(path, display)
     lines = read_lines(path, display)
-    header = _header(lines, display)
+    delim = _delimiter(lines)
+    header = _header(lines, display, delim)
     if len(lines) < _HEADER_LINES - 1:
         raise fail(display, f"truncated TRC header ({len(lines)} of {_HEADER_LINES} lines)")
     notes: list[str] = []
+    if delim == ",":
+        notes.append("comma-separated TRC")
 
     claimed_frames = int(_number(header, "NumFrames") or 0)
     claimed_markers = int(_number(header, "NumMarkers") or 0)
-    # Each row needs a frame number, a time and 3 values per marker, one byte each at least.
-    if claimed_frames * (2 + 3 * max(claimed_markers, 0)) > size:
-        raise fail(
-            display,
-            f"header claims {claimed_frames} frames of {claimed_markers} markers, more than "
-            f"the {size}-byte file can hold",
-        )
-    check_frame_count(display, claimed_frames, max_frames)
 
-    names = [x.strip() for x in lines[3].split("\t")[2:] if x.strip()]
-    data_start = _HEADER_LINES if len(lines) > 4 and not _is_data(lines[4]) else 4
-    rows = [ln.split("\t") for ln in lines[data_start:] if ln.strip()]
-    rows = [r for r in rows if len(r) >= 2]
-    if not rows:
+    names = [x.strip() for x in lines[3].split(delim)[2:] if x.strip()]
+    data_start = _HEADER_LINES if len(lines) > 4 and not _is_data(lines[4], delim) else 4
+    blank = " \t\r" + delim  # a row of empty fields (",,,," in a comma TRC) is no frame
+    body = [ln for ln in lines[data_start:] if ln.strip(blank) and delim in ln]
+    if not body:
         raise fail(display, "holds no data rows")
-    check_frame_count(display, len(rows), max_frames)
+    check_frame_count(display, len(body), max_frames)
 
     if not names:
-        widths = {len([v for v in r[2:]]) - _trailing_empty(r) for r in rows}
+        widths = {_width(ln.split(delim)) for ln in body}
         if len(widths) != 1 or min(widths) % 3 or min(widths) == 0:
             lo, hi = min(widths), max(widths)
             raise fail(
@@ -141,14 +151,28 @@ def read_trc(
         notes.append(f"no marker names; points labelled M1..M{len(names)}")
     if claimed_markers != len(names):
         notes.append(f"header says {claimed_markers} markers, {len(names)} are named")
-    if claimed_frames != len(rows):
-        notes.append(f"header says {claimed_frames} frames, {len(rows)} rows found")
+    if claimed_frames > len(body):
+        notes.append(
+            f"header says {claimed_frames} frames, {len(body)} rows found: read the rows present"
+        )
+    elif claimed_frames != len(body):
+        notes.append(f"header says {claimed_frames} frames, {len(body)} rows found")
 
-    frames, coords, extra = _parse_rows(rows, 3 * len(names), display, data_start)
+    width = 3 * len(names)
+    table = parse_table(body, delimiter=delim, n_cols=2 + width)
+    if table is None:  # a cell is not a number: the per-cell path names it
+        rows = [ln.split(delim) for ln in body]
+        frames, coords, extra = _parse_rows(rows, width, display, data_start)
+    else:
+        frames, coords = table.values[:, 0], table.values[:, 2:]
+        extra = int(table.extra.sum())
     if extra:
         notes.append(f"{extra} rows hold values beyond the {len(names)} named markers; ignored")
-    raw = coords.reshape(len(rows), len(names), 3)
-    gaps = ~np.isfinite(raw).all(axis=2)
+    raw = coords.reshape(len(body), len(names), 3)
+    zeros = (raw == 0.0).all(axis=2)
+    gaps = ~np.isfinite(raw).all(axis=2) | zeros
+    if zeros.any():
+        notes.append(f"{int(zeros.sum())} marker positions of exactly 0 0 0 read as gaps")
 
     unit, unit_notes = resolve_units(display, header.get("Units"), units, raw, what="Units")
     notes += unit_notes
@@ -161,7 +185,7 @@ def read_trc(
         if frames[0] != 1:
             notes.append(f"first frame is {frames[0]:g}")
     else:
-        times = np.arange(len(rows), dtype=np.float64) / frame_rate
+        times = np.arange(len(body), dtype=np.float64) / frame_rate
         notes.append("Frame# column not increasing; times from the row order")
     return build_capture(
         path=path,
@@ -177,17 +201,18 @@ def read_trc(
     )
 
 
-def _is_data(line: str) -> bool:
-    first = line.split("\t", 1)[0].strip()
+def _is_data(line: str, delim: str) -> bool:
+    first = line.split(delim, 1)[0].strip()
     return bool(first) and _is_number(first)
 
 
-def _trailing_empty(row: list[str]) -> int:
-    n = 0
+def _width(row: list[str]) -> int:
+    """Number of coordinate fields of a row (after frame and time), trailing empties dropped."""
+    n = len(row) - 2
     for v in reversed(row[2:]):
         if v.strip():
             break
-        n += 1
+        n -= 1
     return n
 
 

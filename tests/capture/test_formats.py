@@ -74,8 +74,10 @@ def test_bvh_units_guess_and_errors(tmp_path: Path) -> None:
             "Frames:\t2", "Frames: 99999999"
         )
     )
-    with pytest.raises(CaptureError, match="more than the .*-byte file can hold"):
-        read_capture(huge)
+    # 'Frames:' larger than the rows present: the frames present are read (#21).
+    cap = read_capture(huge)
+    assert cap.n_frames == 2
+    assert "'Frames: 99999999' but 2 frames found: read the frames present" in cap.notes
 
 
 @pytest.mark.parametrize(
@@ -138,9 +140,11 @@ def test_trc_tolerant(tmp_path: Path) -> None:
     np.testing.assert_allclose(cap.times, [0.0, 0.01])
     assert any("5 markers" in n for n in cap.notes)
     assert any("first frame is 23" in n for n in cap.notes)
+    # A header claiming more frames than the rows present: the rows present are read (#21).
     path.write_text(TRC.format(frames=10**9))
-    with pytest.raises(CaptureError, match=r"x\.trc: header claims 1000000000 frames"):
-        read_capture(path)
+    cap = read_capture(path)
+    assert cap.n_frames == 2
+    assert "header says 1000000000 frames, 2 rows found: read the rows present" in cap.notes
 
 
 def test_max_frames_and_suffix(tmp_path: Path) -> None:

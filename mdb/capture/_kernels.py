@@ -1,0 +1,262 @@
+"""Compiled kernel of the text readers: a delimited table of decimal numbers (numba,
+``cache=True``).
+
+Imported lazily by :func:`mdb.capture._common.parse_table`, so that ``import mdb.capture`` and
+``mdb --help`` do not pay numba's import time.
+
+Numbers are converted by Clinger's fast path: a decimal of at most 15 significant digits with a
+power of ten within 1e22 is ``digits * 10**e`` or ``digits / 10**-e``, one correctly rounded
+IEEE operation on exact operands, so it equals Python's ``float()`` to the bit. Every other cell
+(more digits, ``inf``, ``NA``, text) is reported as *hard* and converted by the caller.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+_POW10 = np.array([10.0**k for k in range(23)])
+
+
+@njit(cache=True, nogil=True)
+def _is_space(c: int, delim: int) -> bool:
+    return c != delim and (c == 32 or c == 9 or c == 13 or c == 11 or c == 12)
+
+
+@njit(cache=True, nogil=True)
+def _number(buf, lo, hi, pow10):  # type: ignore[no-untyped-def]
+    """Value of ``buf[lo:hi]`` (stripped, not empty) and a status: 0 number, 1 NaN, 2 hard."""
+    i = lo
+    neg = False
+    c = buf[i]
+    if c == 43 or c == 45:  # + -
+        neg = c == 45
+        i += 1
+    # "nan" in any case
+    if hi - i == 3:
+        a, b, d = buf[i] | 32, buf[i + 1] | 32, buf[i + 2] | 32
+        if a == 110 and b == 97 and d == 110:
+            return np.nan, 1
+    mant = 0
+    sig = 0
+    exp = 0
+    digits = 0
+    while i < hi and 48 <= buf[i] <= 57:
+        d = buf[i] - 48
+        if sig > 0 or d != 0:
+            sig += 1
+            if sig <= 18:
+                mant = mant * 10 + d
+            else:
+                exp += 1
+        digits += 1
+        i += 1
+    if i < hi and buf[i] == 46:  # .
+        i += 1
+        while i < hi and 48 <= buf[i] <= 57:
+            d = buf[i] - 48
+            if sig > 0 or d != 0:
+                sig += 1
+                if sig <= 18:
+                    mant = mant * 10 + d
+                    exp -= 1
+            else:
+                exp -= 1
+            digits += 1
+            i += 1
+    if digits == 0:
+        return 0.0, 2
+    if i < hi and (buf[i] == 101 or buf[i] == 69):  # e E
+        i += 1
+        eneg = False
+        if i < hi and (buf[i] == 43 or buf[i] == 45):
+            eneg = buf[i] == 45
+            i += 1
+        if i >= hi:
+            return 0.0, 2
+        e = 0
+        while i < hi and 48 <= buf[i] <= 57:
+            if e < 100000:
+                e = e * 10 + (buf[i] - 48)
+            i += 1
+        exp += -e if eneg else e
+    if i != hi or sig > 15:
+        return 0.0, 2
+    if mant == 0:
+        value = 0.0
+    elif exp >= 0:
+        if exp > 22:
+            return 0.0, 2
+        value = float(mant) * pow10[exp]
+    else:
+        if exp < -22:
+            return 0.0, 2
+        value = float(mant) / pow10[-exp]
+    return (-value if neg else value), 0
+
+
+@njit(cache=True, nogil=True)
+def parse_table(buf, starts, delim, n_cols, max_hard):  # type: ignore[no-untyped-def]
+    """Parse lines of delimited numbers.
+
+    Args:
+        buf: ``uint8`` bytes of the lines joined by LF.
+        starts: ``(n_lines + 1,)`` int64 offset of each line in ``buf``; the last is the end.
+        delim: the delimiter byte.
+        n_cols: number of leading fields kept per line.
+        max_hard: capacity of the hard-cell list.
+
+    Returns:
+        ``values`` ``(n_lines, n_cols)`` float64 (NaN for empty, missing and NaN cells, 0 at hard
+        cells), ``fields`` ``(n_lines,)`` number of fields, ``blank`` ``(n_lines,)`` True where
+        every field is empty, ``extra`` ``(n_lines,)`` True where a field beyond ``n_cols`` is not
+        empty, ``hard`` ``(k, 4)`` int64 rows of (line, column, byte start, byte end) for the
+        cells to convert in Python (only cells of the first ``n_cols``), and the total
+        number of hard cells (more than ``max_hard`` means the list is incomplete).
+    """
+    n_lines = starts.shape[0] - 1
+    values = np.full((n_lines, n_cols), np.nan)
+    fields = np.zeros(n_lines, dtype=np.int64)
+    blank = np.ones(n_lines, dtype=np.bool_)
+    extra = np.zeros(n_lines, dtype=np.bool_)
+    hard = np.zeros((max_hard, 4), dtype=np.int64)
+    n_hard = 0
+    pow10 = _POW10
+    for r in range(n_lines):
+        pos = starts[r]
+        end = starts[r + 1]
+        if end > pos and buf[end - 1] == 10:
+            end -= 1
+        col = 0
+        while True:
+            lo = pos
+            while pos < end and buf[pos] != delim:
+                pos += 1
+            hi = pos
+            a, b = lo, hi
+            while a < b and _is_space(buf[a], delim):
+                a += 1
+            while b > a and _is_space(buf[b - 1], delim):
+                b -= 1
+            if b > a:
+                blank[r] = False
+                if col < n_cols:
+                    value, status = _number(buf, a, b, pow10)
+                    if status == 0:
+                        values[r, col] = value
+                    elif status == 2:
+                        values[r, col] = 0.0
+                        if n_hard < max_hard:
+                            hard[n_hard, 0] = r
+                            hard[n_hard, 1] = col
+                            hard[n_hard, 2] = a
+                            hard[n_hard, 3] = b
+                        n_hard += 1
+                else:
+                    extra[r] = True
+            col += 1
+            if pos >= end:
+                break
+            pos += 1  # past the delimiter
+        fields[r] = col
+    return values, fields, blank, extra, hard[: min(n_hard, max_hard)], n_hard
+
+
+@njit(cache=True, nogil=True)
+def parse_flat(buf):  # type: ignore[no-untyped-def]
+    """Parse whitespace-separated numbers (the MOTION block of a BVH file).
+
+    Returns:
+        ``values`` float64 (one per token) and the index of the first token that is not a
+        number the fast path takes (-1 when every one was), with its byte range.
+    """
+    n = buf.shape[0]
+    out = np.empty(n // 2 + 1)
+    k = 0
+    i = 0
+    pow10 = _POW10
+    while i < n:
+        c = buf[i]
+        if c == 32 or c == 9 or c == 10 or c == 13 or c == 11 or c == 12:
+            i += 1
+            continue
+        lo = i
+        while i < n:
+            c = buf[i]
+            if c == 32 or c == 9 or c == 10 or c == 13 or c == 11 or c == 12:
+                break
+            i += 1
+        value, status = _number(buf, lo, i, pow10)
+        if status == 2:
+            return out[:k], k, lo, i
+        out[k] = value
+        k += 1
+    return out[:k], -1, 0, 0
+
+
+@njit(cache=True, nogil=True)
+def forward_kinematics(motion, parents, offsets, kinds, axes, columns, counts):  # type: ignore[no-untyped-def]
+    """World positions of every joint over all frames (see :mod:`mdb.capture.bvh`).
+
+    Args:
+        motion: ``(n_frames, n_channels)`` float64 channel values (degrees, file units).
+        parents: ``(n_joints,)`` int64 parent index, -1 for a root; parents come first.
+        offsets: ``(n_joints, 3)`` float64 OFFSETs.
+        kinds: ``(n_joints, k)`` int64, 0 for a rotation channel, 1 for a position channel.
+        axes: ``(n_joints, k)`` int64 axis of each channel (0 x, 1 y, 2 z).
+        columns: ``(n_joints, k)`` int64 column of each channel in ``motion``.
+        counts: ``(n_joints,)`` int64 number of channels of each joint.
+
+    Returns:
+        ``(n_frames, n_joints, 3)`` float64 positions in file units.
+    """
+    n = motion.shape[0]
+    n_joints = parents.shape[0]
+    pos = np.empty((n, n_joints, 3))
+    rot = np.empty((n_joints, 3, 3))
+    local = np.empty((3, 3))
+    tmp = np.empty((3, 3))
+    trans = np.empty(3)
+    deg = np.pi / 180.0
+    for f in range(n):
+        for j in range(n_joints):
+            for a in range(3):
+                trans[a] = offsets[j, a]
+                for b in range(3):
+                    local[a, b] = 1.0 if a == b else 0.0
+            for c in range(counts[j]):
+                value = motion[f, columns[j, c]]
+                axis = axes[j, c]
+                if kinds[j, c] == 1:
+                    trans[axis] = value
+                    continue
+                cs = np.cos(value * deg)
+                sn = np.sin(value * deg)
+                # local = local @ R_axis: only the two columns other than ``axis`` change.
+                p = (axis + 1) % 3
+                q = (axis + 2) % 3
+                for a in range(3):
+                    lp = local[a, p]
+                    lq = local[a, q]
+                    local[a, p] = lp * cs + lq * sn
+                    local[a, q] = -lp * sn + lq * cs
+            parent = parents[j]
+            if parent < 0:
+                for a in range(3):
+                    pos[f, j, a] = trans[a]
+                    for b in range(3):
+                        rot[j, a, b] = local[a, b]
+            else:
+                for a in range(3):
+                    acc = pos[f, parent, a]
+                    for b in range(3):
+                        acc += rot[parent, a, b] * trans[b]
+                        s = 0.0
+                        for m in range(3):
+                            s += rot[parent, a, m] * local[m, b]
+                        tmp[a, b] = s
+                    pos[f, j, a] = acc
+                for a in range(3):
+                    for b in range(3):
+                        rot[j, a, b] = tmp[a, b]
+    return pos
