@@ -29,6 +29,15 @@ UNIT_SCALE: dict[str, float] = {
 
 # Bounding-box diagonal (file units) below which data is taken as metres; see guess_units.
 _METRES_BELOW = 50.0
+# Points (rows of coordinates) that guess_units looks at, at most.
+_GUESS_SAMPLE = 100_000
+
+
+def all_xyz(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """``mask[..., 0] & mask[..., 1] & mask[..., 2]``: numpy's ``all(axis=-1)`` over an axis
+    of 3 is ten times slower."""
+    out: NDArray[np.bool_] = mask[..., 0] & mask[..., 1] & mask[..., 2]
+    return out
 
 
 def fail(display: str, message: str) -> CaptureError:
@@ -83,7 +92,9 @@ def guess_units(positions: NDArray[np.float64]) -> tuple[str, str]:
         ``(unit, note)``: the guessed unit and a sentence for ``Capture.notes``.
     """
     flat = positions.reshape(-1, 3)
-    flat = flat[np.isfinite(flat).all(axis=1)]
+    if flat.shape[0] > _GUESS_SAMPLE:  # percentiles of an even sample decide as well
+        flat = flat[:: flat.shape[0] // _GUESS_SAMPLE]
+    flat = flat[all_xyz(np.isfinite(flat))]
     if flat.shape[0] == 0:
         return "mm", "units unknown and no valid data; assumed mm"
     lo = np.percentile(flat, 1.0, axis=0)
@@ -159,7 +170,7 @@ def build_capture(
         scale: metres per file unit.
         times: ``(n_frames,)`` seconds from the first frame; default ``arange(n) / rate``.
     """
-    gaps = gaps | ~np.isfinite(raw).all(axis=2)
+    gaps = gaps | ~all_xyz(np.isfinite(raw))
     if gaps.all():
         notes = [*notes, "every point is a gap in every frame"]
     positions = raw * scale
@@ -269,18 +280,11 @@ def parse_table(
     """
     from mdb.capture._kernels import parse_table as compiled
 
-    text = "\n".join(lines)
-    data = text.encode("utf-8")
-    if len(data) == len(text):
-        lengths = np.fromiter((len(ln) + 1 for ln in lines), dtype=np.int64, count=len(lines))
-    else:
-        lengths = np.fromiter(
-            (len(ln.encode("utf-8")) + 1 for ln in lines), dtype=np.int64, count=len(lines)
-        )
-    starts = np.zeros(len(lines) + 1, dtype=np.int64)
-    np.cumsum(lengths, out=starts[1:])
-    starts[-1] = len(data)
+    data = "\n".join(lines).encode("utf-8")
     buf = np.frombuffer(data, dtype=np.uint8)
+    starts = np.empty(len(lines) + 1, dtype=np.int64)
+    starts[0], starts[-1] = 0, len(data)
+    starts[1:-1] = np.flatnonzero(buf == 10) + 1  # lines from splitlines() hold no LF
     values, fields, blank, extra, hard, n_hard = compiled(
         buf, starts, ord(delimiter), n_cols, max(1024, len(lines))
     )

@@ -19,11 +19,6 @@ _POW10 = np.array([10.0**k for k in range(23)])
 
 
 @njit(cache=True, nogil=True)
-def _is_space(c: int, delim: int) -> bool:
-    return c != delim and (c == 32 or c == 9 or c == 13 or c == 11 or c == 12)
-
-
-@njit(cache=True, nogil=True)
 def _number(buf, lo, hi, pow10):  # type: ignore[no-untyped-def]
     """Value of ``buf[lo:hi]`` (stripped, not empty) and a status: 0 number, 1 NaN, 2 hard."""
     i = lo
@@ -97,7 +92,7 @@ def _number(buf, lo, hi, pow10):  # type: ignore[no-untyped-def]
 
 @njit(cache=True, nogil=True)
 def parse_table(buf, starts, delim, n_cols, max_hard):  # type: ignore[no-untyped-def]
-    """Parse lines of delimited numbers.
+    """Parse lines of delimited numbers, in one pass over the bytes.
 
     Args:
         buf: ``uint8`` bytes of the lines joined by LF.
@@ -129,31 +124,113 @@ def parse_table(buf, starts, delim, n_cols, max_hard):  # type: ignore[no-untype
             end -= 1
         col = 0
         while True:
-            lo = pos
-            while pos < end and buf[pos] != delim:
+            # leading spaces
+            while (
+                pos < end
+                and buf[pos] != delim
+                and (buf[pos] == 32 or buf[pos] == 9 or buf[pos] == 13)
+            ):
                 pos += 1
-            hi = pos
-            a, b = lo, hi
-            while a < b and _is_space(buf[a], delim):
-                a += 1
-            while b > a and _is_space(buf[b - 1], delim):
-                b -= 1
-            if b > a:
+            lo = pos
+            if pos < end and buf[pos] != delim:
                 blank[r] = False
-                if col < n_cols:
-                    value, status = _number(buf, a, b, pow10)
-                    if status == 0:
-                        values[r, col] = value
-                    elif status == 2:
-                        values[r, col] = 0.0
-                        if n_hard < max_hard:
-                            hard[n_hard, 0] = r
-                            hard[n_hard, 1] = col
-                            hard[n_hard, 2] = a
-                            hard[n_hard, 3] = b
-                        n_hard += 1
-                else:
+                if col >= n_cols:
                     extra[r] = True
+                    while pos < end and buf[pos] != delim:
+                        pos += 1
+                else:
+                    ok = True
+                    neg = False
+                    c = buf[pos]
+                    if c == 45 or c == 43:
+                        neg = c == 45
+                        pos += 1
+                    mant = 0
+                    sig = 0
+                    exp = 0
+                    digits = 0
+                    while pos < end:
+                        c = buf[pos]
+                        if c < 48 or c > 57:
+                            break
+                        if sig > 0 or c != 48:
+                            sig += 1
+                            mant = mant * 10 + (c - 48)
+                        digits += 1
+                        pos += 1
+                    if pos < end and buf[pos] == 46:
+                        pos += 1
+                        while pos < end:
+                            c = buf[pos]
+                            if c < 48 or c > 57:
+                                break
+                            if sig > 0 or c != 48:
+                                sig += 1
+                                mant = mant * 10 + (c - 48)
+                            exp -= 1
+                            digits += 1
+                            pos += 1
+                    if digits == 0 or sig > 15:
+                        ok = False
+                    if ok and pos < end and (buf[pos] == 101 or buf[pos] == 69):
+                        pos += 1
+                        eneg = False
+                        if pos < end and (buf[pos] == 45 or buf[pos] == 43):
+                            eneg = buf[pos] == 45
+                            pos += 1
+                        e = 0
+                        edigits = 0
+                        while pos < end:
+                            c = buf[pos]
+                            if c < 48 or c > 57:
+                                break
+                            if e < 100000:
+                                e = e * 10 + (c - 48)
+                            edigits += 1
+                            pos += 1
+                        if edigits == 0:
+                            ok = False
+                        exp += -e if eneg else e
+                    # trailing spaces, then the delimiter or the end of the line
+                    while (
+                        pos < end
+                        and buf[pos] != delim
+                        and (buf[pos] == 32 or buf[pos] == 9 or buf[pos] == 13)
+                    ):
+                        pos += 1
+                    if pos < end and buf[pos] != delim:
+                        ok = False
+                        while pos < end and buf[pos] != delim:
+                            pos += 1
+                    if ok and (exp > 22 or exp < -22) and mant != 0:
+                        ok = False
+                    if ok:
+                        if mant == 0:
+                            value = 0.0
+                        elif exp >= 0:
+                            value = float(mant) * pow10[exp]
+                        else:
+                            value = float(mant) / pow10[-exp]
+                        values[r, col] = -value if neg else value
+                    else:
+                        hi = pos
+                        while (
+                            hi > lo
+                            and (buf[hi - 1] == 32 or buf[hi - 1] == 9 or buf[hi - 1] == 13)
+                            and buf[hi - 1] != delim
+                        ):
+                            hi -= 1
+                        _, status = _number(buf, lo, hi, pow10)
+                        if status == 1:
+                            values[r, col] = np.nan
+                        else:
+                            values[r, col] = 0.0
+                            if n_hard < max_hard:
+                                hard[n_hard, 0] = r
+                                hard[n_hard, 1] = col
+                                hard[n_hard, 2] = lo
+                                hard[n_hard, 3] = hi
+                            n_hard += 1
             col += 1
             if pos >= end:
                 break

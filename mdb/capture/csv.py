@@ -26,6 +26,7 @@ from mdb.capture._common import (
     MAX_FRAMES,
     UNIT_SCALE,
     TextTable,
+    all_xyz,
     build_capture,
     check_frame_count,
     check_rate,
@@ -142,7 +143,7 @@ def read_csv(
 
     index = np.array([[columns[lab][a] for a in "xyz"] for lab in labels])
     raw = table[:, index]  # (n_frames, n_points, 3)
-    gaps = ~np.isfinite(raw).all(axis=2)
+    gaps = ~all_xyz(np.isfinite(raw))
 
     if units is not None:
         unit = checked_unit(display, units)

@@ -30,6 +30,7 @@ import numpy as np
 from mdb.capture._common import (
     MAX_FRAMES,
     UNIT_SCALE,
+    all_xyz,
     build_capture,
     check_frame_count,
     check_rate,
@@ -132,13 +133,12 @@ def read_trc(
 
     names = [x.strip() for x in lines[3].split(delim)[2:] if x.strip()]
     data_start = _HEADER_LINES if len(lines) > 4 and not _is_data(lines[4], delim) else 4
-    blank = " \t\r" + delim  # a row of empty fields (",,,," in a comma TRC) is no frame
-    body = [ln for ln in lines[data_start:] if ln.strip(blank) and delim in ln]
-    if not body:
-        raise fail(display, "holds no data rows")
-    check_frame_count(display, len(body), max_frames)
-
+    data = lines[data_start:]
     if not names:
+        body = _rows(data, delim)
+        if not body:
+            raise fail(display, "holds no data rows")
+        check_frame_count(display, len(body), max_frames)
         widths = {_width(ln.split(delim)) for ln in body}
         if len(widths) != 1 or min(widths) % 3 or min(widths) == 0:
             lo, hi = min(widths), max(widths)
@@ -149,28 +149,40 @@ def read_trc(
             )
         names = [f"M{i + 1}" for i in range(min(widths) // 3)]
         notes.append(f"no marker names; points labelled M1..M{len(names)}")
-    if claimed_markers != len(names):
-        notes.append(f"header says {claimed_markers} markers, {len(names)} are named")
-    if claimed_frames > len(body):
-        notes.append(
-            f"header says {claimed_frames} frames, {len(body)} rows found: read the rows present"
-        )
-    elif claimed_frames != len(body):
-        notes.append(f"header says {claimed_frames} frames, {len(body)} rows found")
 
     width = 3 * len(names)
-    table = parse_table(body, delimiter=delim, n_cols=2 + width)
+    table = parse_table(data, delimiter=delim, n_cols=2 + width)
+    if table is not None:
+        # rows with a delimiter and a non-empty field (",,,," in a comma TRC is no frame)
+        keep = ~table.blank & (table.fields >= 2)
+        n_rows = int(keep.sum())
+    else:
+        body = _rows(data, delim)
+        n_rows = len(body)
+    if not n_rows:
+        raise fail(display, "holds no data rows")
+    check_frame_count(display, n_rows, max_frames)
+    if claimed_markers != len(names):
+        notes.append(f"header says {claimed_markers} markers, {len(names)} are named")
+    if claimed_frames > n_rows:
+        notes.append(
+            f"header says {claimed_frames} frames, {n_rows} rows found: read the rows present"
+        )
+    elif claimed_frames != n_rows:
+        notes.append(f"header says {claimed_frames} frames, {n_rows} rows found")
+
     if table is None:  # a cell is not a number: the per-cell path names it
         rows = [ln.split(delim) for ln in body]
         frames, coords, extra = _parse_rows(rows, width, display, data_start)
     else:
-        frames, coords = table.values[:, 0], table.values[:, 2:]
-        extra = int(table.extra.sum())
+        values = table.values if n_rows == len(data) else table.values[keep]
+        frames, coords = values[:, 0], values[:, 2:]
+        extra = int(table.extra[keep].sum())
     if extra:
         notes.append(f"{extra} rows hold values beyond the {len(names)} named markers; ignored")
-    raw = coords.reshape(len(body), len(names), 3)
-    zeros = (raw == 0.0).all(axis=2)
-    gaps = ~np.isfinite(raw).all(axis=2) | zeros
+    raw = coords.reshape(n_rows, len(names), 3)
+    zeros = all_xyz(raw == 0.0)
+    gaps = ~all_xyz(np.isfinite(raw)) | zeros
     if zeros.any():
         notes.append(f"{int(zeros.sum())} marker positions of exactly 0 0 0 read as gaps")
 
@@ -185,7 +197,7 @@ def read_trc(
         if frames[0] != 1:
             notes.append(f"first frame is {frames[0]:g}")
     else:
-        times = np.arange(len(body), dtype=np.float64) / frame_rate
+        times = np.arange(n_rows, dtype=np.float64) / frame_rate
         notes.append("Frame# column not increasing; times from the row order")
     return build_capture(
         path=path,
@@ -204,6 +216,12 @@ def read_trc(
 def _is_data(line: str, delim: str) -> bool:
     first = line.split(delim, 1)[0].strip()
     return bool(first) and _is_number(first)
+
+
+def _rows(lines: list[str], delim: str) -> list[str]:
+    """The data rows: lines with a delimiter and a field that is not empty."""
+    blank = " \t\r" + delim
+    return [ln for ln in lines if ln.strip(blank) and delim in ln]
 
 
 def _width(row: list[str]) -> int:
