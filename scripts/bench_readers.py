@@ -151,7 +151,8 @@ def main() -> None:
         f"`python scripts/bench_readers.py --frames {n} --repeats {args.repeats}`. "
         f"One process, one core, CPU time (`time.process_time`); {n} frames per file; "
         f"medians of {args.repeats} runs after a warm-up. TRC and CSV: 40 markers, mm with 5 "
-        "decimals, 2 % empty cells. BVH: CMU 131_01 (31 joints, 62 channels) tiled. Reference: the readers at `{args.baseline}` "
+        "decimals, 2 % empty cells. BVH: CMU 131_01 (31 joints, 62 channels) tiled. "
+        f"Reference: the readers at `{args.baseline}` "
         "(per-cell `float()` for TRC/CSV, `np.array` of split tokens and numpy FK for BVH), "
         f"in the same run. FK of both paths agree within 1e-9 file units: {same}.",
         "",
