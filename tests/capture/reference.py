@@ -8,6 +8,7 @@ points in metres, so that :func:`compare` can say where mdb and the reference di
 
 from __future__ import annotations
 
+import contextlib
 import io
 import re
 import warnings
@@ -90,10 +91,8 @@ def c3d_reference(path: Path) -> Reference:
         for group in MODEL_GROUPS:
             param = reader.get(f"POINT:{group}")
             if param is not None:
-                try:
+                with contextlib.suppress(AttributeError, TypeError, ValueError):
                     model |= {str(x).strip() for x in param.string_array}
-                except (AttributeError, TypeError, ValueError):
-                    pass
         rate = float(reader.point_rate)
     data = np.array(frames, dtype=np.float64).reshape(len(frames), -1, 4)
     pts = data[..., :3].copy()
@@ -105,7 +104,8 @@ def c3d_reference(path: Path) -> Reference:
 def _rot(axis: str, degrees: NDArray[np.float64]) -> NDArray[np.float64]:
     from scipy.spatial.transform import Rotation
 
-    matrices: NDArray[np.float64] = Rotation.from_euler(axis, degrees[:, None], degrees=True).as_matrix()
+    rotation = Rotation.from_euler(axis, degrees[:, None], degrees=True)
+    matrices: NDArray[np.float64] = rotation.as_matrix()
     return matrices
 
 
