@@ -75,7 +75,7 @@ def _number(header: dict[str, str], key: str) -> float | None:
 
 
 def _parse_rows(
-    rows: list[list[str]], width: int, display: str, first_line: int
+    rows: list[list[str]], width: int, display: str, line_numbers: list[int]
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """Numbers of the data rows: ``(frame numbers, (n, width) coordinates, rows with extras)``."""
     n = len(rows)
@@ -90,7 +90,7 @@ def _parse_rows(
         except ValueError:
             bad = next(v for v in fields if v.strip() and not _is_number(v))
             raise fail(
-                display, f"line {first_line + i + 1}: {bad.strip()!r} is not a number"
+                display, f"line {line_numbers[i]}: {bad.strip()!r} is not a number"
             ) from None
         if any(v.strip() for v in fields[2 + width :]):
             extra += 1
@@ -173,7 +173,8 @@ def read_trc(
 
     if table is None:  # a cell is not a number: the per-cell path names it
         rows = [ln.split(delim) for ln in body]
-        frames, coords, extra = _parse_rows(rows, width, display, data_start)
+        numbers = [data_start + 1 + i for i, ln in enumerate(data) if _is_row(ln, delim)]
+        frames, coords, extra = _parse_rows(rows, width, display, numbers)
     else:
         values = table.values if n_rows == len(data) else table.values[keep]
         frames, coords = values[:, 0], values[:, 2:]
@@ -218,10 +219,14 @@ def _is_data(line: str, delim: str) -> bool:
     return bool(first) and _is_number(first)
 
 
+def _is_row(line: str, delim: str) -> bool:
+    """A data row: a line with a delimiter and a field that is not empty."""
+    return bool(line.strip(" \t\r" + delim)) and delim in line
+
+
 def _rows(lines: list[str], delim: str) -> list[str]:
-    """The data rows: lines with a delimiter and a field that is not empty."""
-    blank = " \t\r" + delim
-    return [ln for ln in lines if ln.strip(blank) and delim in ln]
+    """The data rows of ``lines``."""
+    return [ln for ln in lines if _is_row(ln, delim)]
 
 
 def _width(row: list[str]) -> int:
