@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 
 from mdb.capture import UNIT_SCALE, read_capture
-from mdb.capture.base import Capture
 from mdb.errors import CaptureError
 from tests.capture.conftest import KNOWN_BAD, corpus_files
 from tests.capture.reference import (
@@ -96,17 +95,10 @@ def _files(suffix: str) -> list[str]:
     return [f for f in corpus_files() if f.lower().endswith(suffix)]
 
 
-def _read(path: Path) -> Capture | CaptureError:
-    try:
-        return read_capture(path)
-    except CaptureError as exc:
-        return exc
-
-
 @pytest.mark.parametrize("rel", _files(".c3d"))
-def test_c3d_against_ezc3d(rel: str, corpus: Path) -> None:
+def test_c3d_against_ezc3d(rel: str, corpus: Path, read_corpus) -> None:  # type: ignore[no-untyped-def]
     path = corpus / rel
-    capture = _read(path)
+    capture = read_corpus(rel)  # shared with test_corpus: each file is parsed once a session
     if isinstance(capture, CaptureError):
         assert rel in C3D_REFUSED, f"{rel}: mdb refuses it, unexplained: {capture}"
         assert C3D_REFUSED[rel][0] in str(capture)
