@@ -235,8 +235,8 @@ def file_size(path: Path, display: str) -> int:
     return size
 
 
-def read_lines(path: Path, display: str) -> list[str]:
-    """Read a text file as lines without their line ends (UTF-8, falling back to Latin-1)."""
+def read_bytes(path: Path, display: str) -> bytes:
+    """The bytes of a text file; raise a CaptureError if missing, empty or binary."""
     file_size(path, display)
     try:
         data = path.read_bytes()
@@ -244,11 +244,33 @@ def read_lines(path: Path, display: str) -> list[str]:
         raise fail(display, f"cannot read the file ({exc.strerror or exc})") from None
     if b"\x00" in data[:4096]:
         raise fail(display, "is a binary file, not text")
+    return data
+
+
+def decode(data: bytes) -> str:
+    """UTF-8 (a BOM dropped), falling back to Latin-1."""
     try:
-        text = data.decode("utf-8-sig")
+        return data.decode("utf-8-sig")
     except UnicodeDecodeError:
-        text = data.decode("latin-1")
-    return text.splitlines()
+        return data.decode("latin-1")
+
+
+def read_lines(path: Path, display: str) -> list[str]:
+    """Read a text file as lines without their line ends (UTF-8, falling back to Latin-1)."""
+    return decode(read_bytes(path, display)).splitlines()
+
+
+# Line breaks of str.splitlines() other than LF and CRLF (a Latin-1 0x85 is one too).
+_OTHER_BREAKS = (
+    b"\x0b",
+    b"\x0c",
+    b"\x1c",
+    b"\x1d",
+    b"\x1e",
+    b"\x85",
+    b"\xe2\x80\xa8",
+    b"\xe2\x80\xa9",
+)
 
 
 @dataclass(frozen=True)
@@ -268,6 +290,54 @@ class TextTable:
     extra: NDArray[np.bool_]
 
 
+class TextFile:
+    """A text file read once: its first lines decoded, the rest kept as bytes for
+    :meth:`table`, so that a large numeric body is never decoded, split and re-encoded.
+
+    ``lines`` (all of them, as :func:`read_lines` gives them) is decoded only when asked for.
+    """
+
+    def __init__(self, path: Path, display: str) -> None:
+        from mdb.capture._kernels import scan_lines
+
+        self.data = read_bytes(path, display)
+        self._lines: list[str] | None = None
+        self._buf = np.frombuffer(self.data, dtype=np.uint8)
+        # Where lines end in LF or CRLF only, the byte lines are those of splitlines().
+        plain, self._starts = scan_lines(self._buf)
+        self.plain = bool(plain)
+
+    @property
+    def lines(self) -> list[str]:
+        if self._lines is None:
+            self._lines = decode(self.data).splitlines()
+        return self._lines
+
+    def head(self, n: int) -> list[str]:
+        """The first ``n`` lines (fewer in a shorter file)."""
+        if not self.plain:
+            return self.lines[:n]
+        end = int(self._starts[min(n, len(self._starts) - 1)])
+        return decode(self.data[:end]).splitlines()[:n]
+
+    def table(
+        self,
+        first_line: int,
+        *,
+        delimiter: str,
+        n_cols: int,
+        empty: frozenset[str] = frozenset(),
+    ) -> TextTable | None:
+        """:func:`parse_table` of the lines from ``first_line`` on (read from the bytes
+        themselves where the file is plain)."""
+        if not self.plain:
+            return parse_table(
+                self.lines[first_line:], delimiter=delimiter, n_cols=n_cols, empty=empty
+            )
+        starts = self._starts[min(first_line, len(self._starts) - 1) :]
+        return _parse_bytes(self._buf, starts, delimiter=delimiter, n_cols=n_cols, empty=empty)
+
+
 def parse_table(
     lines: Sequence[str], *, delimiter: str, n_cols: int, empty: frozenset[str] = frozenset()
 ) -> TextTable | None:
@@ -278,20 +348,40 @@ def parse_table(
     ``float()`` one by one. Returns None where a cell is neither a number nor in ``empty``, so
     that the caller's per-cell path can name the line and the cell in its error.
     """
-    from mdb.capture._kernels import parse_table as compiled
-
+    if not lines:
+        return TextTable(
+            values=np.zeros((0, n_cols)),
+            fields=np.zeros(0, dtype=np.int64),
+            blank=np.zeros(0, dtype=bool),
+            extra=np.zeros(0, dtype=bool),
+        )
     data = "\n".join(lines).encode("utf-8")
     buf = np.frombuffer(data, dtype=np.uint8)
     starts = np.empty(len(lines) + 1, dtype=np.int64)
     starts[0], starts[-1] = 0, len(data)
     starts[1:-1] = np.flatnonzero(buf == 10) + 1  # lines from splitlines() hold no LF
+    return _parse_bytes(buf, starts, delimiter=delimiter, n_cols=n_cols, empty=empty)
+
+
+def _parse_bytes(
+    buf: NDArray[np.uint8],
+    starts: NDArray[np.int64],
+    *,
+    delimiter: str,
+    n_cols: int,
+    empty: frozenset[str],
+) -> TextTable | None:
+    """:func:`parse_table` of the lines of ``buf`` that start at ``starts`` (then the end)."""
+    from mdb.capture._kernels import parse_table as compiled
+
+    n_lines = len(starts) - 1
     values, fields, blank, extra, hard, n_hard = compiled(
-        buf, starts, ord(delimiter), n_cols, max(1024, len(lines))
+        buf, np.ascontiguousarray(starts), ord(delimiter), n_cols, max(1024, n_lines)
     )
     if n_hard > hard.shape[0]:
         return None
     for row, col, lo, hi in hard.tolist():
-        cell = data[lo:hi].decode("utf-8")
+        cell = decode(buf[lo:hi].tobytes())
         if cell in empty:
             values[row, col] = np.nan
             continue

@@ -337,3 +337,40 @@ def forward_kinematics(motion, parents, offsets, kinds, axes, columns, counts): 
                     for b in range(3):
                         rot[j, a, b] = tmp[a, b]
     return pos
+
+
+@njit(cache=True, nogil=True)
+def scan_lines(buf):  # type: ignore[no-untyped-def]
+    """Line starts of ``buf`` and whether its lines are plain.
+
+    Returns:
+        ``plain``: True when every line ends in LF or CRLF and no byte occurs at which
+        ``str.splitlines`` also breaks (VT, FF, 0x1c-0x1e and, conservatively, 0x85 and 0xe2,
+        which start NEL in Latin-1 and the line and paragraph separators in UTF-8); and
+        ``starts`` ``(n_lines + 1,)`` int64, where each LF-separated line starts, then the
+        end (a final LF ends the last line, it does not start an empty one).
+    """
+    n = buf.shape[0]
+    plain = True
+    count = 0
+    for i in range(n):
+        c = buf[i]
+        if 31 < c < 128:
+            continue
+        if c == 10:
+            count += 1
+        elif c == 13:
+            if i + 1 >= n or buf[i + 1] != 10:
+                plain = False
+        elif c == 11 or c == 12 or c == 28 or c == 29 or c == 30 or c == 0x85 or c == 0xE2:
+            plain = False
+    trailing = n > 0 and buf[n - 1] == 10
+    starts = np.empty(count + (1 if trailing else 2), dtype=np.int64)
+    starts[0] = 0
+    k = 1
+    for i in range(n - 1 if trailing else n):
+        if buf[i] == 10:
+            starts[k] = i + 1
+            k += 1
+    starts[k] = n
+    return plain, starts

@@ -25,6 +25,7 @@ import numpy as np
 from mdb.capture._common import (
     MAX_FRAMES,
     UNIT_SCALE,
+    TextFile,
     TextTable,
     all_xyz,
     build_capture,
@@ -32,10 +33,7 @@ from mdb.capture._common import (
     check_rate,
     checked_unit,
     fail,
-    file_size,
     guess_units,
-    parse_table,
-    read_lines,
 )
 from mdb.capture.base import Capture
 from mdb.capture.registry import FunctionReader, register
@@ -88,19 +86,33 @@ def read_csv(
     Returns:
         A Capture with ``positions`` ``(n_frames, n_points, 3)`` in metres.
     """
-    file_size(path, display)
-    lines = read_lines(path, display)
-    if not lines or not lines[0].strip():
+    text = TextFile(path, display)
+    head = text.head(1)
+    if not head or not head[0].strip():
         raise fail(display, "has no header row")
-    delim = _delimiter(lines[0])
-    header = [h.strip() for h in next(csv.reader(lines[:1], delimiter=delim))]
-    quoted = any('"' in ln for ln in lines[1:])
+    delim = _delimiter(head[0])
+    try:
+        header = [h.strip() for h in next(csv.reader(head, delimiter=delim))]
+    except csv.Error as exc:
+        raise fail(display, f"unreadable CSV header ({exc})") from None
+    width = len(header)
+    quoted = b'"' in text.data and any('"' in ln for ln in text.lines[1:])
+    table_text: TextTable | None = None
     if quoted:
-        body = [r for r in csv.reader(lines[1:], delimiter=delim) if any(c.strip() for c in r)]
+        try:
+            rows = list(csv.reader(text.lines[1:], delimiter=delim))
+        except csv.Error as exc:  # an unbalanced quote can swallow the rest of the file
+            raise fail(display, f"unreadable CSV ({exc})") from None
+        body = [r for r in rows if any(c.strip() for c in r)]
     else:
-        blank = " \t\r" + delim
-        body_lines = [ln for ln in lines[1:] if ln.strip(blank)]
-        body = [[]] * len(body_lines)  # rows split only if the per-cell path is needed
+        table_text = text.table(1, delimiter=delim, n_cols=width, empty=_EMPTY)
+        if table_text is not None:
+            keep = ~table_text.blank
+            body = [[]] * int(keep.sum())  # rows split only if the per-cell path is needed
+        else:
+            blank = " \t\r" + delim
+            body_lines = [ln for ln in text.lines[1:] if ln.strip(blank)]
+            body = [[]] * len(body_lines)
     if not body:
         raise fail(display, "has a header but no data rows")
     check_frame_count(display, len(body), max_frames)
@@ -124,16 +136,14 @@ def read_csv(
     if incomplete:
         notes.append(f"ignored {len(incomplete)} labels without x, y and z columns")
 
-    width = len(header)
-    table_text: TextTable | None = None
-    if not quoted:
-        table_text = parse_table(body_lines, delimiter=delim, n_cols=width, empty=_EMPTY)
-        if table_text is not None and table_text.fields.max() > width:
-            table_text = None
-        if table_text is None:  # the per-cell path names the bad line
-            body = [ln.split(delim) for ln in body_lines]
+    if table_text is not None and table_text.fields[keep].max() > width:
+        table_text = None
+        blank = " \t\r" + delim
+        body_lines = [ln for ln in text.lines[1:] if ln.strip(blank)]
+    if not quoted and table_text is None:  # the per-cell path names the bad line
+        body = [ln.split(delim) for ln in body_lines]
     if table_text is not None:
-        table: np.ndarray = table_text.values
+        table: np.ndarray = table_text.values if keep.all() else table_text.values[keep]
     else:
         table = np.full((len(body), width), np.nan)
         for r, row in enumerate(body):

@@ -30,14 +30,12 @@ import numpy as np
 from mdb.capture._common import (
     MAX_FRAMES,
     UNIT_SCALE,
+    TextFile,
     all_xyz,
     build_capture,
     check_frame_count,
     check_rate,
     fail,
-    file_size,
-    parse_table,
-    read_lines,
     resolve_units,
 )
 from mdb.capture.base import Capture
@@ -118,8 +116,8 @@ def read_trc(
     Returns:
         A Capture with ``positions`` ``(n_frames, n_points, 3)`` in metres.
     """
-    file_size(path, display)
-    lines = read_lines(path, display)
+    text = TextFile(path, display)
+    lines = text.head(_HEADER_LINES)
     delim = _delimiter(lines)
     header = _header(lines, display, delim)
     if len(lines) < _HEADER_LINES - 1:
@@ -133,8 +131,8 @@ def read_trc(
 
     names = [x.strip() for x in lines[3].split(delim)[2:] if x.strip()]
     data_start = _HEADER_LINES if len(lines) > 4 and not _is_data(lines[4], delim) else 4
-    data = lines[data_start:]
     if not names:
+        data = text.lines[data_start:]
         body = _rows(data, delim)
         if not body:
             raise fail(display, "holds no data rows")
@@ -151,12 +149,13 @@ def read_trc(
         notes.append(f"no marker names; points labelled M1..M{len(names)}")
 
     width = 3 * len(names)
-    table = parse_table(data, delimiter=delim, n_cols=2 + width)
+    table = text.table(data_start, delimiter=delim, n_cols=2 + width)
     if table is not None:
         # rows with a delimiter and a non-empty field (",,,," in a comma TRC is no frame)
         keep = ~table.blank & (table.fields >= 2)
         n_rows = int(keep.sum())
     else:
+        data = text.lines[data_start:]
         body = _rows(data, delim)
         n_rows = len(body)
     if not n_rows:
@@ -176,7 +175,7 @@ def read_trc(
         numbers = [data_start + 1 + i for i, ln in enumerate(data) if _is_row(ln, delim)]
         frames, coords, extra = _parse_rows(rows, width, display, numbers)
     else:
-        values = table.values if n_rows == len(data) else table.values[keep]
+        values = table.values if n_rows == len(keep) else table.values[keep]
         frames, coords = values[:, 0], values[:, 2:]
         extra = int(table.extra[keep].sum())
     if extra:

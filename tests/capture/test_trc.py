@@ -104,3 +104,25 @@ def test_parse_table_equals_float(rows: list[list[str]]) -> None:
 def test_parse_table_refuses_text() -> None:
     assert parse_table(["1\t2", "3\tabc"], delimiter="\t", n_cols=2) is None
     assert parse_table(["1\tNA"], delimiter="\t", n_cols=2, empty=frozenset({"NA"})) is not None
+
+
+@pytest.mark.parametrize(
+    "variant",
+    [
+        lambda t: t.replace("\n", "\r\n").encode(),  # CRLF: the bytes path
+        lambda t: b"\xef\xbb\xbf" + t.encode(),  # a UTF-8 BOM
+        lambda t: t.replace("\n", "\r").encode(),  # CR only: the decoded-lines path
+        lambda t: t.replace("M0", "M\u00e9").encode("latin-1"),  # Latin-1, 0xe9 in a name
+        lambda t: (t + "\n\n").encode(),
+    ],
+)
+def test_line_ends_and_encodings(tmp_path: Path, variant) -> None:  # type: ignore[no-untyped-def]
+    plain = tmp_path / "plain.trc"
+    text = _trc(ROWS + ["3\t0.02\t\t\t\t1e3\t-2.5E-1\t7"], frames=3)
+    plain.write_text(text)
+    other = tmp_path / "other.trc"
+    other.write_bytes(variant(text))
+    a, b = read_capture(plain), read_capture(other)
+    np.testing.assert_array_equal(a.positions, b.positions)
+    np.testing.assert_array_equal(a.times, b.times)
+    assert len(b.labels) == 2 and a.notes == b.notes
