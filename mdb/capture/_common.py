@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +29,15 @@ UNIT_SCALE: dict[str, float] = {
 
 # Bounding-box diagonal (file units) below which data is taken as metres; see guess_units.
 _METRES_BELOW = 50.0
+# Points (rows of coordinates) that guess_units looks at, at most.
+_GUESS_SAMPLE = 100_000
+
+
+def all_xyz(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """``mask[..., 0] & mask[..., 1] & mask[..., 2]``: numpy's ``all(axis=-1)`` over an axis
+    of 3 is ten times slower."""
+    out: NDArray[np.bool_] = mask[..., 0] & mask[..., 1] & mask[..., 2]
+    return out
 
 
 def fail(display: str, message: str) -> CaptureError:
@@ -82,7 +92,9 @@ def guess_units(positions: NDArray[np.float64]) -> tuple[str, str]:
         ``(unit, note)``: the guessed unit and a sentence for ``Capture.notes``.
     """
     flat = positions.reshape(-1, 3)
-    flat = flat[np.isfinite(flat).all(axis=1)]
+    if flat.shape[0] > _GUESS_SAMPLE:  # percentiles of an even sample decide as well
+        flat = flat[:: flat.shape[0] // _GUESS_SAMPLE]
+    flat = flat[all_xyz(np.isfinite(flat))]
     if flat.shape[0] == 0:
         return "mm", "units unknown and no valid data; assumed mm"
     lo = np.percentile(flat, 1.0, axis=0)
@@ -158,7 +170,7 @@ def build_capture(
         scale: metres per file unit.
         times: ``(n_frames,)`` seconds from the first frame; default ``arange(n) / rate``.
     """
-    gaps = gaps | ~np.isfinite(raw).all(axis=2)
+    gaps = gaps | ~all_xyz(np.isfinite(raw))
     if gaps.all():
         notes = [*notes, "every point is a gap in every frame"]
     positions = raw * scale
@@ -223,8 +235,8 @@ def file_size(path: Path, display: str) -> int:
     return size
 
 
-def read_lines(path: Path, display: str) -> list[str]:
-    """Read a text file as lines without their line ends (UTF-8, falling back to Latin-1)."""
+def read_bytes(path: Path, display: str) -> bytes:
+    """The bytes of a text file; raise a CaptureError if missing, empty or binary."""
     file_size(path, display)
     try:
         data = path.read_bytes()
@@ -232,8 +244,149 @@ def read_lines(path: Path, display: str) -> list[str]:
         raise fail(display, f"cannot read the file ({exc.strerror or exc})") from None
     if b"\x00" in data[:4096]:
         raise fail(display, "is a binary file, not text")
+    return data
+
+
+def decode(data: bytes) -> str:
+    """UTF-8 (a BOM dropped), falling back to Latin-1."""
     try:
-        text = data.decode("utf-8-sig")
+        return data.decode("utf-8-sig")
     except UnicodeDecodeError:
-        text = data.decode("latin-1")
-    return text.splitlines()
+        return data.decode("latin-1")
+
+
+def read_lines(path: Path, display: str) -> list[str]:
+    """Read a text file as lines without their line ends (UTF-8, falling back to Latin-1)."""
+    return decode(read_bytes(path, display)).splitlines()
+
+
+# Line breaks of str.splitlines() other than LF and CRLF (a Latin-1 0x85 is one too).
+_OTHER_BREAKS = (
+    b"\x0b",
+    b"\x0c",
+    b"\x1c",
+    b"\x1d",
+    b"\x1e",
+    b"\x85",
+    b"\xe2\x80\xa8",
+    b"\xe2\x80\xa9",
+)
+
+
+@dataclass(frozen=True)
+class TextTable:
+    """The numbers of delimited text lines, as :func:`parse_table` reads them.
+
+    Attributes:
+        values: ``(n_lines, n_cols)`` float64; NaN for empty, missing and NaN cells.
+        fields: ``(n_lines,)`` int64, the number of fields of each line.
+        blank: ``(n_lines,)`` bool, True where every field of the line is empty.
+        extra: ``(n_lines,)`` bool, True where a field beyond the first ``n_cols`` is not empty.
+    """
+
+    values: NDArray[np.float64]
+    fields: NDArray[np.int64]
+    blank: NDArray[np.bool_]
+    extra: NDArray[np.bool_]
+
+
+class TextFile:
+    """A text file read once: its first lines decoded, the rest kept as bytes for
+    :meth:`table`, so that a large numeric body is never decoded, split and re-encoded.
+
+    ``lines`` (all of them, as :func:`read_lines` gives them) is decoded only when asked for.
+    """
+
+    def __init__(self, path: Path, display: str) -> None:
+        from mdb.capture._kernels import scan_lines
+
+        self.data = read_bytes(path, display)
+        self._lines: list[str] | None = None
+        self._buf = np.frombuffer(self.data, dtype=np.uint8)
+        # Where lines end in LF or CRLF only, the byte lines are those of splitlines().
+        plain, self._starts = scan_lines(self._buf)
+        self.plain = bool(plain)
+
+    @property
+    def lines(self) -> list[str]:
+        if self._lines is None:
+            self._lines = decode(self.data).splitlines()
+        return self._lines
+
+    def head(self, n: int) -> list[str]:
+        """The first ``n`` lines (fewer in a shorter file)."""
+        if not self.plain:
+            return self.lines[:n]
+        end = int(self._starts[min(n, len(self._starts) - 1)])
+        return decode(self.data[:end]).splitlines()[:n]
+
+    def table(
+        self,
+        first_line: int,
+        *,
+        delimiter: str,
+        n_cols: int,
+        empty: frozenset[str] = frozenset(),
+    ) -> TextTable | None:
+        """:func:`parse_table` of the lines from ``first_line`` on (read from the bytes
+        themselves where the file is plain)."""
+        if not self.plain:
+            return parse_table(
+                self.lines[first_line:], delimiter=delimiter, n_cols=n_cols, empty=empty
+            )
+        starts = self._starts[min(first_line, len(self._starts) - 1) :]
+        return _parse_bytes(self._buf, starts, delimiter=delimiter, n_cols=n_cols, empty=empty)
+
+
+def parse_table(
+    lines: Sequence[str], *, delimiter: str, n_cols: int, empty: frozenset[str] = frozenset()
+) -> TextTable | None:
+    """Read the leading ``n_cols`` numbers of each delimited line in one compiled pass.
+
+    Decimal numbers are converted exactly as ``float()`` converts them; cells the compiled
+    parser does not take (``inf``, very long mantissas, the ``empty`` spellings) go through
+    ``float()`` one by one. Returns None where a cell is neither a number nor in ``empty``, so
+    that the caller's per-cell path can name the line and the cell in its error.
+    """
+    if not lines:
+        return TextTable(
+            values=np.zeros((0, n_cols)),
+            fields=np.zeros(0, dtype=np.int64),
+            blank=np.zeros(0, dtype=bool),
+            extra=np.zeros(0, dtype=bool),
+        )
+    data = "\n".join(lines).encode("utf-8")
+    buf = np.frombuffer(data, dtype=np.uint8)
+    starts = np.empty(len(lines) + 1, dtype=np.int64)
+    starts[0], starts[-1] = 0, len(data)
+    starts[1:-1] = np.flatnonzero(buf == 10) + 1  # lines from splitlines() hold no LF
+    return _parse_bytes(buf, starts, delimiter=delimiter, n_cols=n_cols, empty=empty)
+
+
+def _parse_bytes(
+    buf: NDArray[np.uint8],
+    starts: NDArray[np.int64],
+    *,
+    delimiter: str,
+    n_cols: int,
+    empty: frozenset[str],
+) -> TextTable | None:
+    """:func:`parse_table` of the lines of ``buf`` that start at ``starts`` (then the end)."""
+    from mdb.capture._kernels import parse_table as compiled
+
+    n_lines = len(starts) - 1
+    values, fields, blank, extra, hard, n_hard = compiled(
+        buf, np.ascontiguousarray(starts), ord(delimiter), n_cols, max(1024, n_lines)
+    )
+    if n_hard > hard.shape[0]:
+        return None
+    for row, col, lo, hi in hard.tolist():
+        cell = decode(buf[lo:hi].tobytes())
+        if cell in empty:
+            values[row, col] = np.nan
+            continue
+        try:
+            values[row, col] = float(cell)
+        except ValueError:
+            return None
+    return TextTable(values=values, fields=fields, blank=blank, extra=extra)

@@ -5,6 +5,10 @@ Point columns are recognised by name, case-insensitively: ``<label>_x``, ``<labe
 that kineticstoolkit writes, is ignored). Times come from a ``time``, ``time_s``, ``t`` or
 ``time (s)`` column, or from ``rate=``. Empty and ``NaN`` cells are gaps.
 
+Rows without quotes are parsed in one compiled pass
+(:func:`mdb.capture._common.parse_table`); a quoted file, or one with a bad cell, goes through
+the csv module and the per-cell path, which names the line.
+
 Units: ``units=`` if given. Otherwise a kineticstoolkit export (``[0]..[3]`` columns whose
 ``[3]`` is 1) is in metres, as kineticstoolkit always is; any other file is taken as mm, and a
 note says so (with a hint when the data spread looks like metres).
@@ -21,14 +25,15 @@ import numpy as np
 from mdb.capture._common import (
     MAX_FRAMES,
     UNIT_SCALE,
+    TextFile,
+    TextTable,
+    all_xyz,
     build_capture,
     check_frame_count,
     check_rate,
     checked_unit,
     fail,
-    file_size,
     guess_units,
-    read_lines,
 )
 from mdb.capture.base import Capture
 from mdb.capture.registry import FunctionReader, register
@@ -39,7 +44,7 @@ _AXIS_PATTERNS = (
     re.compile(r"^(?P<label>.+?)\[(?P<axis>[0-3])\]$"),
 )
 _INDEX_AXIS = {"0": "x", "1": "y", "2": "z", "3": "w"}
-_EMPTY = ("", "nan", "NaN", "NAN", "-nan", "NA", "null")
+_EMPTY = frozenset(("", "nan", "NaN", "NAN", "-nan", "NA", "null"))
 
 
 def _split_header(name: str) -> tuple[str, str] | None:
@@ -81,13 +86,33 @@ def read_csv(  # noqa: C901 - the column styles, tried in order
     Returns:
         A Capture with ``positions`` ``(n_frames, n_points, 3)`` in metres.
     """
-    file_size(path, display)
-    lines = read_lines(path, display)
-    if not lines or not lines[0].strip():
+    text = TextFile(path, display)
+    head = text.head(1)
+    if not head or not head[0].strip():
         raise fail(display, "has no header row")
-    rows = list(csv.reader(lines, delimiter=_delimiter(lines[0])))
-    header = [h.strip() for h in rows[0]]
-    body = [r for r in rows[1:] if any(c.strip() for c in r)]
+    delim = _delimiter(head[0])
+    try:
+        header = [h.strip() for h in next(csv.reader(head, delimiter=delim))]
+    except csv.Error as exc:
+        raise fail(display, f"unreadable CSV header ({exc})") from None
+    width = len(header)
+    quoted = b'"' in text.data and any('"' in ln for ln in text.lines[1:])
+    table_text: TextTable | None = None
+    if quoted:
+        try:
+            rows = list(csv.reader(text.lines[1:], delimiter=delim))
+        except csv.Error as exc:  # an unbalanced quote can swallow the rest of the file
+            raise fail(display, f"unreadable CSV ({exc})") from None
+        body = [r for r in rows if any(c.strip() for c in r)]
+    else:
+        table_text = text.table(1, delimiter=delim, n_cols=width, empty=_EMPTY)
+        if table_text is not None:
+            keep = ~table_text.blank
+            body = [[]] * int(keep.sum())  # rows split only if the per-cell path is needed
+        else:
+            blank = " \t\r" + delim
+            body_lines = [ln for ln in text.lines[1:] if ln.strip(blank)]
+            body = [[]] * len(body_lines)
     if not body:
         raise fail(display, "has a header but no data rows")
     check_frame_count(display, len(body), max_frames)
@@ -111,16 +136,24 @@ def read_csv(  # noqa: C901 - the column styles, tried in order
     if incomplete:
         notes.append(f"ignored {len(incomplete)} labels without x, y and z columns")
 
-    width = len(header)
-    table = np.full((len(body), width), np.nan)
-    for r, row in enumerate(body):
-        if len(row) > width:
-            raise fail(display, f"line {r + 2} has {len(row)} cells, the header {width}")
-        table[r, : len(row)] = [_cell(c, display, r + 2) for c in row]
+    if table_text is not None and table_text.fields[keep].max() > width:
+        table_text = None
+        blank = " \t\r" + delim
+        body_lines = [ln for ln in text.lines[1:] if ln.strip(blank)]
+    if not quoted and table_text is None:  # the per-cell path names the bad line
+        body = [ln.split(delim) for ln in body_lines]
+    if table_text is not None:
+        table: np.ndarray = table_text.values if keep.all() else table_text.values[keep]
+    else:
+        table = np.full((len(body), width), np.nan)
+        for r, row in enumerate(body):
+            if len(row) > width:
+                raise fail(display, f"line {r + 2} has {len(row)} cells, the header {width}")
+            table[r, : len(row)] = [_cell(c, display, r + 2) for c in row]
 
     index = np.array([[columns[lab][a] for a in "xyz"] for lab in labels])
     raw = table[:, index]  # (n_frames, n_points, 3)
-    gaps = ~np.isfinite(raw).all(axis=2)
+    gaps = ~all_xyz(np.isfinite(raw))
 
     if units is not None:
         unit = checked_unit(display, units)

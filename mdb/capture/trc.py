@@ -9,7 +9,15 @@ Headers lie, so the reader trusts the data where it is unambiguous:
 * empty header fields (double tabs) are skipped before names and values are paired;
 * times come from the ``Frame#`` column and the rate, so a file may start at frame 23;
 * a file without marker names is read only if every row has the same number of coordinates
-  (points are then called ``M1``, ``M2``...); otherwise the columns cannot be assigned.
+  (points are then called ``M1``, ``M2``...); otherwise the columns cannot be assigned;
+* a header ``NumFrames`` larger (or smaller) than the rows present is noted and the rows present
+  are read;
+* fields are tab-separated, or comma-separated where line 2 holds commas and no tab;
+* a marker whose three coordinates are exactly ``0 0 0`` in a row is a gap there (the
+  convention of Motion Analysis and of C3D), as are empty cells.
+
+The numbers are parsed in one compiled pass (:func:`mdb.capture._common.parse_table`); only a
+file with a cell that is not a number goes through the per-cell path, which names the line.
 """
 
 from __future__ import annotations
@@ -22,12 +30,12 @@ import numpy as np
 from mdb.capture._common import (
     MAX_FRAMES,
     UNIT_SCALE,
+    TextFile,
+    all_xyz,
     build_capture,
     check_frame_count,
     check_rate,
     fail,
-    file_size,
-    read_lines,
     resolve_units,
 )
 from mdb.capture.base import Capture
@@ -36,11 +44,17 @@ from mdb.capture.registry import FunctionReader, register
 _HEADER_LINES = 5  # PathFileType, field names, values, marker names, X1 Y1 Z1...
 
 
-def _header(lines: list[str], display: str) -> dict[str, str]:
+def _delimiter(lines: list[str]) -> str:
+    """Tab, or comma where the field-name line holds commas and no tab."""
+    names = lines[1] if len(lines) > 1 else ""
+    return "," if "\t" not in names and "," in names else "\t"
+
+
+def _header(lines: list[str], display: str, delim: str) -> dict[str, str]:
     if len(lines) < 3:
         raise fail(display, f"truncated TRC header ({len(lines)} of {_HEADER_LINES} lines)")
-    keys = [k.strip() for k in lines[1].split("\t") if k.strip()]
-    values = [v.strip() for v in lines[2].split("\t") if v.strip()]
+    keys = [k.strip() for k in lines[1].split(delim) if k.strip()]
+    values = [v.strip() for v in lines[2].split(delim) if v.strip()]
     if "DataRate" not in keys and "CameraRate" not in keys:
         raise fail(display, "is not a TRC file (no DataRate field on line 2)")
     if len(keys) != len(values):
@@ -59,7 +73,7 @@ def _number(header: dict[str, str], key: str) -> float | None:
 
 
 def _parse_rows(
-    rows: list[list[str]], width: int, display: str, first_line: int
+    rows: list[list[str]], width: int, display: str, line_numbers: list[int]
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """Numbers of the data rows: ``(frame numbers, (n, width) coordinates, rows with extras)``."""
     n = len(rows)
@@ -74,7 +88,7 @@ def _parse_rows(
         except ValueError:
             bad = next(v for v in fields if v.strip() and not _is_number(v))
             raise fail(
-                display, f"line {first_line + i + 1}: {bad.strip()!r} is not a number"
+                display, f"line {line_numbers[i]}: {bad.strip()!r} is not a number"
             ) from None
         if any(v.strip() for v in fields[2 + width :]):
             extra += 1
@@ -102,34 +116,28 @@ def read_trc(
     Returns:
         A Capture with ``positions`` ``(n_frames, n_points, 3)`` in metres.
     """
-    size = file_size(path, display)
-    lines = read_lines(path, display)
-    header = _header(lines, display)
+    text = TextFile(path, display)
+    lines = text.head(_HEADER_LINES)
+    delim = _delimiter(lines)
+    header = _header(lines, display, delim)
     if len(lines) < _HEADER_LINES - 1:
         raise fail(display, f"truncated TRC header ({len(lines)} of {_HEADER_LINES} lines)")
     notes: list[str] = []
+    if delim == ",":
+        notes.append("comma-separated TRC")
 
     claimed_frames = int(_number(header, "NumFrames") or 0)
     claimed_markers = int(_number(header, "NumMarkers") or 0)
-    # Each row needs a frame number, a time and 3 values per marker, one byte each at least.
-    if claimed_frames * (2 + 3 * max(claimed_markers, 0)) > size:
-        raise fail(
-            display,
-            f"header claims {claimed_frames} frames of {claimed_markers} markers, more than "
-            f"the {size}-byte file can hold",
-        )
-    check_frame_count(display, claimed_frames, max_frames)
 
-    names = [x.strip() for x in lines[3].split("\t")[2:] if x.strip()]
-    data_start = _HEADER_LINES if len(lines) > 4 and not _is_data(lines[4]) else 4
-    rows = [ln.split("\t") for ln in lines[data_start:] if ln.strip()]
-    rows = [r for r in rows if len(r) >= 2]
-    if not rows:
-        raise fail(display, "holds no data rows")
-    check_frame_count(display, len(rows), max_frames)
-
+    names = [x.strip() for x in lines[3].split(delim)[2:] if x.strip()]
+    data_start = _HEADER_LINES if len(lines) > 4 and not _is_data(lines[4], delim) else 4
     if not names:
-        widths = {len([v for v in r[2:]]) - _trailing_empty(r) for r in rows}
+        data = text.lines[data_start:]
+        body = _rows(data, delim)
+        if not body:
+            raise fail(display, "holds no data rows")
+        check_frame_count(display, len(body), max_frames)
+        widths = {_width(ln.split(delim)) for ln in body}
         if len(widths) != 1 or min(widths) % 3 or min(widths) == 0:
             lo, hi = min(widths), max(widths)
             raise fail(
@@ -139,16 +147,44 @@ def read_trc(
             )
         names = [f"M{i + 1}" for i in range(min(widths) // 3)]
         notes.append(f"no marker names; points labelled M1..M{len(names)}")
+
+    width = 3 * len(names)
+    table = text.table(data_start, delimiter=delim, n_cols=2 + width)
+    if table is not None:
+        # rows with a delimiter and a non-empty field (",,,," in a comma TRC is no frame)
+        keep = ~table.blank & (table.fields >= 2)
+        n_rows = int(keep.sum())
+    else:
+        data = text.lines[data_start:]
+        body = _rows(data, delim)
+        n_rows = len(body)
+    if not n_rows:
+        raise fail(display, "holds no data rows")
+    check_frame_count(display, n_rows, max_frames)
     if claimed_markers != len(names):
         notes.append(f"header says {claimed_markers} markers, {len(names)} are named")
-    if claimed_frames != len(rows):
-        notes.append(f"header says {claimed_frames} frames, {len(rows)} rows found")
+    if claimed_frames > n_rows:
+        notes.append(
+            f"header says {claimed_frames} frames, {n_rows} rows found: read the rows present"
+        )
+    elif claimed_frames != n_rows:
+        notes.append(f"header says {claimed_frames} frames, {n_rows} rows found")
 
-    frames, coords, extra = _parse_rows(rows, 3 * len(names), display, data_start)
+    if table is None:  # a cell is not a number: the per-cell path names it
+        rows = [ln.split(delim) for ln in body]
+        numbers = [data_start + 1 + i for i, ln in enumerate(data) if _is_row(ln, delim)]
+        frames, coords, extra = _parse_rows(rows, width, display, numbers)
+    else:
+        values = table.values if n_rows == len(keep) else table.values[keep]
+        frames, coords = values[:, 0], values[:, 2:]
+        extra = int(table.extra[keep].sum())
     if extra:
         notes.append(f"{extra} rows hold values beyond the {len(names)} named markers; ignored")
-    raw = coords.reshape(len(rows), len(names), 3)
-    gaps = ~np.isfinite(raw).all(axis=2)
+    raw = coords.reshape(n_rows, len(names), 3)
+    zeros = all_xyz(raw == 0.0)
+    gaps = ~all_xyz(np.isfinite(raw)) | zeros
+    if zeros.any():
+        notes.append(f"{int(zeros.sum())} marker positions of exactly 0 0 0 read as gaps")
 
     unit, unit_notes = resolve_units(display, header.get("Units"), units, raw, what="Units")
     notes += unit_notes
@@ -161,7 +197,7 @@ def read_trc(
         if frames[0] != 1:
             notes.append(f"first frame is {frames[0]:g}")
     else:
-        times = np.arange(len(rows), dtype=np.float64) / frame_rate
+        times = np.arange(n_rows, dtype=np.float64) / frame_rate
         notes.append("Frame# column not increasing; times from the row order")
     return build_capture(
         path=path,
@@ -177,17 +213,28 @@ def read_trc(
     )
 
 
-def _is_data(line: str) -> bool:
-    first = line.split("\t", 1)[0].strip()
+def _is_data(line: str, delim: str) -> bool:
+    first = line.split(delim, 1)[0].strip()
     return bool(first) and _is_number(first)
 
 
-def _trailing_empty(row: list[str]) -> int:
-    n = 0
+def _is_row(line: str, delim: str) -> bool:
+    """A data row: a line with a delimiter and a field that is not empty."""
+    return bool(line.strip(" \t\r" + delim)) and delim in line
+
+
+def _rows(lines: list[str], delim: str) -> list[str]:
+    """The data rows of ``lines``."""
+    return [ln for ln in lines if _is_row(ln, delim)]
+
+
+def _width(row: list[str]) -> int:
+    """Number of coordinate fields of a row (after frame and time), trailing empties dropped."""
+    n = len(row) - 2
     for v in reversed(row[2:]):
         if v.strip():
             break
-        n += 1
+        n -= 1
     return n
 
 
