@@ -1,18 +1,19 @@
-"""The child process of :func:`mdb.capture.read_capture_isolated`.
+"""The child side of :func:`mdb.capture.read_capture_isolated`.
 
-Usage: ``python -m mdb.capture._worker REQUEST.json``. The request names the file, the
-options and the ``.npz`` to write; an MdbError is written there too, as ``meta["error"]``.
+:func:`serve_forever` is the loop of the forked child: length-prefixed pickled requests in,
+replies out, until the parent closes its end. ``python -m mdb.capture._worker`` serves one
+request read from stdin and writes the reply to stdout (the spawn method). A reply is a dict:
+the capture's fields, or ``{"error": message}`` for an MdbError.
 """
 
 from __future__ import annotations
 
-import json
+import os
+import pickle
 import resource
+import struct
 import sys
-from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from mdb.capture.read import read_capture
 from mdb.errors import MdbError
@@ -22,7 +23,8 @@ from mdb.errors import MdbError
 MEMORY_LIMIT = 8 << 30
 
 
-def _limit_memory(limit: int) -> None:
+def limit_memory(limit: int) -> None:
+    """Lower this process's address-space limit (RLIMIT_AS) to ``limit`` bytes."""
     soft, hard = resource.getrlimit(resource.RLIMIT_AS)
     if hard != resource.RLIM_INFINITY:
         limit = min(limit, hard)
@@ -30,16 +32,8 @@ def _limit_memory(limit: int) -> None:
         resource.setrlimit(resource.RLIMIT_AS, (limit, hard))
 
 
-def main(argv: list[str]) -> int:
-    """Run one request file; return the exit status (0 also when the file was unreadable)."""
-    _limit_memory(MEMORY_LIMIT)
-    serve(json.loads(Path(argv[0]).read_text(encoding="utf-8")))
-    return 0
-
-
-def serve(request: dict[str, Any]) -> None:
-    """Read the capture a request names and write the result ``.npz`` it names."""
-    result = Path(request["result"])
+def serve(request: dict[str, Any]) -> dict[str, Any]:
+    """Read the capture a request names; return the reply."""
     try:
         capture = read_capture(
             request["path"],
@@ -49,30 +43,57 @@ def serve(request: dict[str, Any]) -> None:
             lenient=request["lenient"],
         )
     except MdbError as exc:
-        np.savez(result, meta=np.array(json.dumps({"error": str(exc)})))
-        return
+        return {"error": str(exc)}
     except MemoryError:
-        message = f"{request['path']}: reading it needs more than {MEMORY_LIMIT >> 30} GiB"
-        np.savez(result, meta=np.array(json.dumps({"error": message})))
-        return
-    meta = {
+        return {"error": f"{request['path']}: reading it needs more than {MEMORY_LIMIT >> 30} GiB"}
+    return {
         "name": capture.name,
         "format": capture.format,
         "rate": capture.rate,
         "labels": list(capture.labels),
         "units": capture.units,
         "notes": list(capture.notes),
+        "positions": capture.positions,
+        "gaps": capture.gaps,
+        "times": capture.times,
     }
-    tmp = result.with_suffix(".part.npz")
-    np.savez(
-        tmp,
-        meta=np.array(json.dumps(meta)),
-        positions=capture.positions,
-        gaps=capture.gaps,
-        times=capture.times,
-    )
-    tmp.replace(result)  # the parent never sees a half-written result
+
+
+def _read(fd: int, n: int) -> bytes | None:
+    parts: list[bytes] = []
+    while n:
+        chunk = os.read(fd, min(n, 1 << 20))
+        if not chunk:
+            return None
+        parts.append(chunk)
+        n -= len(chunk)
+    return b"".join(parts)
+
+
+def serve_forever(requests: int, replies: int) -> None:
+    """Answer requests from the pipe ``requests`` on the pipe ``replies`` until end of file."""
+    while (head := _read(requests, 8)) is not None:
+        body = _read(requests, struct.unpack("<Q", head)[0])
+        if body is None:
+            return
+        try:
+            reply = serve(pickle.loads(body))
+            data = pickle.dumps(reply, protocol=pickle.HIGHEST_PROTOCOL)
+        except MemoryError:
+            data = pickle.dumps({"error": "out of memory while sending the result"})
+        view = memoryview(struct.pack("<Q", len(data)) + data)
+        while view:
+            view = view[os.write(replies, view) :]
+
+
+def main() -> int:
+    """Serve the request pickled on stdin; write the reply, pickled, to stdout."""
+    limit_memory(MEMORY_LIMIT)
+    reply = serve(pickle.loads(sys.stdin.buffer.read()))
+    sys.stdout.buffer.write(pickle.dumps(reply, protocol=pickle.HIGHEST_PROTOCOL))
+    sys.stdout.flush()
+    return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    sys.exit(main())

@@ -1,4 +1,4 @@
-"""C3D files, parsed by ezc3d.
+"""C3D files: read with numpy where the file is the common case, else parsed by ezc3d.
 
 Points that a model computed (Plug-in-Gait angles, forces, moments, powers, listed in the
 ``POINT:ANGLES`` ... parameters) are dropped: they are not positions. A point is a gap in a
@@ -7,6 +7,7 @@ frame when ezc3d gives NaN, its residual is negative, or all three coordinates a
 
 from __future__ import annotations
 
+import logging
 import os
 import struct
 import tempfile
@@ -16,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from mdb.capture._common import (
     MAX_FRAMES,
@@ -29,16 +31,22 @@ from mdb.capture._common import (
     unique_labels,
 )
 from mdb.capture.base import Capture
+from mdb.capture.c3d_points import Unsupported, read_points
 from mdb.capture.registry import FunctionReader, register
+
+log = logging.getLogger(__name__)
 
 # POINT parameters whose labels name model outputs rather than markers.
 _MODEL_OUTPUT_GROUPS = ("ANGLES", "FORCES", "MOMENTS", "POWERS", "SCALARS", "REACTIONS")
 _MIPS = 86  # processor type byte of SGI/MIPS files (big-endian)
 
 
-def _check_header(path: Path, display: str, size: int, max_frames: int) -> None:
-    """Reject files that are not C3D, or whose header claims more data than the file holds,
-    before ezc3d allocates anything."""
+def _check_header(path: Path, display: str, size: int, max_frames: int) -> int | None:
+    """Reject files that are not C3D, or whose header claims more points than the file can
+    hold, before ezc3d allocates anything; return the header's frame count (None if none).
+
+    A header that claims more *frames* than the file holds is not refused: both readers read
+    the frames present (Optotrak exports claim their whole trial), with a note."""
     if size < 512:
         raise fail(display, f"is not a C3D file (only {size} bytes, a header needs 512)")
     with path.open("rb") as fh:
@@ -56,14 +64,17 @@ def _check_header(path: Path, display: str, size: int, max_frames: int) -> None:
     n_frames = last - first + 1
     if n_points > 0 and n_frames > 0:
         # The smallest encoding (16-bit integers) takes 8 bytes per point and frame.
-        need = n_points * n_frames * 8
+        need = n_points * 8
         if need > size:
             raise fail(
                 display,
-                f"header claims {n_points} points x {n_frames} frames ({need} bytes at least) "
+                f"header claims {n_points} points ({need} bytes a frame at least) "
                 f"but the file has {size} bytes",
             )
-        check_frame_count(display, n_frames, max_frames)
+        if n_frames > max_frames and n_points * n_frames * 8 <= size:
+            check_frame_count(display, n_frames, max_frames)
+        return n_frames
+    return None
 
 
 def _check_parameters(path: Path, display: str) -> None:
@@ -146,7 +157,7 @@ def read_c3d(
     max_frames: int = MAX_FRAMES,
     lenient: bool = False,
 ) -> Capture:
-    """Read a C3D file.
+    """Read a C3D file: with numpy (:mod:`mdb.capture.c3d_points`) where it can, else ezc3d.
 
     Args:
         path: the file.
@@ -161,8 +172,72 @@ def read_c3d(
     Returns:
         A Capture with ``positions`` ``(n_frames, n_points, 3)`` in metres.
     """
+    fast = read_c3d_fast(path, display=display, units=units, rate=rate, max_frames=max_frames)
+    if fast is not None:
+        return fast
+    return read_c3d_ezc3d(
+        path, display=display, units=units, rate=rate, max_frames=max_frames, lenient=lenient
+    )
+
+
+def read_c3d_fast(
+    path: Path,
+    *,
+    display: str,
+    units: str | None = None,
+    rate: float | None = None,
+    max_frames: int = MAX_FRAMES,
+) -> Capture | None:
+    """Read a C3D file with numpy only, or return None when it needs ezc3d.
+
+    Pure numpy: it cannot crash the process, and allocates no more than the file's size
+    (times 6, for float64 from 16-bit integers), so it needs no isolation. Arguments and
+    result are those of :func:`read_c3d`; a file it cannot make sense of (not C3D, a frame
+    count over ``max_frames``) raises the same CaptureError as the ezc3d path would.
+    """
     size = file_size(path, display)
     _check_header(path, display, size, max_frames)
+    _check_parameters(path, display)
+    try:
+        pts = read_points(path, size=size)
+    except Unsupported as why:
+        log.debug("%s: read by ezc3d (%s)", display, why)
+        return None
+    except OSError as exc:
+        raise fail(display, f"cannot read it ({exc.strerror or exc})") from None
+    n_frames, n_points = pts.invalid.shape
+    check_frame_count(display, n_frames, max_frames)
+    return _assemble(
+        path,
+        display,
+        raw_labels=list(pts.labels),
+        model=pts.model,
+        raw_points=pts.raw,
+        invalid=pts.invalid,
+        declared=pts.units,
+        file_rate=pts.rate,
+        header_rate=pts.header_rate,
+        units=units,
+        rate=rate,
+        notes=list(pts.notes),
+    )
+
+
+def read_c3d_ezc3d(
+    path: Path,
+    *,
+    display: str,
+    units: str | None = None,
+    rate: float | None = None,
+    max_frames: int = MAX_FRAMES,
+    lenient: bool = False,
+) -> Capture:
+    """Read a C3D file with ezc3d: the reference, and the reader of unusual files.
+
+    Arguments and result as for :func:`read_c3d`.
+    """
+    size = file_size(path, display)
+    claimed = _check_header(path, display, size, max_frames)
     _check_parameters(path, display)
     c3d = _parse(path, display, lenient)
     params = c3d["parameters"]
@@ -175,14 +250,62 @@ def read_c3d(
     n_points, n_frames = points.shape[1], points.shape[2]
     check_frame_count(display, n_frames, max_frames)
     notes: list[str] = []
+    if claimed is not None and claimed > n_frames:
+        notes.append(
+            f"the header claims {claimed} frames but the file holds {n_frames}: read those"
+        )
 
-    raw_labels = [str(x) for x in _values(point, "LABELS")] + [
-        str(x) for x in _values(point, "LABELS2")
-    ]
+    raw_labels: list[str] = []
+    for suffix in ("", *(str(i) for i in range(2, 100))):
+        if f"LABELS{suffix}" not in point:
+            break
+        raw_labels += [str(x) for x in _values(point, f"LABELS{suffix}")]
+    model = frozenset(str(x).strip() for g in _MODEL_OUTPUT_GROUPS for x in _values(point, g))
+    raw = np.ascontiguousarray(points[:3].transpose(2, 1, 0))  # (n_frames, n_points, 3)
+    invalid = np.zeros((n_frames, n_points), dtype=bool)
+    residuals = c3d["data"]["meta_points"].get("residuals")
+    if residuals is not None:
+        res = np.asarray(residuals, dtype=np.float64)
+        if res.shape == (1, n_points, n_frames):
+            invalid = (res[0] < 0.0).T
+    declared_list = _values(point, "UNITS")
+    rates = _values(point, "RATE")
+    return _assemble(
+        path,
+        display,
+        raw_labels=raw_labels,
+        model=model,
+        raw_points=raw,
+        invalid=invalid,
+        declared=str(declared_list[0]) if declared_list else None,
+        file_rate=float(rates[0]) if rates else 0.0,
+        header_rate=float(c3d["header"]["points"].get("frame_rate", 0.0)),
+        units=units,
+        rate=rate,
+        notes=notes,
+    )
+
+
+def _assemble(
+    path: Path,
+    display: str,
+    *,
+    raw_labels: list[str],
+    model: frozenset[str],
+    raw_points: NDArray[np.float64],
+    invalid: NDArray[np.bool_],
+    declared: str | None,
+    file_rate: float,
+    header_rate: float,
+    units: str | None,
+    rate: float | None,
+    notes: list[str],
+) -> Capture:
+    """The Capture from what either reader found: labels, model outputs dropped, gaps
+    (NaN, a negative residual, or exactly 0, 0, 0), units and rate."""
+    n_points = raw_points.shape[1]
     labels, label_notes = unique_labels(raw_labels, n_points)
-    notes += label_notes
-
-    model = {str(x).strip() for g in _MODEL_OUTPUT_GROUPS for x in _values(point, g)}
+    notes = notes + label_notes
     keep = np.array(
         [
             raw_labels[i].strip() not in model if i < len(raw_labels) else True
@@ -193,28 +316,22 @@ def read_c3d(
         raise fail(display, f"holds only model outputs ({n_points} angles, forces...), no markers")
     if not keep.all():
         notes.append(f"dropped {int((~keep).sum())} model outputs (angles, forces, moments...)")
-
-    raw = np.ascontiguousarray(points[:3, keep, :].transpose(2, 1, 0))  # (n_frames, n, 3)
-    gaps = ~np.isfinite(raw).all(axis=2) | (raw == 0.0).all(axis=2)
-    residuals = c3d["data"]["meta_points"].get("residuals")
-    if residuals is not None:
-        res = np.asarray(residuals, dtype=np.float64)
-        if res.shape == (1, n_points, n_frames):
-            gaps |= (res[0, keep, :] < 0.0).T
+        raw = np.ascontiguousarray(raw_points[:, keep, :])
+        invalid = invalid[:, keep]
+    else:
+        raw = raw_points
+    gaps = ~np.isfinite(raw).all(axis=2) | (raw == 0.0).all(axis=2) | invalid
     labels = tuple(lab for lab, k in zip(labels, keep, strict=True) if k)
 
-    declared_list = _values(point, "UNITS")
-    declared = str(declared_list[0]) if declared_list else None
     unit, unit_notes = resolve_units(display, declared, units, raw, what="POINT:UNITS")
     notes += unit_notes
 
     if rate is not None:
         frame_rate = check_rate(display, rate)
     else:
-        rates = _values(point, "RATE")
-        frame_rate = float(rates[0]) if rates else 0.0
+        frame_rate = file_rate
         if not frame_rate > 0.0:
-            frame_rate = float(c3d["header"]["points"].get("frame_rate", 0.0))
+            frame_rate = header_rate
             if frame_rate > 0.0:
                 notes.append("POINT:RATE missing; rate taken from the header")
         frame_rate = check_rate(display, frame_rate)

@@ -1,34 +1,46 @@
 """Reading a capture in a child process, so that a crash or a hang in a parser (ezc3d is C++)
 cannot take the caller down.
 
-The child is ``python -m mdb.capture._worker``, started with :func:`subprocess.run`: unlike a
-``multiprocessing`` child it may be started from a daemonic pool worker. It writes the arrays
-to a temporary ``.npz`` file, or an error message, and the parent rebuilds the Capture.
+C3D files that the numpy reader handles (:func:`mdb.capture.c3d.read_c3d_fast`: pure numpy,
+nothing to isolate) are read in this process. Everything else goes to a long-lived child:
+forked once per process on the first request (the readers already imported, ~1 ms), it
+waits on a pipe, reads one file per request under an address-space limit and sends the
+arrays back through the pipe (pickled, no temporary file). A child that crashes or runs
+past the timeout is killed; the next request forks a new one. Where the OS has no fork a
+fresh interpreter (``python -m mdb.capture._worker``) serves each request the same way.
 """
 
 from __future__ import annotations
 
+import atexit
+import contextlib
 import faulthandler
-import json
 import os
+import pickle
+import select
 import signal
+import struct
 import subprocess
 import sys
-import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 import mdb
+from mdb.capture import _worker
 from mdb.capture._common import MAX_FRAMES, fail
 from mdb.capture.base import Capture
 from mdb.capture.registry import reader_for
+from mdb.errors import CaptureError
 
 _WORKER = "mdb.capture._worker"
-#: How the child is started by default: forking costs ~1 ms, a fresh interpreter ~0.5 s.
+#: How the child is started by default: a forked child that serves many requests, or a
+#: fresh interpreter per request (~0.5 s each).
 METHOD = "fork" if hasattr(os, "fork") else "spawn"
+#: C3D files up to this size are read in-process by the numpy reader, which allocates about
+#: 6 times the file's size; larger ones go to the memory-capped child.
+FAST_C3D_BYTES = _worker.MEMORY_LIMIT // 8
 
 
 def _signal_name(number: int) -> str:
@@ -38,9 +50,10 @@ def _signal_name(number: int) -> str:
         return f"signal {number}"
 
 
-def worker_command(request: Path) -> list[str]:
-    """The command line that runs the worker on a request file (tests replace it)."""
-    return [sys.executable, "-m", _WORKER, str(request)]
+def worker_command() -> list[str]:
+    """The command line of a spawned worker (tests replace it): request on stdin, result
+    on stdout, both pickled."""
+    return [sys.executable, "-m", _WORKER]
 
 
 def _child_env() -> dict[str, str]:
@@ -70,8 +83,8 @@ def read_capture_isolated(
         timeout: seconds the child may take before it is killed.
         max_frames: as for ``read_capture``.
         lenient: as for ``read_capture``; safe here, since a crash only ends the child.
-        method: "fork" (a copy of this process; the default where the OS has fork) or
-            "spawn" (a fresh interpreter); see :data:`METHOD`.
+        method: "fork" (the long-lived forked child; the default where the OS has fork) or
+            "spawn" (a fresh interpreter for this request); see :data:`METHOD`.
 
     Returns:
         The Capture, identical to what ``read_capture`` returns.
@@ -81,72 +94,157 @@ def read_capture_isolated(
             signal), or it ran past ``timeout``.
     """
     display = os.fspath(path)
-    reader = reader_for(Path(display), display)  # unknown suffixes fail fast, no child
-    with tempfile.TemporaryDirectory(prefix="mdb-read-") as tmp:
-        result = Path(tmp) / "result.npz"
-        request = {
-            "path": display,
-            "units": units,
-            "rate": rate,
-            "max_frames": max_frames,
-            "lenient": lenient,
-            "result": str(result),
-        }
-        if (method or METHOD) == "fork":
-            _run_forked(request, display, reader.name.upper(), timeout)
-        else:
-            _run_spawned(request, Path(tmp), display, reader.name.upper(), timeout)
-        if not result.exists():
-            raise fail(display, "the reader process ended without a result")
-        return _load_result(result, display)
+    file = Path(display)
+    reader = reader_for(file, display)  # unknown suffixes fail fast, no child
+    if reader.name == "c3d":
+        from mdb.capture.c3d import read_c3d_fast
+
+        try:
+            small = file.stat().st_size <= FAST_C3D_BYTES
+        except OSError:
+            small = False  # the child reports the error, as the reader words it
+        if small:
+            fast = read_c3d_fast(
+                file, display=display, units=units, rate=rate, max_frames=max_frames
+            )
+            if fast is not None:
+                return fast
+    request = {
+        "path": display,
+        "units": units,
+        "rate": rate,
+        "max_frames": max_frames,
+        "lenient": lenient,
+    }
+    kind = reader.name.upper()
+    if (method or METHOD) == "fork":
+        reply = _server().call(request, display, kind, timeout)
+    else:
+        reply = _run_spawned(request, display, kind, timeout)
+    return _capture(reply, display)
 
 
-def _run_forked(request: dict[str, Any], display: str, kind: str, timeout: float) -> None:
-    """Run the request in a forked copy of this process: no interpreter start-up, the
-    readers already imported (about 1 ms instead of about 0.5 s for a fresh Python)."""
-    from mdb.capture import _worker
+@dataclass
+class _Child:
+    """A forked reader child: its pid and this side's ends of its two pipes."""
 
+    pid: int
+    requests: int  # write end
+    replies: int  # read end
+
+    def call(self, request: dict[str, Any], display: str, kind: str, timeout: float) -> Any:
+        """Send one request and wait for its reply; on a crash or a timeout the child is
+        gone (reaped) and the error raised."""
+        global _CHILD
+        payload = pickle.dumps(request, protocol=pickle.HIGHEST_PROTOCOL)
+        try:
+            _write_all(self.requests, struct.pack("<Q", len(payload)) + payload)
+            deadline = time.monotonic() + timeout
+            head = _read_exactly(self.replies, 8, deadline)
+            if head is not None:
+                body = _read_exactly(self.replies, struct.unpack("<Q", head)[0], deadline)
+                if body is not None:
+                    return pickle.loads(body)
+        except TimeoutError:
+            _CHILD = None
+            self.stop()
+            raise fail(display, f"the {kind} parser ran past the {timeout:g} s timeout") from None
+        except OSError:  # a broken pipe: the child had died
+            pass
+        _CHILD = None
+        status = self.stop()
+        if os.WIFSIGNALED(status):
+            raise fail(display, f"the {kind} parser crashed ({_signal_name(os.WTERMSIG(status))})")
+        code = os.WEXITSTATUS(status) if os.WIFEXITED(status) else -1
+        raise fail(display, f"the reader process failed (exit code {code})")
+
+    def stop(self) -> int:
+        """Kill the child if it still runs, reap it, close the pipes; return its status."""
+        for fd in (self.requests, self.replies):
+            with contextlib.suppress(OSError):
+                os.close(fd)
+        try:
+            done, status = os.waitpid(self.pid, os.WNOHANG)
+            if not done:
+                os.kill(self.pid, signal.SIGKILL)
+                _, status = os.waitpid(self.pid, 0)
+        except ChildProcessError:
+            status = 0
+        return status
+
+
+_CHILD: _Child | None = None
+_OWNER = 0  # the pid of the process the child belongs to (a forked process starts its own)
+
+
+def _server() -> _Child:
+    global _CHILD, _OWNER
+    if _CHILD is None or os.getpid() != _OWNER:
+        _CHILD, _OWNER = _fork_child(), os.getpid()
+    return _CHILD
+
+
+def reset() -> None:
+    """Stop this process's reader child, if any; the next request forks a new one."""
+    global _CHILD
+    if _CHILD is not None and os.getpid() == _OWNER:
+        _CHILD.stop()
+    _CHILD = None
+
+
+atexit.register(reset)
+
+
+def _fork_child() -> _Child:
+    req_r, req_w = os.pipe()
+    rep_r, rep_w = os.pipe()
     pid = os.fork()
-    if pid == 0:  # the child: read, write the result, and leave without any clean-up
+    if pid == 0:  # the child: serve requests until the parent closes its end, then leave
         code = 0
         try:
+            os.close(req_w)
+            os.close(rep_r)
+            signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
             faulthandler.disable()  # a crash is reported by the parent, not dumped here
-            _worker._limit_memory(_worker.MEMORY_LIMIT)
-            _worker.serve(request)
+            _worker.limit_memory(_worker.MEMORY_LIMIT)
+            _worker.serve_forever(req_r, rep_w)
         except BaseException:
             code = 1
         os._exit(code)
-    deadline = time.monotonic() + timeout
-    delay = 0.0005
-    while True:
-        done, status = os.waitpid(pid, os.WNOHANG)
-        if done:
-            break
-        if time.monotonic() > deadline:
-            os.kill(pid, signal.SIGKILL)
-            os.waitpid(pid, 0)
-            raise fail(display, f"the {kind} parser ran past the {timeout:g} s timeout")
-        time.sleep(delay)
-        delay = min(2 * delay, 0.02)
-    if os.WIFSIGNALED(status):
-        raise fail(display, f"the {kind} parser crashed ({_signal_name(os.WTERMSIG(status))})")
-    if os.WEXITSTATUS(status) != 0:
-        raise fail(display, f"the reader process failed (exit code {os.WEXITSTATUS(status)})")
+    os.close(req_r)
+    os.close(rep_w)
+    return _Child(pid, req_w, rep_r)
 
 
-def _run_spawned(
-    request: dict[str, Any], tmp: Path, display: str, kind: str, timeout: float
-) -> None:
+def _write_all(fd: int, data: bytes) -> None:
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view) :]
+
+
+def _read_exactly(fd: int, n: int, deadline: float) -> bytes | None:
+    """``n`` bytes from ``fd``, or None at end of file; TimeoutError past ``deadline``."""
+    parts: list[bytes] = []
+    while n:
+        left = deadline - time.monotonic()
+        if left <= 0 or not select.select([fd], [], [], left)[0]:
+            raise TimeoutError
+        chunk = os.read(fd, min(n, 1 << 20))
+        if not chunk:
+            return None
+        parts.append(chunk)
+        n -= len(chunk)
+    return b"".join(parts)
+
+
+def _run_spawned(request: dict[str, Any], display: str, kind: str, timeout: float) -> Any:
     """Run the request in a fresh interpreter (``python -m mdb.capture._worker``)."""
-    path = tmp / "request.json"
-    path.write_text(json.dumps(request), encoding="utf-8")
     try:
         proc = subprocess.run(
-            worker_command(path),
+            worker_command(),
             env=_child_env(),
-            stdin=subprocess.DEVNULL,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
+            input=pickle.dumps(request, protocol=pickle.HIGHEST_PROTOCOL),
+            capture_output=True,
             timeout=timeout,
             check=False,
         )
@@ -154,28 +252,25 @@ def _run_spawned(
         raise fail(display, f"the {kind} parser ran past the {timeout:g} s timeout") from None
     if proc.returncode < 0:
         raise fail(display, f"the {kind} parser crashed ({_signal_name(-proc.returncode)})")
-    if proc.returncode != 0:
+    if proc.returncode != 0 or not proc.stdout:
         lines = proc.stderr.decode("utf-8", "replace").strip().splitlines()
         last = lines[-1] if lines else "no message"
         raise fail(display, f"the reader process failed (exit code {proc.returncode}): {last}")
+    return pickle.loads(proc.stdout)
 
 
-def _load_result(result: Path, display: str) -> Capture:
-    with np.load(result, allow_pickle=False) as data:
-        meta = json.loads(str(data["meta"]))
-        if "error" in meta:
-            from mdb.errors import CaptureError
-
-            raise CaptureError(meta["error"])
-        return Capture(
-            name=meta["name"],
-            path=Path(display),
-            format=meta["format"],
-            rate=float(meta["rate"]),
-            times=data["times"],
-            labels=tuple(meta["labels"]),
-            positions=data["positions"],
-            gaps=data["gaps"],
-            units=meta["units"],
-            notes=tuple(meta["notes"]),
-        )
+def _capture(reply: dict[str, Any], display: str) -> Capture:
+    if "error" in reply:
+        raise CaptureError(reply["error"])
+    return Capture(
+        name=reply["name"],
+        path=Path(display),
+        format=reply["format"],
+        rate=float(reply["rate"]),
+        times=reply["times"],
+        labels=tuple(reply["labels"]),
+        positions=reply["positions"],
+        gaps=reply["gaps"],
+        units=reply["units"],
+        notes=tuple(reply["notes"]),
+    )

@@ -47,23 +47,19 @@ C3D = "BTKData/C3DSamples/"
 SGI = "ezc3d cannot read it: MIPS processor type not supported"
 NOT_STANDARD = "ezc3d cannot read it: The format is not standard"
 
-#: Files that must fail, with a fragment of their message.
+#: Files that must fail, with a fragment of their message. (The SGI/MIPS files of sample01 and
+#: sample02, BKINtechnologies.c3d and mocap36.c3d, which ezc3d refuses, are read by mdb's numpy
+#: C3D reader: tests/capture/test_c3d_points.py checks them.)
 KNOWN_BAD = {
-    C3D + "c3d.org/sample01/Eb015si.c3d": SGI,
-    C3D + "c3d.org/sample01/Eb015sr.c3d": SGI,
-    C3D + "c3d.org/sample02/sgi_int.c3d": SGI,
-    C3D + "c3d.org/sample02/sgi_real.c3d": SGI,
     C3D + "c3d.org/sample06/MACsample.c3d": SGI,
     C3D + "c3d.org/sample13/Dance.c3d": "OFFSET parameter is not an INT",
     C3D + "c3d.org/sample13/golfswing.c3d": "OFFSET parameter is not an INT",
     C3D + "c3d.org/sample18/bad_parameter_section.c3d": "corrupt parameter section: entry 41",
     C3D + "c3d.org/sample20/phasespace_sample.c3d": "holds no 3D points (0 points, 0 frames)",
-    C3D + "c3d.org/sample22/BKINtechnologies.c3d": NOT_STANDARD,
     C3D + "others/1123x01EMG.c3d": "holds no 3D points (0 points, 4564 frames)",
     C3D + "others/Analysis.c3d": "holds only model outputs",
     C3D + "others/Empty.c3d": "the file is empty",
     C3D + "others/badParameterOffset.c3d": NOT_STANDARD,
-    C3D + "others/mocap36.c3d": NOT_STANDARD,
     "BTKData/TRCSamples/10002-20130626160334-Unnamed.trc": "no marker names",
     "BTKData/TRCSamples/10002-20130731010438-Unnamed.trc": "no marker names",
     "BTKData/TRCSamples/Empty.trc": "the file is empty",

@@ -12,7 +12,6 @@ from mdb.capture.base import Capture
 from mdb.errors import CaptureError
 
 C3D = "BTKData/C3DSamples/"
-SGI = "ezc3d cannot read it: MIPS processor type not supported"
 
 
 def test_corpus_present(corpus: Path, known_bad: dict[str, str]) -> None:
@@ -99,9 +98,6 @@ def test_tennis_c3d_equals_csv(read_corpus) -> None:  # type: ignore[no-untyped-
 def test_sample01_encodings_agree(encoding: str, read_corpus) -> None:  # type: ignore[no-untyped-def]
     ref = read_corpus(C3D + "c3d.org/sample01/Eb015pr.c3d")
     other = read_corpus(C3D + f"c3d.org/sample01/{encoding}")
-    if encoding == "Eb015sr.c3d":  # SGI: rejected by ezc3d
-        assert isinstance(other, CaptureError)
-        return
     assert other.labels == ref.labels and other.rate == ref.rate
     np.testing.assert_array_equal(other.gaps, ref.gaps)
     # Integer files store round(value / scale): within half a scale step (0.083 mm).

@@ -1,4 +1,5 @@
-"""The isolated reader: same result as in-process, crashes and hangs become CaptureErrors.
+"""The isolated reader: same result as in-process, crashes and hangs become CaptureErrors,
+and the long-lived child is replaced after each.
 
 Each test starts one child process; keep them few.
 """
@@ -19,6 +20,17 @@ from mdb.capture import isolated, read_capture, read_capture_isolated
 from mdb.errors import CaptureError
 
 TENNIS = "kineticstoolkit/kinematics_tennis_serve_nan.c3d"
+#: read by ezc3d (the numpy reader hands it over): it goes to the child
+EZC3D_FILE = "BTKData/C3DSamples/c3d.org/sample28/type1.C3D"
+SEGFAULT = "BTKData/C3DSamples/c3d.org/sample18/bad_parameter_section.c3d"
+
+
+@pytest.fixture(autouse=True)
+def fresh_child():  # type: ignore[no-untyped-def]
+    """Each test forks its own reader child, so that a monkeypatched worker is the one used."""
+    isolated.reset()
+    yield
+    isolated.reset()
 
 
 def test_same_as_in_process(corpus: Path) -> None:
@@ -37,15 +49,53 @@ def test_same_as_in_process(corpus: Path) -> None:
     np.testing.assert_array_equal(a.gaps, b.gaps)
 
 
+def test_same_as_in_process_through_the_child(corpus: Path) -> None:
+    a = read_capture_isolated(corpus / EZC3D_FILE)
+    b = read_capture(corpus / EZC3D_FILE)
+    assert (a.labels, a.rate, a.units, a.notes) == (b.labels, b.rate, b.units, b.notes)
+    np.testing.assert_array_equal(a.positions, b.positions)
+    np.testing.assert_array_equal(a.gaps, b.gaps)
+
+
 def test_bad_parameter_section(corpus: Path) -> None:
-    rel = "BTKData/C3DSamples/c3d.org/sample18/bad_parameter_section.c3d"
     with pytest.raises(CaptureError, match="corrupt parameter section"):
-        read_capture_isolated(corpus / rel, lenient=True)
+        read_capture_isolated(corpus / SEGFAULT, lenient=True)
+
+
+def test_segfault_in_ezc3d_is_contained(corpus: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """ezc3d dying with SIGSEGV where it parses: the error names the signal, and the next
+    file gets a new child. (sample18 itself no longer reaches ezc3d: mdb's own check of the
+    parameter chain refuses it, and under the child's memory cap ezc3d fails with bad_alloc.)"""
+    from mdb.capture import c3d
+
+    monkeypatch.setattr(c3d, "_parse", lambda *args: os.kill(os.getpid(), signal.SIGSEGV))
+    isolated.reset()
+    with pytest.raises(CaptureError, match=r"type1\.C3D: the C3D parser crashed \(signal 11"):
+        read_capture_isolated(corpus / EZC3D_FILE)
+    assert read_capture_isolated(corpus / TENNIS).n_frames == 1092  # numpy: no child needed
+    monkeypatch.undo()
+    assert read_capture_isolated(corpus / EZC3D_FILE).n_frames == 296
+
+
+def test_memory_limit_in_the_child(corpus: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from mdb.capture import _worker
+
+    def hog(request: dict[str, object]) -> dict[str, object]:
+        try:
+            np.ones(16 << 30, dtype=np.uint8)  # 16 GiB: past the 8 GiB limit
+        except MemoryError:
+            return {"error": "x.c3d: out of memory in the child"}
+        return {"error": "x.c3d: allocated 16 GiB"}
+
+    monkeypatch.setattr(_worker, "serve", hog)
+    isolated.reset()
+    with pytest.raises(CaptureError, match="out of memory in the child"):
+        read_capture_isolated(corpus / EZC3D_FILE)
 
 
 def test_crash_is_reported(monkeypatch: pytest.MonkeyPatch) -> None:
     crash = "import os, signal; os.kill(os.getpid(), signal.SIGSEGV)"
-    monkeypatch.setattr(isolated, "worker_command", lambda req: [sys.executable, "-c", crash])
+    monkeypatch.setattr(isolated, "worker_command", lambda: [sys.executable, "-c", crash])
     with pytest.raises(CaptureError) as info:
         read_capture_isolated("c3d.org/sample18/bad_parameter_section.c3d", method="spawn")
     assert str(info.value) == (
@@ -55,7 +105,7 @@ def test_crash_is_reported(monkeypatch: pytest.MonkeyPatch) -> None:
 
 def test_hang_is_stopped(monkeypatch: pytest.MonkeyPatch) -> None:
     hang = "import time; time.sleep(30)"
-    monkeypatch.setattr(isolated, "worker_command", lambda req: [sys.executable, "-c", hang])
+    monkeypatch.setattr(isolated, "worker_command", lambda: [sys.executable, "-c", hang])
     with pytest.raises(CaptureError, match=r"x\.trc: the TRC parser ran past the 0\.5 s timeout"):
         read_capture_isolated("x.trc", timeout=0.5, method="spawn")
 
@@ -65,8 +115,23 @@ def test_crash_in_forked_child_is_reported(monkeypatch: pytest.MonkeyPatch) -> N
 
     monkeypatch.setattr(_worker, "serve", lambda request: os.kill(os.getpid(), signal.SIGSEGV))
     with pytest.raises(CaptureError) as info:
-        read_capture_isolated("sample18/bad.c3d", method="fork")
-    assert str(info.value) == "sample18/bad.c3d: the C3D parser crashed (signal 11, SIGSEGV)"
+        read_capture_isolated("sample18/bad.trc", method="fork")
+    assert str(info.value) == "sample18/bad.trc: the TRC parser crashed (signal 11, SIGSEGV)"
+    first = isolated._CHILD
+    monkeypatch.undo()
+    isolated.reset()
+    with pytest.raises(CaptureError, match="no such file"):  # a new child answers
+        read_capture_isolated("sample18/bad.trc", method="fork")
+    assert first is None
+
+
+def test_child_serves_many_files(corpus: Path) -> None:
+    read_capture_isolated(corpus / EZC3D_FILE)
+    child = isolated._CHILD
+    assert child is not None
+    for _ in range(3):
+        read_capture_isolated(corpus / EZC3D_FILE)
+    assert isolated._CHILD is child  # one child, woken once per file
 
 
 def test_hang_in_forked_child_is_stopped(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -75,12 +140,13 @@ def test_hang_in_forked_child_is_stopped(monkeypatch: pytest.MonkeyPatch) -> Non
     monkeypatch.setattr(_worker, "serve", lambda request: time.sleep(30))
     with pytest.raises(CaptureError, match=r"x\.trc: the TRC parser ran past the 0\.5 s timeout"):
         read_capture_isolated("x.trc", timeout=0.5, method="fork")
+    assert isolated._CHILD is None  # killed; the next request forks a new one
 
 
 @pytest.mark.parametrize("method", ["fork", "spawn"])
 def test_both_methods_read_the_same(corpus: Path, method: str) -> None:
-    a = read_capture_isolated(corpus / TENNIS, method=method)
-    b = read_capture(corpus / TENNIS)
+    a = read_capture_isolated(corpus / EZC3D_FILE, method=method)
+    b = read_capture(corpus / EZC3D_FILE)
     np.testing.assert_array_equal(a.positions, b.positions)
     assert a.labels == b.labels and a.rate == b.rate
 
@@ -92,3 +158,4 @@ def _read_in_pool(path: str) -> int:
 def test_works_from_a_pool_worker(corpus: Path) -> None:
     with ProcessPoolExecutor(max_workers=1) as pool:
         assert pool.submit(_read_in_pool, str(corpus / TENNIS)).result(timeout=60) == 1092
+        assert pool.submit(_read_in_pool, str(corpus / EZC3D_FILE)).result(timeout=60) == 296
