@@ -11,7 +11,7 @@ import logging
 import os
 import time
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -336,18 +336,27 @@ def _run_pool(
     workers: int,
     record: Recorder,
 ) -> None:
-    """Process ``todo`` in worker processes, writing results in input order as they come."""
+    """Process ``todo`` in worker processes, writing results in input order as they come.
+
+    Workers are forked from this process once it has loaded the compiled kernels (numba's
+    start-up, ~1 s, is paid once instead of once per worker), where the OS can fork; files
+    are handed out largest first, so that one long file does not end the run alone.
+    """
     import multiprocessing
 
-    ctx = multiprocessing.get_context("spawn")
+    fork = "fork" in multiprocessing.get_all_start_methods()
+    if fork:
+        _warm_up(options, describe)
+    ctx = multiprocessing.get_context("fork" if fork else "spawn")
     retry: list[WorkItem] = []
     with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx) as pool:
-        futures: list[tuple[WorkItem, Future[Any]]] = [
-            (item, pool.submit(_safe_process, *item, options, describe)) for item in todo
-        ]
-        for item, fut in futures:
+        largest_first = sorted(todo, key=lambda item: -item[2])
+        submitted = {
+            item[0]: pool.submit(_safe_process, *item, options, describe) for item in largest_first
+        }
+        for item in todo:
             try:
-                record(item[0], fut.result())
+                record(item[0], submitted[item[0]].result())
             except BrokenProcessPool:
                 retry.append(item)
     # A worker died (killed, out of memory): try each remaining file alone, once.
@@ -357,3 +366,24 @@ def _run_pool(
                 record(item[0], pool.submit(_safe_process, *item, options, describe).result())
             except BrokenProcessPool:
                 record(item[0], f"{item[0]}: the worker process died while reading it")
+
+
+def _warm_up(options: IngestOptions, describe: DescriptorOptions) -> None:
+    """Import the readers and run DPPLA and the descriptors once on a small synthetic path,
+    so that forked workers inherit loaded kernels."""
+    import numpy as np
+
+    import mdb.capture  # noqa: F401  (the readers)
+    from mdb.descriptors import track_descriptors
+    from mdb.dppla import approximate
+
+    t = np.linspace(0.0, 1.0, 64)
+    path = np.column_stack([np.sin(6 * t), np.cos(5 * t), t])
+    try:
+        if options.tolerance is not None:
+            a = approximate(path, tolerance=options.tolerance, band=options.band)
+        else:
+            a = approximate(path, rate=options.rate, band=options.band)
+        track_descriptors(t[a.indices], a.points, describe)
+    except MdbError as exc:  # options this path cannot satisfy: the workers load on demand
+        log.debug("warm-up skipped: %s", exc)

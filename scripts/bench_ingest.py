@@ -1,12 +1,25 @@
-"""Ingest throughput on the real corpus, and where the time goes.
+"""Ingest throughput on real C3D files against ezc3d alone, where the time goes, and the
+whole corpus.
 
-Runs the whole pipeline (``mdb.ingest.ingest``) on the corpus into fresh databases with 1 and
-2 workers (median of ``--repeats`` runs), then times each stage on its own in this process:
-parsing (the readers, C3D in its isolating child process as in ingest, and C3D once more
-in-process to separate ezc3d from the isolation cost), track extraction, DPPLA, and the
-SQLite writes. Writes a section of ``docs/benchmarks.md``.
+The C3D set: the corpus' 11 wrist-bearing C3D files of issue 19 (:data:`WRIST_C3D`),
+``--copies`` copies each (every copy made unique by a
+512-byte block appended after its data, which readers ignore, so that ingest does not skip
+it as a duplicate). In one run it measures:
 
-    .venv/bin/python scripts/bench_ingest.py [--corpus PATH] [--repeats 3] [--no-write]
+- ezc3d alone parsing the set in this process (``ezc3d.c3d(path)``, the peer), and mdb's
+  C3D reader alone (``read_capture``: the numpy reader, ezc3d for files it hands over);
+- ``mdb ingest --workers 1`` and ``--workers 2`` on the set into a fresh database, as a
+  command (start-up included), median of ``--repeats``;
+- each stage of that ingest in this process (hash, parse, tracks, DPPLA, descriptors, SQLite);
+- the cost of isolation: ``read_capture_isolated`` on a file that goes to the reader child
+  against ``read_capture`` in-process;
+- a worker's start-up: a forked worker of a warm parent (what ingest does) and a spawned one;
+- ``mdb ingest one.c3d`` (one file, wall time of the command);
+- the whole corpus (all formats) with 1 and 2 workers, and frames/s per format for parsing.
+
+Writes a section of ``docs/benchmarks.md``.
+
+    .venv/bin/python scripts/bench_ingest.py [--corpus PATH] [--copies 20] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -15,46 +28,142 @@ import argparse
 import datetime
 import os
 import platform
+import shutil
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
-
-import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from mdb.capture import extract_tracks, read_capture, read_capture_isolated  # noqa: E402
+from mdb.capture.c3d_points import Unsupported, read_points  # noqa: E402
+from mdb.descriptors import track_descriptors  # noqa: E402
 from mdb.dppla import approximate  # noqa: E402
 from mdb.errors import MdbError  # noqa: E402
-from mdb.ingest import IngestOptions, _safe_process, file_hash, ingest, walk  # noqa: E402
+from mdb.ingest import IngestOptions, file_hash, process_file, walk  # noqa: E402
 from mdb.store import Store  # noqa: E402
 
 START, END = "<!-- bench_ingest:start -->", "<!-- bench_ingest:end -->"
+#: a file the numpy reader hands to ezc3d, so that it goes through the reader child
+CHILD_FILE = "BTKData/C3DSamples/c3d.org/sample28/type1.C3D"
+CMU_FRAMES, AMASS_FRAMES = 4_500_000, 17_000_000
 
 
-def pipeline(corpus: Path, workers: int, repeats: int) -> tuple[float, int, int, int]:
-    """Median wall seconds of a full ingest, and frames, ingested and failed counts."""
+def load() -> str:
+    one, five, fifteen = os.getloadavg()
+    return f"{one:.2f} / {five:.2f} / {fifteen:.2f}"
+
+
+def mdb_command(*args: str) -> list[str]:
+    return [sys.executable, "-c", "from mdb.cli import main; main()", *args]
+
+
+def run_env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT), env.get("PYTHONPATH")) if p)
+    return env
+
+
+#: The issue's set: the 11 wrist-bearing C3D files (Plug-in Gait, FunctionalWalk, Gait, the
+#: three tennis serves). FunctionalWalk's wrist markers are gaps in every frame, so ingest
+#: parses it and reports it failed; the others are stored.
+WRIST_C3D = [
+    "BTKData/C3DSamples/PiG/PiG_Calibration-FlatFoot-Full.c3d",
+    "BTKData/C3DSamples/PiG/PiG_Calibration-FlatFoot-Hole.c3d",
+    "BTKData/C3DSamples/PiG/PiG_Calibration2-NoOption.c3d",
+    "BTKData/C3DSamples/PiG/PiG_Motion-FlatFoot-Full.c3d",
+    "BTKData/C3DSamples/PiG/PiG_Motion-FlatFoot-Hole.c3d",
+    "BTKData/C3DSamples/PiG/PiG_Motion-FlatFoot-One.c3d",
+    "BTKData/C3DSamples/others/FunctionalWalk.c3d",
+    "BTKData/C3DSamples/others/Gait.c3d",
+    "kineticstoolkit/kinematics_tennis_serve.c3d",
+    "kineticstoolkit/kinematics_tennis_serve_2players.c3d",
+    "kineticstoolkit/kinematics_tennis_serve_nan.c3d",
+]
+
+
+def wrist_files(corpus: Path) -> list[Path]:
+    """The files of :data:`WRIST_C3D` in ``corpus``."""
+    return [corpus / rel for rel in WRIST_C3D]
+
+
+def make_set(files: list[Path], copies: int, folder: Path) -> list[Path]:
+    out = []
+    for i in range(copies):
+        for f in files:
+            target = folder / f"copy{i:02d}" / f.name
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(f, target)
+            with target.open("ab") as fh:
+                fh.write(i.to_bytes(4, "little") * 128)
+            out.append(target)
+    return out
+
+
+def median_time(fn: Callable[[], object], repeats: int) -> float:
     times = []
     for _ in range(repeats):
-        with tempfile.TemporaryDirectory() as tmp, Store(Path(tmp) / "db.sqlite") as store:
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def ezc3d_alone(files: list[Path]) -> None:
+    import ezc3d
+
+    for f in files:
+        ezc3d.c3d(str(f))
+
+
+def mdb_reader_alone(files: list[Path]) -> None:
+    for f in files:
+        read_capture(f)
+
+
+def _numpy_reads(path: Path) -> bool:
+    try:
+        read_points(path, size=path.stat().st_size)
+    except Unsupported:
+        return False
+    return True
+
+
+def cli_ingest(paths: list[Path], workers: int, repeats: int) -> tuple[float, str]:
+    """Median wall seconds of ``mdb ingest --workers N`` into a fresh database, and its
+    summary line."""
+    times, line = [], ""
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory() as tmp:
+            cmd = mdb_command(
+                "--db", str(Path(tmp) / "db.sqlite"), "ingest", "--workers", str(workers)
+            )
             t0 = time.perf_counter()
-            summary = ingest(store, [corpus], IngestOptions(workers=workers))
+            proc = subprocess.run(
+                [*cmd, *map(str, paths)], env=run_env(), capture_output=True, text=True
+            )
             times.append(time.perf_counter() - t0)
-    return statistics.median(times), summary.frames, len(summary.ingested), len(summary.failed)
+            if proc.returncode not in (0, 1):
+                raise SystemExit(proc.stderr)
+            line = proc.stdout.strip().splitlines()[-1] if proc.stdout.strip() else ""
+    return statistics.median(times), line
 
 
-def stages(corpus: Path) -> dict[str, float]:
-    """Seconds per stage, summed over the corpus, in this process."""
-    totals = dict.fromkeys(
-        ["hash", "parse (isolated)", "parse (ezc3d in-process)", "tracks", "dppla", "sqlite"],
-        0.0,
-    )
-    totals["bytes"] = 0.0
+def stages(files: list[Path]) -> tuple[dict[str, float], dict[str, tuple[int, float]]]:
+    """Seconds per stage summed over ``files`` in this process, and frames/seconds of
+    parsing per format."""
+    names = ["hash", "parse", "tracks", "dppla", "descriptors", "sqlite"]
+    totals = dict.fromkeys(names, 0.0)
+    per_format: dict[str, tuple[int, float]] = {}
+    options = IngestOptions()
     with Store(":memory:") as store:
-        for path in walk([corpus]):
+        describe = store.keep_descriptor_options()
+        for i, path in enumerate(files):
             t0 = time.perf_counter()
             sha, size = file_hash(path)
             totals["hash"] += time.perf_counter() - t0
@@ -64,46 +173,118 @@ def stages(corpus: Path) -> dict[str, float]:
                 capture = (read_capture_isolated if is_c3d else read_capture)(path)
             except MdbError:
                 continue
-            totals["parse (isolated)"] += time.perf_counter() - t0
-            totals["bytes"] += size
-            if is_c3d:
-                t0 = time.perf_counter()
-                read_capture(path)
-                totals["parse (ezc3d in-process)"] += time.perf_counter() - t0
+            dt = time.perf_counter() - t0
+            totals["parse"] += dt
+            n, secs = per_format.get(capture.format, (0, 0.0))
+            per_format[capture.format] = (n + capture.n_frames, secs + dt)
             t0 = time.perf_counter()
             try:
                 tracks = extract_tracks(capture)
             except MdbError:
                 continue
             totals["tracks"] += time.perf_counter() - t0
-            t0 = time.perf_counter()
             for tr in tracks:
-                approximate(tr.samples, rate=0.85)
-            totals["dppla"] += time.perf_counter() - t0
-            result = _safe_process(str(path), sha, size, IngestOptions())
-            if isinstance(result, str):
-                continue
+                t0 = time.perf_counter()
+                a = approximate(tr.samples, rate=options.rate)
+                totals["dppla"] += time.perf_counter() - t0
+                t0 = time.perf_counter()
+                track_descriptors(float(tr.times[0]) + a.indices / tr.rate, a.points, describe)
+                totals["descriptors"] += time.perf_counter() - t0
+            info, records = process_file(str(path), sha, size, options, describe)
             t0 = time.perf_counter()
-            store.write_capture(result[0], str(path), result[1])
+            store.write_capture(info, f"clip{i}", records)
             totals["sqlite"] += time.perf_counter() - t0
-    return totals
+    return totals, per_format
+
+
+def isolation_cost(corpus: Path, n: int = 40) -> tuple[float, float]:
+    """Median ms of reading CHILD_FILE through the child and in-process."""
+    path = corpus / CHILD_FILE
+    read_capture_isolated(path)  # fork the child
+    inner, outer = [], []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        read_capture(path)
+        inner.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        read_capture_isolated(path)
+        outer.append(time.perf_counter() - t0)
+    return 1e3 * statistics.median(outer), 1e3 * statistics.median(inner)
+
+
+def _ready() -> int:
+    return os.getpid()
+
+
+def _first_file(path: str) -> int:
+    sha, size = file_hash(Path(path))
+    info, _ = process_file(path, sha, size, IngestOptions())
+    return info.frames
+
+
+def worker_start(sample: Path) -> tuple[float, float, float, float]:
+    """Seconds until a forked worker (of this warm process) and a spawned one answer a
+    no-op, and until each has processed its first file."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    out = []
+    for method in ("fork", "spawn"):
+        ctx = multiprocessing.get_context(method)
+        t0 = time.perf_counter()
+        with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
+            pool.submit(_ready).result()
+            ready = time.perf_counter() - t0
+            pool.submit(_first_file, str(sample)).result()
+            first = time.perf_counter() - t0
+        out += [ready, first]
+    return out[0], out[1], out[2], out[3]
+
+
+def one_file(sample: Path, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory() as tmp:
+            cmd = mdb_command("--db", str(Path(tmp) / "db.sqlite"), "ingest", str(sample))
+            t0 = time.perf_counter()
+            subprocess.run(cmd, env=run_env(), capture_output=True, check=True)
+            times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def warm(files: list[Path]) -> None:
+    """Load numba's kernels and the readers once in this process."""
+    process_file(str(files[0]), "0" * 64, 1, IngestOptions())
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     default = ROOT.parent / "shared" / "data" / "captures"
     parser.add_argument("--corpus", type=Path, default=Path(os.environ.get("MDB_CORPUS", default)))
+    parser.add_argument("--copies", type=int, default=20)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
+    load_start = load()
+    started = datetime.datetime.now(datetime.UTC)
 
-    approximate(np.random.default_rng(0).normal(size=(100, 3)), rate=0.85)  # compile
-    rows = []
-    for workers in (1, 2):
-        seconds, frames, ok, failed = pipeline(args.corpus, workers, args.repeats)
-        rows.append((workers, seconds, frames, ok, failed))
-    st = stages(args.corpus)
-    mb = st.pop("bytes") / 1e6
+    originals = wrist_files(args.corpus)
+    warm(originals)
+    with tempfile.TemporaryDirectory(prefix="mdb-bench-") as tmp:
+        files = make_set(originals, args.copies, Path(tmp))
+        frames = 0
+        for f in files:
+            frames += read_capture(f).n_frames
+        t_ezc3d = median_time(lambda: ezc3d_alone(files), args.repeats)
+        t_numpy = median_time(lambda: mdb_reader_alone(files), args.repeats)
+        runs = {w: cli_ingest([Path(tmp)], w, args.repeats) for w in (1, 2)}
+        st, _ = stages(files)
+    corpus_runs = {w: cli_ingest([args.corpus], w, args.repeats) for w in (1, 2)}
+    _, per_format = stages(walk([args.corpus]))
+    child_ms, inner_ms = isolation_cost(args.corpus)
+    fork_ready, fork_first, spawn_ready, spawn_first = worker_start(originals[0])
+    one = one_file(originals[0], args.repeats)
+    load_end = load()
 
     cpu = next(
         (
@@ -113,39 +294,86 @@ def main() -> None:
         ),
         platform.processor(),
     )
+    n_files = len(files)
+    handed = sum(1 for f in originals if not _numpy_reads(f))
+    t2 = runs[2][0]
+    fps2 = frames / t2
     lines = [
         START,
         "## Ingest (`scripts/bench_ingest.py`)",
         "",
-        f"{datetime.date.today()}, {cpu}, {os.cpu_count()} cores, Python "
-        f"{platform.python_version()}; command `.venv/bin/python scripts/bench_ingest.py`; "
-        f"corpus `{args.corpus.name}/` ({len(walk([args.corpus]))} capture files). "
-        f"Median of {args.repeats} runs into a fresh database, rate 0.85, right wrist.",
+        f"{started:%Y-%m-%d %H:%M} UTC, {cpu}, {os.cpu_count()} cores, Python "
+        f"{platform.python_version()}, load average {load_start} at the start and {load_end} "
+        f"at the end (other agents share the cores); command `.venv/bin/python "
+        f"scripts/bench_ingest.py --copies {args.copies} --repeats {args.repeats}`. "
+        f"Medians of {args.repeats} runs.",
         "",
-        "| workers | seconds | frames | frames/s | ingested | failed |",
-        "|---:|---:|---:|---:|---:|---:|",
+        f"**The C3D set**: the {len(originals)} wrist-bearing corpus C3D files "
+        f"({', '.join(p.name for p in originals)}; FunctionalWalk's wrist is a gap in every "
+        f"frame: parsed, then reported failed), {args.copies} copies "
+        f"each (each copy made unique by a trailing 512-byte block): {n_files} files, "
+        f"{frames:,} frames.",
+        "",
+        "| what | seconds | frames/s | vs ezc3d alone |",
+        "|---|---:|---:|---:|",
+        f"| ezc3d alone, one process (`ezc3d.c3d(path)` per file) | {t_ezc3d:.2f} | "
+        f"{frames / t_ezc3d:,.0f} | 1.00x |",
+        f"| mdb's C3D reader alone, one process (`read_capture`: numpy; ezc3d for the "
+        f"{handed} file(s) it hands over) | {t_numpy:.2f} | "
+        f"{frames / t_numpy:,.0f} | {t_numpy / t_ezc3d:.2f}x |",
     ]
-    for workers, seconds, frames, ok, failed in rows:
+    for w in (1, 2):
+        seconds, line = runs[w]
         lines.append(
-            f"| {workers} | {seconds:.2f} | {frames} | {frames / seconds:,.0f} | {ok} | {failed} |"
+            f"| `mdb ingest --workers {w}` (whole command, fresh database) | {seconds:.2f} | "
+            f"{frames / seconds:,.0f} | {seconds / t_ezc3d:.2f}x |"
         )
     lines += [
         "",
-        f"Where the time goes (one process, summed over the {mb:.1f} MB that parsed):",
+        f"The 2-worker ingest takes **{t2 / t_ezc3d:.2f}x** the time ezc3d alone needs to "
+        f"parse the same files (goal <= 0.5x) at **{fps2:,.0f} frames/s** end to end (goal "
+        f">= 100 000). Ingest summary: {runs[2][1]}",
         "",
-        "| stage | seconds | share |",
-        "|---|---:|---:|",
+        "Where the time goes (the same files, one process, summed):",
+        "",
+        "| stage | seconds | frames/s | share |",
+        "|---|---:|---:|---:|",
     ]
-    total = sum(v for k, v in st.items() if k != "parse (ezc3d in-process)")
+    total = sum(st.values())
     for k, v in st.items():
-        share = "" if k == "parse (ezc3d in-process)" else f"{100 * v / total:.0f} %"
-        lines.append(f"| {k} | {v:.2f} | {share} |")
-    lines.append("")
-    lines.append(
-        f"ezc3d alone parses {mb / max(st['parse (ezc3d in-process)'], 1e-9):.1f} MB/s "
-        "of the C3D files here (all formats together, with isolation: "
-        f"{mb / max(st['parse (isolated)'], 1e-9):.1f} MB/s)."
-    )
+        lines.append(f"| {k} | {v:.3f} | {frames / max(v, 1e-9):,.0f} | {100 * v / total:.0f} % |")
+    lines += [
+        "",
+        "Start-up and overheads:",
+        "",
+        f"- reading a C3D file through the long-lived reader child (`{CHILD_FILE}`, which "
+        f"the numpy reader hands to ezc3d): {child_ms:.2f} ms against {inner_ms:.2f} ms "
+        f"in-process: **{child_ms - inner_ms:.2f} ms** of isolation a file (goal <= 1 ms).",
+        f"- a worker forked from the warm ingest process answers after {fork_ready:.3f} s and "
+        f"has stored its first file after {fork_first:.3f} s; a spawned one: "
+        f"{spawn_ready:.3f} s and {spawn_first:.3f} s (imports, numba's cache). Goal <= 0.3 s.",
+        f"- `mdb ingest {originals[0].name}` (one file, the whole command): **{one:.2f} s** "
+        "(goal <= 0.8 s).",
+        "",
+        f"Projection at the 2-worker rate ({fps2:,.0f} frames/s): a CMU-size collection "
+        f"(~2 600 clips, ~4.5 M frames) in **{CMU_FRAMES / fps2 / 60:.1f} min**, an AMASS-size "
+        f"one (~17 M frames) in **{AMASS_FRAMES / fps2 / 60:.1f} min** (C3D-like files; "
+        "at the ezc3d-alone rate: "
+        f"{CMU_FRAMES / (frames / t_ezc3d) / 60:.1f} and "
+        f"{AMASS_FRAMES / (frames / t_ezc3d) / 60:.1f} min for parsing only).",
+        "",
+        f"**The whole corpus** (`{args.corpus.name}/`, {len(walk([args.corpus]))} files, "
+        "all formats, most without a right wrist, some broken):",
+        "",
+        "| workers | seconds | summary |",
+        "|---:|---:|---|",
+    ]
+    for w in (1, 2):
+        lines.append(f"| {w} | {corpus_runs[w][0]:.2f} | {corpus_runs[w][1]} |")
+    lines += ["", "Parsing per format (one process, corpus files that read):", ""]
+    lines += ["| format | frames | seconds | frames/s |", "|---|---:|---:|---:|"]
+    for fmt, (n, secs) in sorted(per_format.items()):
+        lines.append(f"| {fmt} | {n:,} | {secs:.3f} | {n / max(secs, 1e-9):,.0f} |")
     lines.append(END)
     text = "\n".join(lines)
     print(text)

@@ -70,6 +70,23 @@ def _read(fd: int, n: int) -> bytes | None:
     return b"".join(parts)
 
 
+def send(fd: int, reply: dict[str, Any]) -> None:
+    """Write ``reply`` to ``fd`` as frames: a count, their lengths, the pickle, then the
+    arrays' own memory (pickle protocol 5, out of band: nothing is copied)."""
+    buffers: list[pickle.PickleBuffer] = []
+    meta = pickle.dumps(reply, protocol=5, buffer_callback=buffers.append)
+    frames = [memoryview(meta), *(b.raw() for b in buffers)]
+    head = struct.pack(f"<Q{len(frames)}Q", len(frames), *(f.nbytes for f in frames))
+    pending = [memoryview(head), *frames]
+    while pending:
+        written = os.writev(fd, pending)
+        while pending and written >= pending[0].nbytes:
+            written -= pending[0].nbytes
+            pending.pop(0)
+        if pending and written:
+            pending[0] = pending[0][written:]
+
+
 def serve_forever(requests: int, replies: int) -> None:
     """Answer requests from the pipe ``requests`` on the pipe ``replies`` until end of file."""
     while (head := _read(requests, 8)) is not None:
@@ -78,12 +95,9 @@ def serve_forever(requests: int, replies: int) -> None:
             return
         try:
             reply = serve(pickle.loads(body))
-            data = pickle.dumps(reply, protocol=pickle.HIGHEST_PROTOCOL)
         except MemoryError:
-            data = pickle.dumps({"error": "out of memory while sending the result"})
-        view = memoryview(struct.pack("<Q", len(data)) + data)
-        while view:
-            view = view[os.write(replies, view) :]
+            reply = {"error": "out of memory while reading"}
+        send(replies, reply)
 
 
 def main() -> int:

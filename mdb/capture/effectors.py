@@ -21,7 +21,6 @@ from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.interpolate import PchipInterpolator
 
 from mdb.capture.base import Capture, Track
 from mdb.errors import InvalidInputError, TrackError
@@ -173,6 +172,8 @@ def split_and_fill(
         if filled.any():
             t = times[start:stop]
             if ok.sum() >= 2:
+                from scipy.interpolate import PchipInterpolator  # 0.45 s to import: only here
+
                 interp = PchipInterpolator(t[ok], values[ok], axis=0)
                 values[filled] = interp(t[filled])
             else:  # pragma: no cover - a group always has two valid ends

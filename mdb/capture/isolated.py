@@ -15,6 +15,7 @@ from __future__ import annotations
 import atexit
 import contextlib
 import faulthandler
+import fcntl
 import os
 import pickle
 import select
@@ -139,12 +140,9 @@ class _Child:
         payload = pickle.dumps(request, protocol=pickle.HIGHEST_PROTOCOL)
         try:
             _write_all(self.requests, struct.pack("<Q", len(payload)) + payload)
-            deadline = time.monotonic() + timeout
-            head = _read_exactly(self.replies, 8, deadline)
-            if head is not None:
-                body = _read_exactly(self.replies, struct.unpack("<Q", head)[0], deadline)
-                if body is not None:
-                    return pickle.loads(body)
+            reply = _receive(self.replies, time.monotonic() + timeout)
+            if reply is not None:
+                return reply
         except TimeoutError:
             _CHILD = None
             self.stop()
@@ -195,9 +193,18 @@ def reset() -> None:
 atexit.register(reset)
 
 
+#: Bytes the reply pipe may hold (Linux; up to ``/proc/sys/fs/pipe-max-size``): a typical
+#: capture's arrays pass in one write instead of 64 KiB at a time, each a context switch.
+PIPE_BYTES = 1 << 20
+
+
 def _fork_child() -> _Child:
     req_r, req_w = os.pipe()
     rep_r, rep_w = os.pipe()
+    set_size = getattr(fcntl, "F_SETPIPE_SZ", None)
+    if set_size is not None:
+        with contextlib.suppress(OSError):  # more than pipe-max-size: keep the default
+            fcntl.fcntl(rep_w, set_size, PIPE_BYTES)
     pid = os.fork()
     if pid == 0:  # the child: serve requests until the parent closes its end, then leave
         code = 0
@@ -222,19 +229,44 @@ def _write_all(fd: int, data: bytes) -> None:
         view = view[os.write(fd, view) :]
 
 
-def _read_exactly(fd: int, n: int, deadline: float) -> bytes | None:
-    """``n`` bytes from ``fd``, or None at end of file; TimeoutError past ``deadline``."""
-    parts: list[bytes] = []
-    while n:
-        left = deadline - time.monotonic()
-        if left <= 0 or not select.select([fd], [], [], left)[0]:
-            raise TimeoutError
-        chunk = os.read(fd, min(n, 1 << 20))
-        if not chunk:
-            return None
-        parts.append(chunk)
-        n -= len(chunk)
-    return b"".join(parts)
+def _wait(fd: int, deadline: float) -> None:
+    left = deadline - time.monotonic()
+    if left <= 0 or not select.select([fd], [], [], left)[0]:
+        raise TimeoutError
+
+
+def _read_into(fd: int, buf: memoryview, deadline: float) -> bool:
+    """Fill ``buf`` from ``fd``; False at end of file; TimeoutError past ``deadline``."""
+    while buf.nbytes:
+        _wait(fd, deadline)
+        n = os.readv(fd, [buf])
+        if n == 0:
+            return False
+        buf = buf[n:]
+    return True
+
+
+def _receive(fd: int, deadline: float) -> Any:
+    """One reply written by :func:`mdb.capture._worker.send`, or None at end of file. The
+    arrays are read straight into one buffer and built on it (no further copy)."""
+    count = bytearray(8)
+    if not _read_into(fd, memoryview(count), deadline):
+        return None
+    n = struct.unpack("<Q", count)[0]
+    if not 1 <= n <= 64:
+        raise OSError("a malformed reply")
+    sizes = bytearray(8 * n)
+    if not _read_into(fd, memoryview(sizes), deadline):
+        return None
+    lengths = struct.unpack(f"<{n}Q", sizes)
+    data = memoryview(bytearray(sum(lengths)))
+    if not _read_into(fd, data, deadline):
+        return None
+    frames, at = [], 0
+    for length in lengths:
+        frames.append(data[at : at + length])
+        at += length
+    return pickle.loads(frames[0], buffers=frames[1:])
 
 
 def _run_spawned(request: dict[str, Any], display: str, kind: str, timeout: float) -> Any:
