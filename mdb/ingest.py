@@ -9,6 +9,7 @@ from __future__ import annotations
 import hashlib
 import logging
 import os
+import sqlite3
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -19,7 +20,7 @@ from typing import Any, Protocol, TypeAlias
 
 from mdb.descriptors import DescriptorOptions
 from mdb.dppla.solve import BandArg
-from mdb.errors import MdbError
+from mdb.errors import MdbError, StoreError
 from mdb.store import CaptureInfo, Store, TrackRecord, assign_names
 
 log = logging.getLogger(__name__)
@@ -257,7 +258,28 @@ def ingest(
         runner: where files are parsed and compressed (default :func:`run_local`: worker
             processes on this machine); :class:`mdb.distributed.DaskRunner` sends them to
             a Dask cluster.
+
+    Raises:
+        StoreError: the database cannot be written (a full disk, a read-only file or
+            folder): a one-line message; every capture stored before is whole (one
+            transaction each), and running the same ingest again completes it.
     """
+    try:
+        return _ingest(store, paths, options, progress, runner)
+    except sqlite3.Error as exc:  # each capture's transaction was rolled back whole
+        raise StoreError(
+            f"{store.path}: cannot write the database ({exc}); the captures stored so far are "
+            "intact: free some space (or make it writable) and run the same ingest again"
+        ) from None
+
+
+def _ingest(
+    store: Store,
+    paths: Sequence[Path | str],
+    options: IngestOptions | None,
+    progress: Callable[[str], None] | None,
+    runner: Runner | None,
+) -> IngestSummary:
     options = options or IngestOptions()
     t0 = time.perf_counter()
     summary = IngestSummary()
@@ -306,7 +328,13 @@ def ingest(
     if summary.ingested:
         from mdb.index import refresh
 
-        refresh(store)  # the index files follow the database
+        try:
+            refresh(store)  # the index files follow the database
+        except OSError as exc:
+            raise StoreError(
+                f"{store.path}: the index files could not be written ({exc.strerror or exc}); "
+                "the database holds every capture ingested, and the next query rebuilds them"
+            ) from None
     summary.seconds = time.perf_counter() - t0
     return summary
 
