@@ -197,23 +197,21 @@ def read_c3d_fast(
     """
     size = file_size(path, display)
     _check_header(path, display, size, max_frames)
-    _check_parameters(path, display)
-    try:
+    try:  # a corrupt parameter chain is Unsupported: the ezc3d path's check names it
         pts = read_points(path, size=size)
     except Unsupported as why:
         log.debug("%s: read by ezc3d (%s)", display, why)
         return None
     except OSError as exc:
         raise fail(display, f"cannot read it ({exc.strerror or exc})") from None
-    n_frames, n_points = pts.invalid.shape
-    check_frame_count(display, n_frames, max_frames)
+    check_frame_count(display, pts.words.shape[0], max_frames)
     return _assemble(
         path,
         display,
         raw_labels=list(pts.labels),
         model=pts.model,
-        raw_points=pts.raw,
-        invalid=pts.invalid,
+        words=pts.words,
+        factor=pts.factor,
         declared=pts.units,
         file_rate=pts.rate,
         header_rate=pts.header_rate,
@@ -261,13 +259,14 @@ def read_c3d_ezc3d(
             break
         raw_labels += [str(x) for x in _values(point, f"LABELS{suffix}")]
     model = frozenset(str(x).strip() for g in _MODEL_OUTPUT_GROUPS for x in _values(point, g))
-    raw = np.ascontiguousarray(points[:3].transpose(2, 1, 0))  # (n_frames, n_points, 3)
-    invalid = np.zeros((n_frames, n_points), dtype=bool)
+    words = np.empty((n_frames, n_points, 4))  # X, Y, Z and the residual, as the numpy path
+    words[:, :, :3] = points[:3].transpose(2, 1, 0)
+    words[:, :, 3] = 0.0
     residuals = c3d["data"]["meta_points"].get("residuals")
     if residuals is not None:
         res = np.asarray(residuals, dtype=np.float64)
         if res.shape == (1, n_points, n_frames):
-            invalid = (res[0] < 0.0).T
+            words[:, :, 3] = res[0].T
     declared_list = _values(point, "UNITS")
     rates = _values(point, "RATE")
     return _assemble(
@@ -275,8 +274,8 @@ def read_c3d_ezc3d(
         display,
         raw_labels=raw_labels,
         model=model,
-        raw_points=raw,
-        invalid=invalid,
+        words=words,
+        factor=1.0,
         declared=str(declared_list[0]) if declared_list else None,
         file_rate=float(rates[0]) if rates else 0.0,
         header_rate=float(c3d["header"]["points"].get("frame_rate", 0.0)),
@@ -292,8 +291,8 @@ def _assemble(
     *,
     raw_labels: list[str],
     model: frozenset[str],
-    raw_points: NDArray[np.float64],
-    invalid: NDArray[np.bool_],
+    words: NDArray[Any],
+    factor: float,
     declared: str | None,
     file_rate: float,
     header_rate: float,
@@ -302,25 +301,30 @@ def _assemble(
     notes: list[str],
 ) -> Capture:
     """The Capture from what either reader found: labels, model outputs dropped, gaps
-    (NaN, a negative residual, or exactly 0, 0, 0), units and rate."""
-    n_points = raw_points.shape[1]
+    (NaN, a negative residual, or exactly 0, 0, 0), units and rate.
+
+    Args:
+        words: ``(n_frames, n_points, 4)`` X, Y, Z and residual of each point, in file units
+            divided by ``factor``.
+    """
+    n_points = words.shape[1]
     labels, label_notes = unique_labels(raw_labels, n_points)
     notes = notes + label_notes
     keep = np.array(
-        [
-            raw_labels[i].strip() not in model if i < len(raw_labels) else True
-            for i in range(n_points)
-        ]
+        [i >= len(raw_labels) or raw_labels[i].strip() not in model for i in range(n_points)]
     )
     if not keep.any():
         raise fail(display, f"holds only model outputs ({n_points} angles, forces...), no markers")
     if not keep.all():
         notes.append(f"dropped {int((~keep).sum())} model outputs (angles, forces, moments...)")
-        raw = np.ascontiguousarray(raw_points[:, keep, :])
-        invalid = invalid[:, keep]
-    else:
-        raw = raw_points
-    gaps = ~np.isfinite(raw).all(axis=2) | (raw == 0.0).all(axis=2) | invalid
+        words = words[:, keep]  # before converting: model outputs are often half the points
+    raw = words[:, :, :3].astype(np.float64)
+    if factor != 1.0:
+        raw *= factor
+    x, y, z = raw[:, :, 0], raw[:, :, 1], raw[:, :, 2]  # (all(axis=2) is slow on 3 values)
+    gaps = ~(np.isfinite(x) & np.isfinite(y) & np.isfinite(z))
+    gaps |= (x == 0.0) & (y == 0.0) & (z == 0.0)
+    gaps |= words[:, :, 3] < 0  # a negative residual
     labels = tuple(lab for lab, k in zip(labels, keep, strict=True) if k)
 
     unit, unit_notes = resolve_units(display, declared, units, raw, what="POINT:UNITS")

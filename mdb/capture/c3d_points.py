@@ -15,6 +15,7 @@ than the point block holds (Optotrak exports): the frames present are read, with
 from __future__ import annotations
 
 import math
+import re
 import struct
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,6 +26,8 @@ from numpy.typing import NDArray
 
 _INTEL, _DEC, _MIPS = 84, 85, 86
 _BLOCK = 512
+_PRINTABLE = re.compile(rb"[\x20-\x7e]+")
+_READ_GROUPS = frozenset({"POINT", "ANALOG", "TRIAL"})
 
 
 class Unsupported(Exception):  # noqa: N818  (not an error: a reason to use ezc3d)
@@ -36,9 +39,10 @@ class C3DPoints:
     """What the fast reader gives.
 
     Attributes:
-        raw: ``(n_frames, n_points, 3)`` float64 coordinates in the file's units (scaled by
-            ``POINT:SCALE`` for integer storage).
-        invalid: ``(n_frames, n_points)`` True where the residual word is negative.
+        words: ``(n_frames, n_points, 4)`` the file's X, Y, Z and residual word of each point
+            (a view of the file's bytes: float32 or int16); coordinates are ``words[..., :3]``
+            times ``factor``.
+        factor: ``POINT:SCALE`` (as float32) for integer storage, 1.0 for float storage.
         labels: ``POINT:LABELS``, ``LABELS2``, ... in order (trailing spaces removed).
         model: the labels listed by the model-output parameters (``POINT:ANGLES`` ...).
         units: ``POINT:UNITS``'s first string, or None.
@@ -47,8 +51,8 @@ class C3DPoints:
         notes: what was noticed while reading (a frame count the data does not hold).
     """
 
-    raw: NDArray[np.float64]
-    invalid: NDArray[np.bool_]
+    words: NDArray[Any]
+    factor: float
     labels: tuple[str, ...]
     model: frozenset[str]
     units: str | None
@@ -99,7 +103,7 @@ def _parameters(section: bytes, processor: int) -> dict[tuple[str, str], Value]:
         group_id = struct.unpack_from("b", section, pos + 1)[0]
         name_bytes = section[pos + 2 : pos + 2 + name_len]
         at = pos + 2 + name_len
-        if at + 2 > n or any(c < 0x20 or c > 0x7E for c in name_bytes):
+        if at + 2 > n or not _PRINTABLE.fullmatch(name_bytes):
             raise Unsupported(f"parameter entry at byte {pos} is malformed")
         name = name_bytes.decode("ascii").upper()
         step = struct.unpack_from(end + "h", section, at)[0]
@@ -127,7 +131,8 @@ def _parameters(section: bytes, processor: int) -> dict[tuple[str, str], Value]:
         group = groups.get(group_id)
         if group is None:
             raise Unsupported(f"parameter {name} belongs to no group ({group_id})")
-        out[(group, name)] = _value(data, kind, dims, processor, end)
+        if group in _READ_GROUPS:  # the others are never looked at: not decoded
+            out[(group, name)] = _value(data, kind, dims, processor, end)
     return out
 
 
@@ -301,17 +306,15 @@ def read_points(path: Path, *, size: int) -> C3DPoints:
         buf = fh.read(count * width)
     if len(buf) != count * width:
         raise Unsupported("the point block is shorter than the file size says")
-    block: NDArray[Any]
-    if is_float:
-        block = _floats(buf, processor).reshape(n_frames, per_frame)
+    # (n_frames, n_points, 4) words of each point, the analog samples left out before converting
+    frames = np.frombuffer(buf, dtype=np.uint8).reshape(n_frames, frame_bytes)
+    words = frames[:, : 4 * width * n_points].reshape(n_frames, n_points, 4 * width)
+    pts: NDArray[Any]
+    if is_float and processor == _DEC:
+        pts = dec_to_float(np.ascontiguousarray(words)).reshape(n_frames, n_points, 4)
     else:
-        block = np.frombuffer(buf, dtype=end + "i2").reshape(n_frames, per_frame)
-    pts = block[:, : 4 * n_points].reshape(n_frames, n_points, 4)
-    raw = pts[:, :, :3].astype(np.float64)
-    invalid = np.asarray(pts[:, :, 3] < 0)  # a negative residual word: no valid point
-    if not is_float:
-        raw *= np.float64(np.float32(scale))
-
+        kind = ("<" if processor != _MIPS else ">") + ("f4" if is_float else "i2")
+        pts = words.view(kind)  # a view: no copy
     labels: list[str] = []
     for suffix in ("", *(str(i) for i in range(2, 100))):
         key = ("POINT", f"LABELS{suffix}")
@@ -323,8 +326,8 @@ def read_points(path: Path, *, size: int) -> C3DPoints:
     unit_list = _strings(params, ("POINT", "UNITS"))
     rate = _number(params, ("POINT", "RATE"))
     return C3DPoints(
-        raw=raw,
-        invalid=invalid,
+        words=pts,
+        factor=1.0 if is_float else float(np.float32(scale)),
         labels=tuple(labels),
         model=model,
         units=unit_list[0] if unit_list else None,

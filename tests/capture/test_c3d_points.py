@@ -30,6 +30,7 @@ HANDED_OVER = {
     C3D + "c3d.org/sample10/TYPE-4.C3D": "a parameter of an undeclared group",
     C3D + "c3d.org/sample13/Dance.c3d": "POINT:DATA_START 0, the header says 8",
     C3D + "c3d.org/sample13/golfswing.c3d": "POINT:DATA_START 0, the header says 7",
+    C3D + "c3d.org/sample18/bad_parameter_section.c3d": "a corrupt parameter chain (refused there)",
     C3D + "c3d.org/sample20/phasespace_sample.c3d": "no parameter blocks",
     C3D + "c3d.org/sample24/MotionMonitorC3D.c3d": "analog count of the header != ANALOG:USED",
     C3D + "c3d.org/sample28/dynamic.C3D": "no POINT:SCALE",
