@@ -25,6 +25,7 @@ Writes a section of ``docs/benchmarks.md``.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime
 import os
 import platform
@@ -197,19 +198,30 @@ def stages(files: list[Path]) -> tuple[dict[str, float], dict[str, tuple[int, fl
     return totals, per_format
 
 
-def isolation_cost(corpus: Path, n: int = 40) -> tuple[float, float]:
-    """Median ms of reading CHILD_FILE through the child and in-process."""
-    path = corpus / CHILD_FILE
-    read_capture_isolated(path)  # fork the child
-    inner, outer = [], []
-    for _ in range(n):
-        t0 = time.perf_counter()
-        read_capture(path)
-        inner.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        read_capture_isolated(path)
-        outer.append(time.perf_counter() - t0)
-    return 1e3 * statistics.median(outer), 1e3 * statistics.median(inner)
+def isolation_cost(corpus: Path, n: int = 40) -> list[tuple[str, float, float, float, float]]:
+    """Per file: median and minimum ms through the reader child and in-process, for a
+    request that fails at once (the mechanism alone) and for two files the child reads."""
+    out = []
+    for rel in ("missing.trc", CHILD_FILE, "BTKData/TRCSamples/Knee.trc"):
+        path = corpus / rel
+        inner, outer = [], []
+        for i in range(n + 1):
+            for read, times in ((read_capture, inner), (read_capture_isolated, outer)):
+                t0 = time.perf_counter()
+                with contextlib.suppress(MdbError):
+                    read(path)
+                if i:  # the first round forks the child
+                    times.append(time.perf_counter() - t0)
+        out.append(
+            (
+                rel,
+                1e3 * statistics.median(outer),
+                1e3 * statistics.median(inner),
+                1e3 * min(outer),
+                1e3 * min(inner),
+            )
+        )
+    return out
 
 
 def _ready() -> int:
@@ -281,7 +293,7 @@ def main() -> None:
         st, _ = stages(files)
     corpus_runs = {w: cli_ingest([args.corpus], w, args.repeats) for w in (1, 2)}
     _, per_format = stages(walk([args.corpus]))
-    child_ms, inner_ms = isolation_cost(args.corpus)
+    isolation = isolation_cost(args.corpus)
     fork_ready, fork_first, spawn_ready, spawn_first = worker_start(originals[0])
     one = one_file(originals[0], args.repeats)
     load_end = load()
@@ -346,9 +358,18 @@ def main() -> None:
         "",
         "Start-up and overheads:",
         "",
-        f"- reading a C3D file through the long-lived reader child (`{CHILD_FILE}`, which "
-        f"the numpy reader hands to ezc3d): {child_ms:.2f} ms against {inner_ms:.2f} ms "
-        f"in-process: **{child_ms - inner_ms:.2f} ms** of isolation a file (goal <= 1 ms).",
+        "- the long-lived reader child against reading in-process (median, and minimum, of "
+        "40 reads each, in ms):",
+        "",
+        "  | file | child | in-process | child, min | in-process, min | overhead (medians) |",
+        "  |---|---:|---:|---:|---:|---:|",
+        *(
+            f"  | `{rel}` | {a:.3f} | {b:.3f} | {c:.3f} | {d:.3f} | {a - b:.3f} |"
+            for rel, a, b, c, d in isolation
+        ),
+        "",
+        "  (`missing.trc` fails at once: the mechanism alone, request and reply; `type1.C3D` is "
+        "handed to ezc3d by the numpy reader, so it goes through the child; goal <= 1 ms.)",
         f"- a worker forked from the warm ingest process answers after {fork_ready:.3f} s and "
         f"has stored its first file after {fork_first:.3f} s; a spawned one: "
         f"{spawn_ready:.3f} s and {spawn_first:.3f} s (imports, numba's cache). Goal <= 0.3 s.",
