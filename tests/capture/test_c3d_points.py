@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import os
 import struct
+import subprocess
+import sys
 import tracemalloc
 from pathlib import Path
 
@@ -115,17 +117,34 @@ def test_dec_floats() -> None:
     np.testing.assert_array_equal(dec_to_float(raw), np.array([1.0, -2.5, 0.0], np.float32))
 
 
-def _write_c3d(path: Path, n_frames: int, n_points: int = 54) -> None:
-    import ezc3d
+#: Writes a C3D with ezc3d in a fresh interpreter: after ``import faiss`` (the index, which an
+#: ingest test may have loaded in this process) ezc3d's SWIG bindings refuse to write.
+_WRITER = """
+import sys
+import ezc3d
+import numpy as np
 
-    c3d = ezc3d.c3d()
-    c3d["parameters"]["POINT"]["RATE"]["value"] = [100]
-    c3d["parameters"]["POINT"]["LABELS"]["value"] = [f"M{i}" for i in range(n_points)]
-    c3d["parameters"]["POINT"]["UNITS"]["value"] = ["mm"]
-    points = np.ones((4, n_points, n_frames))
-    points[:3] = np.random.default_rng(0).normal(size=(3, n_points, n_frames)) * 500
-    c3d["data"]["points"] = points
-    c3d.write(str(path))
+path, n_frames, n_points, trial = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
+c3d = ezc3d.c3d()
+c3d["parameters"]["POINT"]["RATE"]["value"] = [100]
+c3d["parameters"]["POINT"]["LABELS"]["value"] = [f"M{i}" for i in range(n_points)]
+c3d["parameters"]["POINT"]["UNITS"]["value"] = ["mm"]
+points = np.ones((4, n_points, n_frames))
+points[:3] = np.random.default_rng(0).normal(size=(3, n_points, n_frames)) * 500
+c3d["data"]["points"] = points
+if trial != "-":
+    end = int(trial)
+    c3d.add_parameter("TRIAL", "ACTUAL_START_FIELD", [1, 0])
+    c3d.add_parameter("TRIAL", "ACTUAL_END_FIELD", [end & 0xFFFF, end >> 16])
+c3d.write(path)
+"""
+
+
+def _write_c3d(path: Path, n_frames: int, n_points: int = 54, trial_end: int | None = None) -> None:
+    """A C3D written by ezc3d: ``n_points`` x ``n_frames`` random points in mm at 100 Hz,
+    with ``TRIAL:ACTUAL_END_FIELD`` = ``trial_end`` when given."""
+    args = [str(path), str(n_frames), str(n_points), "-" if trial_end is None else str(trial_end)]
+    subprocess.run([sys.executable, "-c", _WRITER, *args], check=True, capture_output=True)
 
 
 @pytest.fixture
@@ -169,19 +188,8 @@ def test_hostile_frame_count_allocates_nothing_big(optotrak: Path) -> None:
 def test_frame_counts_that_disagree_go_to_ezc3d(tmp_path: Path) -> None:
     """The header at its 65 535 limit, TRIAL:ACTUAL_END_FIELD saying 70 000 and POINT:FRAMES
     65 535: the numpy reader does not guess, ezc3d (the reference) decides."""
-    import ezc3d
-
     path = tmp_path / "long.c3d"
-    c3d = ezc3d.c3d()
-    c3d["parameters"]["POINT"]["RATE"]["value"] = [1000]
-    c3d["parameters"]["POINT"]["LABELS"]["value"] = ["A", "B"]
-    c3d["parameters"]["POINT"]["UNITS"]["value"] = ["m"]
-    points = np.ones((4, 2, 65535))
-    points[:3] = np.random.default_rng(1).normal(size=(3, 2, 65535))
-    c3d["data"]["points"] = points
-    c3d.add_parameter("TRIAL", "ACTUAL_START_FIELD", [1, 0])
-    c3d.add_parameter("TRIAL", "ACTUAL_END_FIELD", [70000 & 0xFFFF, 70000 >> 16])
-    c3d.write(str(path))
+    _write_c3d(path, 65535, n_points=2, trial_end=70000)
     data = path.read_bytes()
     start = (struct.unpack("<H", data[16:18])[0] - 1) * 512
     extra = np.ones((70000 - 65535, 2, 4), dtype="<f4")
