@@ -61,6 +61,7 @@ def _check_header(path: Path, display: str, size: int, max_frames: int) -> int |
         raise fail(display, "is not a C3D file (no 0x50 signature in the header)")
     endian = ">" if processor == _MIPS else "<"
     n_points, _, first, last = struct.unpack(endian + "hhHH", head[2:10])
+    data_start = (struct.unpack(endian + "H", head[16:18])[0] - 1) * 512
     n_frames = last - first + 1
     if n_points > 0 and n_frames > 0:
         # The smallest encoding (16-bit integers) takes 8 bytes per point and frame.
@@ -70,6 +71,12 @@ def _check_header(path: Path, display: str, size: int, max_frames: int) -> int |
                 display,
                 f"header claims {n_points} points ({need} bytes a frame at least) "
                 f"but the file has {size} bytes",
+            )
+        if data_start + need > size:  # cut before its first frame (ezc3d can hang on it)
+            raise fail(
+                display,
+                f"is truncated: its point data starts at byte {data_start}, and one frame "
+                f"needs {need} bytes, but the file has {size} bytes",
             )
         if n_frames > max_frames and n_points * n_frames * 8 <= size:
             check_frame_count(display, n_frames, max_frames)
