@@ -196,3 +196,24 @@ def test_frame_counts_that_disagree_go_to_ezc3d(tmp_path: Path) -> None:
     path.write_bytes(data[: start + 65535 * 2 * 16] + extra.tobytes())
     assert read_c3d_fast(path, display="long.c3d") is None
     assert read_capture(path).n_frames == 65535  # ezc3d's reading
+
+
+def test_more_than_65535_frames_from_trial_fields(tmp_path: Path) -> None:
+    """70 000 frames: the header at its 65 535 limit, TRIAL:ACTUAL_END_FIELD 70 000 and
+    POINT:FRAMES wrapped to 70 000 - 65 536 = 4 464 (a 16-bit count), as c3d.org describes.
+    The numpy reader reads all 70 000 frames; ezc3d reads 4 464 (POINT:FRAMES as it stands):
+    a difference classified as ezc3d's, and the reason the numpy reader takes such files."""
+    path = tmp_path / "long.c3d"
+    _write_c3d(path, 65535, n_points=2, trial_end=70000)
+    data = bytearray(path.read_bytes())
+    at = data.find(b"FRAMES", (data[0] - 1) * 512) + len(b"FRAMES")
+    assert struct.unpack_from("<bBh", data, at + 2) == (2, 0, -1)  # int16, scalar, 65 535
+    struct.pack_into("<H", data, at + 4, 70000 & 0xFFFF)
+    start = (struct.unpack("<H", data[16:18])[0] - 1) * 512
+    extra = np.ones((70000 - 65535, 2, 4), dtype="<f4")
+    extra[:, :, :3] = 7.0
+    path.write_bytes(bytes(data[: start + 65535 * 2 * 16]) + extra.tobytes())
+    fast = read_c3d_fast(path, display="long.c3d")
+    assert fast is not None and fast.n_frames == 70000 and fast.notes == ()
+    np.testing.assert_array_equal(fast.positions[-1], np.full((2, 3), 7e-3))
+    assert read_c3d_ezc3d(path, display="long.c3d").n_frames == 4464
