@@ -255,7 +255,7 @@ def read_c3d_ezc3d(
     n_points, n_frames = points.shape[1], points.shape[2]
     check_frame_count(display, n_frames, max_frames)
     notes: list[str] = []
-    if claimed is not None and claimed > n_frames:
+    if claimed is not None and n_frames < claimed < 65535:  # 65 535: the header's limit
         notes.append(
             f"the header claims {claimed} frames but the file holds {n_frames}: read those"
         )
