@@ -29,6 +29,7 @@ import contextlib
 import datetime
 import os
 import platform
+import resource
 import shutil
 import statistics
 import subprocess
@@ -106,13 +107,20 @@ def make_set(files: list[Path], copies: int, folder: Path) -> list[Path]:
     return out
 
 
-def median_time(fn: Callable[[], object], repeats: int) -> float:
-    times = []
+def median_time(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
+    """Median wall seconds and median CPU seconds (this process) of ``fn()``."""
+    times, cpu = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
         times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+        cpu.append(time.process_time() - c0)
+    return statistics.median(times), statistics.median(cpu)
+
+
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def ezc3d_alone(files: list[Path]) -> None:
@@ -135,24 +143,25 @@ def _numpy_reads(path: Path) -> bool:
     return True
 
 
-def cli_ingest(paths: list[Path], workers: int, repeats: int) -> tuple[float, str]:
-    """Median wall seconds of ``mdb ingest --workers N`` into a fresh database, and its
-    summary line."""
-    times, line = [], ""
+def cli_ingest(paths: list[Path], workers: int, repeats: int) -> tuple[float, float, str]:
+    """Median wall seconds and CPU seconds (the command and its workers) of ``mdb ingest
+    --workers N`` into a fresh database, and its summary line."""
+    times, cpu, line = [], [], ""
     for _ in range(repeats):
         with tempfile.TemporaryDirectory() as tmp:
             cmd = mdb_command(
                 "--db", str(Path(tmp) / "db.sqlite"), "ingest", "--workers", str(workers)
             )
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), _children_cpu()
             proc = subprocess.run(
                 [*cmd, *map(str, paths)], env=run_env(), capture_output=True, text=True
             )
             times.append(time.perf_counter() - t0)
+            cpu.append(_children_cpu() - c0)
             if proc.returncode not in (0, 1):
                 raise SystemExit(proc.stderr)
             line = proc.stdout.strip().splitlines()[-1] if proc.stdout.strip() else ""
-    return statistics.median(times), line
+    return statistics.median(times), statistics.median(cpu), line
 
 
 def stages(files: list[Path]) -> tuple[dict[str, float], dict[str, tuple[int, float]]]:
@@ -287,8 +296,8 @@ def main() -> None:
         frames = 0
         for f in files:
             frames += read_capture(f).n_frames
-        t_ezc3d = median_time(lambda: ezc3d_alone(files), args.repeats)
-        t_numpy = median_time(lambda: mdb_reader_alone(files), args.repeats)
+        t_ezc3d, c_ezc3d = median_time(lambda: ezc3d_alone(files), args.repeats)
+        t_numpy, c_numpy = median_time(lambda: mdb_reader_alone(files), args.repeats)
         runs = {w: cli_ingest([Path(tmp)], w, args.repeats) for w in (1, 2)}
         st, _ = stages(files)
     corpus_runs = {w: cli_ingest([args.corpus], w, args.repeats) for w in (1, 2)}
@@ -326,25 +335,29 @@ def main() -> None:
         f"each (each copy made unique by a trailing 512-byte block): {n_files} files, "
         f"{frames:,} frames.",
         "",
-        "| what | seconds | frames/s | vs ezc3d alone |",
-        "|---|---:|---:|---:|",
+        "| what | seconds | frames/s | vs ezc3d alone | CPU seconds | CPU vs ezc3d |",
+        "|---|---:|---:|---:|---:|---:|",
         f"| ezc3d alone, one process (`ezc3d.c3d(path)` per file) | {t_ezc3d:.2f} | "
-        f"{frames / t_ezc3d:,.0f} | 1.00x |",
+        f"{frames / t_ezc3d:,.0f} | 1.00x | {c_ezc3d:.2f} | 1.00x |",
         f"| mdb's C3D reader alone, one process (`read_capture`: numpy; ezc3d for the "
         f"{handed} file(s) it hands over) | {t_numpy:.2f} | "
-        f"{frames / t_numpy:,.0f} | {t_numpy / t_ezc3d:.2f}x |",
+        f"{frames / t_numpy:,.0f} | {t_numpy / t_ezc3d:.2f}x | {c_numpy:.2f} | "
+        f"{c_numpy / c_ezc3d:.2f}x |",
     ]
     for w in (1, 2):
-        seconds, line = runs[w]
+        seconds, cpu_s, line = runs[w]
         lines.append(
             f"| `mdb ingest --workers {w}` (whole command, fresh database) | {seconds:.2f} | "
-            f"{frames / seconds:,.0f} | {seconds / t_ezc3d:.2f}x |"
+            f"{frames / seconds:,.0f} | {seconds / t_ezc3d:.2f}x | {cpu_s:.2f} | "
+            f"{cpu_s / c_ezc3d:.2f}x |"
         )
     lines += [
         "",
         f"The 2-worker ingest takes **{t2 / t_ezc3d:.2f}x** the time ezc3d alone needs to "
         f"parse the same files (goal <= 0.5x) at **{fps2:,.0f} frames/s** end to end (goal "
-        f">= 100 000). Ingest summary: {runs[2][1]}",
+        f">= 100 000). Ingest summary: {runs[2][2]}. CPU seconds count the command and its "
+        "worker processes, and grow less than wall seconds when other jobs share the "
+        "cores, as wall seconds do.",
         "",
         "Where the time goes (the same files, one process, summed):",
         "",
@@ -390,7 +403,7 @@ def main() -> None:
         "|---:|---:|---|",
     ]
     for w in (1, 2):
-        lines.append(f"| {w} | {corpus_runs[w][0]:.2f} | {corpus_runs[w][1]} |")
+        lines.append(f"| {w} | {corpus_runs[w][0]:.2f} | {corpus_runs[w][2]} |")
     lines += ["", "Parsing per format (one process, corpus files that read):", ""]
     lines += ["| format | frames | seconds | frames/s |", "|---|---:|---:|---:|"]
     for fmt, (n, secs) in sorted(per_format.items()):
