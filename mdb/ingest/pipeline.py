@@ -10,16 +10,17 @@ import dataclasses
 import hashlib
 import logging
 import os
+import sqlite3
 import time
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol, TypeAlias
 
 from mdb.dppla.solve import BandArg
-from mdb.errors import MdbError, one_line
+from mdb.errors import MdbError, StoreError, one_line
 from mdb.retrieval.descriptors import DescriptorOptions, keep_options
 from mdb.store import CaptureInfo, Store, TrackRecord, assign_names
 from mdb.targets import TargetPath, target_times
@@ -372,7 +373,28 @@ def ingest(
         runner: where files are parsed and compressed (default :func:`run_local`: worker
             processes on this machine); :class:`mdb.ingest.distributed.DaskRunner` sends them to
             a Dask cluster.
+
+    Raises:
+        StoreError: the database cannot be written (a full disk, a read-only file or
+            folder): a one-line message; every capture stored before is whole (one
+            transaction each), and running the same ingest again completes it.
     """
+    try:
+        return _ingest(store, paths, options, progress, runner)
+    except sqlite3.Error as exc:  # each capture's transaction was rolled back whole
+        raise StoreError(
+            f"{store.path}: cannot write the database ({exc}); the captures stored so far are "
+            "intact: free some space (or make it writable) and run the same ingest again"
+        ) from None
+
+
+def _ingest(
+    store: Store,
+    paths: Sequence[Path | str],
+    options: IngestOptions | None,
+    progress: Callable[[str], None] | None,
+    runner: Runner | None,
+) -> IngestSummary:
     options = options or IngestOptions()
     t0 = time.perf_counter()
     summary = IngestSummary()
@@ -441,7 +463,13 @@ def ingest(
     if summary.ingested:
         from mdb.retrieval.index import refresh
 
-        refresh(store)  # the index files follow the database
+        try:
+            refresh(store)  # the index files follow the database
+        except OSError as exc:
+            raise StoreError(
+                f"{store.path}: the index files could not be written ({exc.strerror or exc}); "
+                "the database holds every capture ingested, and the next query rebuilds them"
+            ) from None
     summary.seconds = time.perf_counter() - t0
     return summary
 
@@ -471,18 +499,27 @@ def _run_pool(
     workers: int,
     record: Recorder,
 ) -> None:
-    """Process ``todo`` in worker processes, writing results in input order as they come."""
+    """Process ``todo`` in worker processes, writing results in input order as they come.
+
+    Workers are forked from this process once it has loaded the compiled kernels (numba's
+    start-up, ~1 s, is paid once instead of once per worker), where the OS can fork; files
+    are handed out largest first, so that one long file does not end the run alone.
+    """
     import multiprocessing
 
-    ctx = multiprocessing.get_context("spawn")
+    fork = "fork" in multiprocessing.get_all_start_methods()
+    if fork:
+        _warm_up(options, describe)
+    ctx = multiprocessing.get_context("fork" if fork else "spawn")
     retry: list[WorkItem] = []
     with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx) as pool:
-        futures: list[tuple[WorkItem, Future[Any]]] = [
-            (item, pool.submit(safe_process, *item, options, describe)) for item in todo
-        ]
-        for item, fut in futures:
+        largest_first = sorted(todo, key=lambda item: -item[2])
+        submitted = {
+            item[0]: pool.submit(safe_process, *item, options, describe) for item in largest_first
+        }
+        for item in todo:
             try:
-                record(item[0], fut.result())
+                record(item[0], submitted[item[0]].result())
             except BrokenProcessPool:
                 retry.append(item)
     # A worker died (killed, out of memory): try each remaining file alone, once.
@@ -492,3 +529,24 @@ def _run_pool(
                 record(item[0], pool.submit(safe_process, *item, options, describe).result())
             except BrokenProcessPool:
                 record(item[0], f"{item[0]}: the worker process died while reading it")
+
+
+def _warm_up(options: IngestOptions, describe: DescriptorOptions) -> None:
+    """Import the readers and run DPPLA and the descriptors once on a small synthetic path,
+    so that forked workers inherit loaded kernels."""
+    import numpy as np
+
+    import mdb.capture  # noqa: F401  (the readers)
+    from mdb.dppla import approximate
+    from mdb.retrieval.descriptors import track_descriptors
+
+    t = np.linspace(0.0, 1.0, 64)
+    path = np.column_stack([np.sin(6 * t), np.cos(5 * t), t])
+    try:
+        if options.tolerance is not None:
+            a = approximate(path, tolerance=options.tolerance, band=options.band)
+        else:
+            a = approximate(path, rate=options.rate, band=options.band)
+        track_descriptors(t[a.indices], a.points, describe)
+    except MdbError as exc:  # options this path cannot satisfy: the workers load on demand
+        log.debug("warm-up skipped: %s", exc)
