@@ -23,22 +23,16 @@ from __future__ import annotations
 
 import argparse
 import csv
-import sys
 import tempfile
 from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from mdb.capture import find_landmarks, read_capture  # noqa: E402
-from mdb.ingest import IngestOptions, ingest  # noqa: E402
-from mdb.store import Store  # noqa: E402
-
-BEGIN = "<!-- survey_labs: begin -->"
-END = "<!-- survey_labs: end -->"
+from harness import ROOT, write_section
+from mdb.capture import find_landmarks, read_capture
+from mdb.ingest import IngestOptions, ingest
+from mdb.store import Store
 
 
 def plausible(path: Path, clip_samples: np.ndarray, rate: float) -> tuple[bool, str]:
@@ -121,18 +115,15 @@ def survey(folder: Path) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("folder", nargs="?", type=Path, default=Path("/work/data/labs"))
+    parser.add_argument(
+        "folder", type=Path, help="the collection (tests/data/survey/MANIFEST.tsv lists it)"
+    )
     parser.add_argument("--docs", action="store_true", help="write the table into docs")
     args = parser.parse_args()
     table = survey(args.folder)
     print(table)
     if args.docs:
-        doc = ROOT / "docs" / "capture.md"
-        text = doc.read_text()
-        if BEGIN in text and END in text:
-            head, rest = text.split(BEGIN, 1)
-            text = head + BEGIN + "\n" + table + "\n" + END + rest.split(END, 1)[1]
-            doc.write_text(text)
+        write_section(ROOT / "docs" / "capture.md", "survey_labs", table)
 
 
 if __name__ == "__main__":
