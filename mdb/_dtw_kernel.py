@@ -142,3 +142,168 @@ def window_dtw_kernel(
             prev, cur = cur, prev
         out[i] = prev[n]
     return out
+
+
+@njit(cache=True, nogil=True)
+def _span_path(
+    times: np.ndarray, X: np.ndarray, lo: int, hi: int, start: float, length: float, W: np.ndarray
+) -> None:  # pragma: no cover
+    """``W (n, 3)``: the path through ``(times[lo:hi], X[lo:hi])`` at ``n`` times uniformly
+    over ``[start, start + length]``, centred on its mean."""
+    n = W.shape[0]
+    p = lo
+    for j in range(n):
+        t = start + length * j / (n - 1)
+        while p < hi - 2 and times[p + 1] < t:
+            p += 1
+        if hi - lo < 2:
+            for d in range(3):
+                W[j, d] = X[lo, d]
+            continue
+        span = times[p + 1] - times[p]
+        f = (t - times[p]) / span if span > 0 else 0.0
+        if f < 0.0:
+            f = 0.0
+        elif f > 1.0:
+            f = 1.0
+        for d in range(3):
+            W[j, d] = X[p, d] + f * (X[p + 1, d] - X[p, d])
+    for d in range(3):
+        m = 0.0
+        for j in range(n):
+            m += W[j, d]
+        m /= n
+        for j in range(n):
+            W[j, d] -= m
+
+
+@njit(cache=True, nogil=True)
+def span_paths_kernel(
+    times: np.ndarray,
+    X: np.ndarray,
+    offsets: np.ndarray,
+    starts: np.ndarray,
+    lengths: np.ndarray,
+    n: int,
+) -> np.ndarray:  # pragma: no cover
+    """``(nc, n, 3)``: path ``i`` (through ``times[offsets[i]:offsets[i+1]]`` and the same
+    rows of ``X``) over ``[starts[i], starts[i] + lengths[i]]`` at ``n`` uniform times,
+    centred."""
+    nc = starts.shape[0]
+    out = np.empty((nc, n, 3))
+    for i in range(nc):
+        _span_path(times, X, offsets[i], offsets[i + 1], starts[i], lengths[i], out[i])
+    return out
+
+
+@njit(cache=True, nogil=True)
+def rerank_kernel(
+    Q: np.ndarray,
+    upper: np.ndarray,
+    lower: np.ndarray,
+    paths: np.ndarray,
+    w: int,
+    penalty: float,
+    up: int,
+    rotate: bool,
+    scale: bool,
+    keep: int,
+) -> np.ndarray:  # pragma: no cover
+    """Warping-penalised DTW of ``Q (n, 3)`` against centred candidate paths
+    ``(nc, n, 3)``, LB_Keogh-pruned.
+
+    Each path is turned about axis ``up`` to the angle that best fits ``Q`` (``rotate``)
+    and divided by its RMS radius (``scale``). The cost is the summed squared distance along
+    a warping path within ``w`` of the diagonal plus ``penalty`` per horizontal or vertical
+    step. ``upper``/``lower (n, 3)``: ``Q``'s envelope over the band (LB_Keogh). Paths are
+    taken in the order given; one whose lower bound (or partial cost) reaches the
+    ``keep``-th best cost so far is abandoned: its entry is ``inf``.
+    """
+    n = Q.shape[0]
+    nc = paths.shape[0]
+    a = 1 if up == 0 else 0
+    b = 1 if up == 2 else 2
+    out = np.full(nc, np.inf)
+    best = np.full(max(keep, 1), np.inf)  # the keep smallest costs so far, ascending
+    W = np.empty((n, 3))
+    prev = np.empty(n + 1)
+    cur = np.empty(n + 1)
+    for i in range(nc):
+        for j in range(n):
+            for d in range(3):
+                W[j, d] = paths[i, j, d]
+        if rotate:
+            sc = 0.0
+            ss = 0.0
+            for j in range(n):
+                sc += Q[j, a] * W[j, a] + Q[j, b] * W[j, b]
+                ss += Q[j, b] * W[j, a] - Q[j, a] * W[j, b]
+            norm = np.sqrt(sc * sc + ss * ss)
+            if norm > 0:
+                c = sc / norm
+                s = ss / norm
+                for j in range(n):
+                    wa = W[j, a]
+                    wb = W[j, b]
+                    W[j, a] = c * wa - s * wb
+                    W[j, b] = s * wa + c * wb
+        if scale:
+            r = 0.0
+            for j in range(n):
+                r += W[j, 0] ** 2 + W[j, 1] ** 2 + W[j, 2] ** 2
+            r = np.sqrt(r / n)
+            if r > 0:
+                for j in range(n):
+                    for d in range(3):
+                        W[j, d] /= r
+        cutoff = best[-1]
+        lb = 0.0
+        for j in range(n):
+            for d in range(3):
+                v = W[j, d]
+                if v > upper[j, d]:
+                    lb += (v - upper[j, d]) ** 2
+                elif v < lower[j, d]:
+                    lb += (lower[j, d] - v) ** 2
+        if lb >= cutoff:
+            continue
+        for m in range(n + 1):
+            prev[m] = np.inf
+        prev[0] = 0.0
+        abandoned = False
+        for j in range(1, n + 1):
+            lo = max(1, j - w)
+            hi = min(n, j + w)
+            cur[lo - 1] = np.inf
+            left = np.inf
+            row_min = np.inf
+            for m in range(lo, hi + 1):
+                e0 = Q[j - 1, 0] - W[m - 1, 0]
+                e1 = Q[j - 1, 1] - W[m - 1, 1]
+                e2 = Q[j - 1, 2] - W[m - 1, 2]
+                step = prev[m - 1]
+                if prev[m] + penalty < step:
+                    step = prev[m] + penalty
+                if left + penalty < step:
+                    step = left + penalty
+                left = e0 * e0 + e1 * e1 + e2 * e2 + step
+                cur[m] = left
+                if left < row_min:
+                    row_min = left
+            if hi < n:
+                cur[hi + 1] = np.inf
+            prev, cur = cur, prev
+            if row_min >= cutoff:
+                abandoned = True
+                break
+        if abandoned:
+            continue
+        cost = prev[n]
+        out[i] = cost
+        if cost < best[-1]:
+            k = best.shape[0] - 1
+            while k > 0 and best[k - 1] > cost:
+                best[k] = best[k - 1]
+                k -= 1
+            best[k] = cost
+    return out

@@ -39,6 +39,11 @@ class DescriptorOptions:
         duration_weight: metres per unit of log-duration (seconds): the last element, so
             that clips with no shape to speak of (a still wrist) still differ by how long
             they last, while a 20 % change of tempo costs only ~2 mm. 0 leaves it out.
+        trim: whole clips are described (and re-ranked) without their still ends
+            (:func:`trim_still`); segment windows never are.
+        size_weight: with ``scale``: weight of one more element, the log of the RMS radius
+            (metres), so that a size-invariant shape still tells a 2 cm from a 20 cm
+            movement a little. 0 leaves it out.
     """
 
     points: int = 16
@@ -49,11 +54,24 @@ class DescriptorOptions:
     vertical: str = "z"
     speed_weight: float = 1.0
     duration_weight: float = 0.01
+    trim: bool = False
+    size_weight: float = 0.0
 
     @property
     def dim(self) -> int:
         """Length of the descriptor vector."""
-        return 3 * self.points + self.speed_points + (1 if self.duration_weight else 0)
+        extra = (1 if self.duration_weight else 0) + (1 if self.scale and self.size_weight else 0)
+        return 3 * self.points + self.speed_points + extra
+
+
+#: Still-end trimming (:func:`trim_still`): a clip's leading (trailing) targets within this
+#: fraction of the path's extent (the largest coordinate spread) of its first (last)
+#: position are dropped, the path cut where it leaves that ball; at least TRIM_MIN metres,
+#: so that sensor noise on a resting wrist (1-2 mm) never counts as motion ...
+TRIM_FRACTION = 0.03
+TRIM_MIN = 0.002
+#: ... and clips whose extent is below TRIM_STILL metres (a wrist at rest) are not trimmed.
+TRIM_STILL = 0.01
 
 
 #: Segment window durations, seconds.
@@ -121,8 +139,72 @@ def describe(
     parts = [P.ravel(), opt.speed_weight * speed]
     if opt.duration_weight:
         parts.append([opt.duration_weight * math.log(duration)])
+    if opt.scale and opt.size_weight:
+        parts.append([opt.size_weight * math.log(max(radius, 1e-6))])
     vec = np.concatenate(parts)
     return vec.astype(np.float32)
+
+
+def still_span(times: NDArray[np.float64], coords: NDArray[np.float64]) -> tuple[float, float]:
+    """The span ``(start, end)`` seconds of a target path without its still ends.
+
+    The path (piecewise linear through the targets ``(K, 3+)`` at ``times (K,)``) starts
+    where it first leaves a ball around its first position and ends where it last enters
+    one around its last, of radius ``max(TRIM_MIN, TRIM_FRACTION x extent)``; a clip with an
+    extent below TRIM_STILL keeps its whole span. Working on the path, not on samples, makes
+    the cut independent of the sample rate and of noise inside the ball.
+    """
+    X = np.asarray(coords, dtype=np.float64)[:, :3]
+    t = np.asarray(times, dtype=np.float64)
+    extent = float(np.max(np.ptp(X, axis=0))) if len(X) else 0.0
+    if len(X) < 3 or extent < TRIM_STILL:
+        return float(t[0]), float(t[-1])
+    r = max(TRIM_MIN, TRIM_FRACTION * extent)
+    start = _leave_time(t, X, r)
+    end = -_leave_time(-t[::-1], X[::-1], r)
+    if not end > start:
+        return float(t[0]), float(t[-1])
+    return start, end
+
+
+def _leave_time(t: NDArray[np.float64], X: NDArray[np.float64], r: float) -> float:
+    """The time the path through ``(t, X)`` first leaves the ball of radius ``r`` around
+    ``X[0]`` (``t[0]`` if it never does)."""
+    d = np.linalg.norm(X - X[0], axis=1)
+    out = np.nonzero(d > r)[0]
+    if len(out) == 0:
+        return float(t[0])
+    i = int(out[0])
+    a, b = X[i - 1] - X[0], X[i] - X[i - 1]
+    # |a + f b| = r, the root in [0, 1] (|a| <= r < |a + b|)
+    bb, ab, aa = float(b @ b), float(a @ b), float(a @ a)
+    f = (-ab + math.sqrt(max(ab * ab - bb * (aa - r * r), 0.0))) / bb if bb > 0 else 0.0
+    f = min(max(f, 0.0), 1.0)
+    return float(t[i - 1] + f * (t[i] - t[i - 1]))
+
+
+def trim_still(
+    times: NDArray[np.float64], coords: NDArray[np.float64], options: DescriptorOptions
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The targets of :func:`still_span` (with ``options.trim``; else unchanged)."""
+    if not options.trim:
+        return times, coords
+    start, end = still_span(times, coords)
+    if start <= times[0] and end >= times[-1]:
+        return times, coords
+    return excerpt(times, coords, start, end)
+
+
+def describe_clip(
+    times: NDArray[np.float64],
+    coords: NDArray[np.float64],
+    options: DescriptorOptions | None = None,
+) -> tuple[NDArray[np.float32], float, float]:
+    """The whole-clip descriptor (still ends trimmed with ``options.trim``) and its span
+    ``(start, end)`` in seconds."""
+    opt = options or DescriptorOptions()
+    t, c = trim_still(times, coords, opt)
+    return describe(t, c, opt), float(t[0]), float(t[-1])
 
 
 def normalise(
@@ -241,11 +323,8 @@ def track_descriptors(
         times: ``(K,)`` target times, seconds.
         coords: ``(K, p)`` target positions, metres.
     """
-    out = [
-        Descriptor(
-            "clip", None, float(times[0]), float(times[-1]), describe(times, coords, options)
-        )
-    ]
+    vec, start, end = describe_clip(times, coords, options)
+    out = [Descriptor("clip", None, start, end, vec)]
     for s in segments(times):
         sl = slice(s.first, s.last + 1)
         out.append(

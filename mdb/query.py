@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mdb import index as mindex
-from mdb.descriptors import describe, excerpt
+from mdb.descriptors import describe, excerpt, trim_still
 from mdb.errors import InvalidInputError
 from mdb.store import Store
 
@@ -33,11 +33,15 @@ _PART = re.compile(r"^(?P<name>.+):(?P<start>[0-9.]+)-(?P<end>[0-9.]+)$")
 
 @dataclass(frozen=True)
 class Match:
+    """One result: a clip (or a span of it, seconds) and its distance to the query;
+    ``copies``: other clips holding the same capture, found at the same place."""
+
     rank: int
     name: str
     distance: float
     start: float
     end: float
+    copies: tuple[str, ...] = ()
 
 
 @dataclass
@@ -59,6 +63,7 @@ class QueryResult:
                     "distance": m.distance,
                     "start": m.start,
                     "end": m.end,
+                    "copies": list(m.copies),
                 }
                 for m in self.results
             ],
@@ -145,13 +150,17 @@ def search_targets(
         raise InvalidInputError(f"unknown re-ranking {rerank!r}; choose: dtw")
     options = store.descriptor_options()
     loaded = mindex.load(store, "segment" if part else "clip")
-    fetch = k + 1  # the query clip itself may come first
+    fetch = 2 * k + 1  # the query clip itself may come first; copies fold into one result
     if part:
         fetch = max(k * OVERFETCH, REFINE_CANDIDATES)
     if rerank:
         fetch = max(fetch, k * OVERFETCH, 50)
     turns = PROBE_TURNS if part and options.rotation else (0.0,)
-    vectors = np.stack([describe(times, coords, options, turn=a) for a in turns])
+    if part:
+        vectors = np.stack([describe(times, coords, options, turn=a) for a in turns])
+    else:  # as the stored clip descriptors: without still ends (options.trim)
+        times, coords = trim_still(times, coords, options)
+        vectors = describe(times, coords, options)[None]
     dists, ids = mindex.search(loaded, vectors, fetch)
     nearest: dict[int, float] = {}  # the nearest of the query's headings per descriptor
     for d, i in zip(dists.ravel(), ids.ravel(), strict=True):
@@ -173,9 +182,12 @@ def search_targets(
         if SUB_CLIPS:
             found += _sub_probes(store, loaded, times, coords, found, exclude)
         found = _localise(store, times, coords, found, k)
-    if rerank == "dtw" and not part:  # parts are already ranked by this DTW
-        found = _rerank_dtw(store, times, coords, found)
-    results = [Match(r + 1, m.name, m.distance, m.start, m.end) for r, m in enumerate(found[:k])]
+    if rerank == "dtw" and not part:  # parts are already ranked by DTW
+        found = _rerank_clips(store, times, coords, found, k)
+    found = _group_copies(store, found[: 2 * k + 1], part=part)
+    results = [
+        Match(r + 1, m.name, m.distance, m.start, m.end, m.copies) for r, m in enumerate(found[:k])
+    ]
     rebuilt = [f"{loaded.kind} index: {loaded.rebuilt}"] if loaded.rebuilt else []
     return results, rebuilt
 
@@ -270,31 +282,49 @@ def _localise(
     return [Match(0, p.name, p.distance, p.start, p.end) for p in places]
 
 
-def _rerank_dtw(
+def _group_copies(store: Store, found: list[Match], *, part: bool) -> list[Match]:
+    """Each capture once (``mdb.copies``): copies listed with the best-ranked of them; part
+    hits overlapping a better one in the same clip dropped."""
+    from mdb.copies import Hit, group
+    from mdb.store.db import clips_named
+
+    hits = [Hit(m.name, m.start, m.end, m.distance) for m in found]
+    frames = {c.name: (c.frames, c.rate) for c in clips_named(store, list({h.name for h in hits}))}
+    out = []
+    for i, copies in group(hits, frames, store.clip_data, merge_overlaps=part):
+        m = found[i]
+        out.append(
+            Match(0, m.name, m.distance, m.start, m.end, tuple(found[j].name for j in copies))
+        )
+    return out
+
+
+def _rerank_clips(
     store: Store,
     times: NDArray[np.float64],
     coords: NDArray[np.float64],
     candidates: list[Match],
+    k: int,
 ) -> list[Match]:
-    """Re-score candidates by DTW between the query's target path and each candidate's span,
-    compared as the localisation compares them (``mdb.localise.window_distances``: 64 points
-    uniform in time, centred, heading fitted with ``rotation``, RMS-scaled with ``scale``)."""
-    from mdb.localise import query_path, window_distances
+    """Re-order whole-clip candidates by warping-penalised DTW (``mdb.rerank``); those that
+    cannot be among the ``k`` best keep their index order after the rest."""
+    from mdb.rerank import rerank_distances
 
-    options = store.descriptor_options()
-    q = query_path(times, coords, options)
-    by_clip: dict[str, list[int]] = {}
-    for j, m in enumerate(candidates):
-        by_clip.setdefault(m.name, []).append(j)
-    scored = list(candidates)
-    for name, js in by_clip.items():
-        t, c = store.targets_of(name)
-        starts = np.array([candidates[j].start for j in js])
-        lengths = np.array([candidates[j].end - candidates[j].start for j in js])
-        for j, d in zip(js, window_distances(q, t, c, starts, lengths, options), strict=True):
-            m = candidates[j]
-            scored[j] = Match(0, m.name, float(d), m.start, m.end)
-    return sorted(scored, key=lambda m: m.distance)
+    d = rerank_distances(
+        times,
+        coords,
+        [(m.name, m.start, m.end) for m in candidates],
+        store.targets_many,
+        store.descriptor_options(),
+        keep=k,
+        key=(store.identity(), store.generation(), store.descriptor_options()),
+    )
+    order = sorted(range(len(candidates)), key=lambda j: (not np.isfinite(d[j]), d[j], j))
+    return [
+        Match(0, candidates[j].name, float(d[j]), candidates[j].start, candidates[j].end)
+        for j in order
+        if np.isfinite(d[j])
+    ] + [candidates[j] for j in order if not np.isfinite(d[j])]
 
 
 def _file_targets(

@@ -74,4 +74,5 @@ def query(
     click.echo("rank    distance" + ("     start-end      " if segment else "  ") + "clip")
     for m in result.results:
         span = f"  {m.start:8.2f}-{m.end:<8.2f}" if segment else ""
-        click.echo(f"{m.rank:>3}  {m.distance:10.4f}{span}  {m.name}")
+        copies = f"  (copies: {', '.join(m.copies)})" if m.copies else ""
+        click.echo(f"{m.rank:>3}  {m.distance:10.4f}{span}  {m.name}{copies}")

@@ -471,6 +471,28 @@ class Store:
         coords = np.frombuffer(blob, dtype="<f8").astype(np.float64).reshape(len(rows), clip.dims)
         return times, coords
 
+    def targets_many(
+        self, names: Sequence[str]
+    ) -> dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]]:
+        """:meth:`targets_of` for several clips in one read (unknown names are left out)."""
+        tracks = {c.track_id: c for c in clips_named(self, names)}
+        rows: dict[int, list[tuple[float, bytes]]] = {t: [] for t in tracks}
+        for r in _select_in(
+            self.conn,
+            "SELECT track_id, time, coords FROM targets WHERE track_id IN ({marks}) "
+            "ORDER BY track_id, ord",
+            list(tracks),
+        ):
+            rows[r[0]].append((r[1], r[2]))
+        out = {}
+        for tid, got in rows.items():
+            clip = tracks[tid]
+            times = np.array([g[0] for g in got], dtype=np.float64)
+            blob = b"".join([g[1] for g in got])
+            coords = np.frombuffer(blob, dtype="<f8").reshape(len(got), clip.dims)
+            out[clip.name] = (times, coords.astype(np.float64))
+        return out
+
     def replace_descriptors(
         self, options: DescriptorOptions, by_track: dict[int, Sequence[Descriptor]]
     ) -> None:

@@ -135,6 +135,7 @@ def query_json(result: Any) -> dict[str, Any]:
     for r, m in zip(out["results"], result.results, strict=True):
         r["name"] = display(m.name)
         r["key"] = key_of(m.name)
+        r["copies"] = [{"name": display(c), "key": key_of(c)} for c in m.copies]
     return out
 
 

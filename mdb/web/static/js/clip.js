@@ -141,6 +141,15 @@ function drawResults(answer) {
       el("span", { class: "span muted" }, `${Number(r.start).toFixed(2)}–${Number(r.end).toFixed(2)} s`),
       el("button", { type: "button", class: "compare" }, "compare"),
     );
+    if (r.copies && r.copies.length) {
+      // the same capture stored more than once: shown once, its copies named
+      const copies = el("span", { class: "copies muted" }, "copies: ");
+      r.copies.forEach((c, i) => {
+        if (i) copies.append(", ");
+        copies.append(el("a", { href: `/clips/${c.key}`, title: c.name }, c.name));
+      });
+      item.append(copies);
+    }
     item.querySelector("button.compare").addEventListener("click", () => {
       compare(r, item).catch(reportError);
     });

@@ -1,0 +1,171 @@
+"""Re-ranking whole-clip candidates by warping-penalised DTW, pruned by LB_Keogh.
+
+The index's nearest whole-clip descriptors are re-scored by comparing paths: the query's
+target path and each candidate's, over their spans without still ends (the spans the clip
+descriptors record), resampled to ``POINTS`` points uniformly in time, centred, with
+``rotation`` turned to the heading that best fits the query (per candidate, closed form),
+with ``scale`` divided by their RMS radius. The comparison is DTW within a Sakoe-Chiba band
+of ``BAND`` whose every horizontal or vertical step costs ``PENALTY`` times the query's mean
+squared radius: warping is allowed where it pays, but no longer erases the timing
+differences that tell two similar shapes apart. All candidates' targets are read in one
+query, resampled, and kept in memory (``PathCache``: a long-lived process such as ``mdb
+serve`` reads each clip once per database generation); all are compared in one numba call
+(``mdb._dtw_kernel.rerank_kernel``), a candidate whose LB_Keogh bound, or partial cost,
+already exceeds the ``keep``-th best cost being abandoned.
+
+Distances are RMS metres (unitless with ``scale``): ``sqrt(cost / POINTS)``.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mdb.descriptors import AXES, DescriptorOptions, path_at
+
+#: Points each path is resampled to.
+POINTS = 32
+#: Sakoe-Chiba band, a fraction of POINTS.
+BAND = 0.1
+#: Cost of one non-diagonal warping step, times the query's mean squared radius
+#: (chosen on the development sets, docs/retrieval.md "Labelled motions").
+PENALTY = 0.05
+
+Targets = tuple[NDArray[np.float64], NDArray[np.float64]]
+
+
+def query_path(
+    times: NDArray[np.float64], coords: NDArray[np.float64], options: DescriptorOptions
+) -> NDArray[np.float64]:
+    """The query's path ``(POINTS, 3)``: uniform in time, centred, scaled with ``scale``."""
+    t = np.linspace(float(times[0]), float(times[-1]), POINTS)
+    P = path_at(times, np.asarray(coords, dtype=np.float64)[:, :3], t)
+    P = P - P.mean(axis=0)
+    if options.scale:
+        r = math.sqrt(float(np.mean(np.sum(P**2, axis=1))))
+        if r > 0:
+            P = P / r
+    return np.ascontiguousarray(P)
+
+
+def envelope(Q: NDArray[np.float64], w: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Upper and lower LB_Keogh envelopes ``(n, 3)`` of ``Q`` over a band of ``w``."""
+    n = len(Q)
+    upper = np.empty_like(Q)
+    lower = np.empty_like(Q)
+    for j in range(n):
+        seg = Q[max(0, j - w) : j + w + 1]
+        upper[j] = seg.max(axis=0)
+        lower[j] = seg.min(axis=0)
+    return upper, lower
+
+
+#: Paths held per database generation, at most this many (then the cache starts afresh):
+#: 100 000 clips x 32 points x 3 float32 = 38 MB.
+CACHE_CLIPS = 100_000
+
+
+class PathCache:
+    """Resampled, centred candidate paths ``(POINTS, 3)`` by (clip, span), for one
+    database state (``key``: its identity and generation); thread-safe."""
+
+    def __init__(self) -> None:
+        self.key: tuple[object, ...] = ()
+        self.paths: dict[tuple[str, float, float], NDArray[np.float32]] = {}
+        self.lock = threading.Lock()
+
+    def get(
+        self,
+        key: tuple[object, ...],
+        spans: Sequence[tuple[str, float, float]],
+        read: Callable[[Sequence[str]], dict[str, Targets]],
+    ) -> NDArray[np.float64]:
+        """``(len(spans), POINTS, 3)``: the paths of ``spans``, the missing ones read in one
+        call of ``read`` (a clip it does not return gets a still path)."""
+        from mdb._dtw_kernel import span_paths_kernel
+
+        with self.lock:
+            if key != self.key or len(self.paths) > CACHE_CLIPS:
+                self.key, self.paths = key, {}
+            missing = [s for s in dict.fromkeys(spans) if s not in self.paths]
+        if missing:
+            got = read(sorted({s[0] for s in missing}))
+            still = (np.zeros(2), np.zeros((2, 3)))
+            parts = [got.get(s[0], still) for s in missing]
+            offsets = np.zeros(len(parts) + 1, dtype=np.int64)
+            offsets[1:] = np.cumsum([len(p[0]) for p in parts])
+            P = span_paths_kernel(
+                np.ascontiguousarray(np.concatenate([p[0] for p in parts])),
+                np.ascontiguousarray(np.concatenate([p[1][:, :3] for p in parts])),
+                offsets,
+                np.array([s[1] for s in missing], dtype=np.float64),
+                np.array([s[2] - s[1] for s in missing], dtype=np.float64),
+                POINTS,
+            ).astype(np.float32)
+            with self.lock:
+                if key == self.key:
+                    self.paths.update(zip(missing, P, strict=True))
+            fresh = dict(zip(missing, P, strict=True))
+        else:
+            fresh = {}
+        with self.lock:
+            held = self.paths if key == self.key else {}
+            return np.stack([fresh[s] if s in fresh else held[s] for s in spans]).astype(np.float64)
+
+
+CACHE = PathCache()
+
+
+def rerank_distances(
+    times: NDArray[np.float64],
+    coords: NDArray[np.float64],
+    candidates: Sequence[tuple[str, float, float]],
+    read: Callable[[Sequence[str]], dict[str, Targets]],
+    options: DescriptorOptions,
+    *,
+    keep: int,
+    key: tuple[object, ...] = (),
+) -> NDArray[np.float64]:
+    """Distances of the query path to each candidate ``(name, start, end)``.
+
+    Args:
+        times: ``(K,)`` the query's target times, seconds (still ends already trimmed).
+        coords: ``(K, p)`` its target positions, metres.
+        candidates: clip names and spans (seconds), best first by the index.
+        read: the targets of several clips in one read (``Store.targets_many``).
+        options: the store's descriptor options (``rotation``, ``vertical``, ``scale``).
+        keep: how many results are wanted: a candidate that cannot be among the ``keep``
+            best is abandoned early.
+        key: the database state the candidates come from (identity, generation): paths
+            are kept in memory under it; empty: nothing is kept.
+
+    Returns:
+        ``(len(candidates),)`` RMS distances, ``inf`` for the abandoned.
+    """
+    from mdb._dtw_kernel import rerank_kernel
+
+    if not candidates:
+        return np.zeros(0)
+    Q = query_path(times, coords, options)
+    w = max(1, int(math.ceil(BAND * POINTS)))
+    upper, lower = envelope(Q, w)
+    penalty = PENALTY * float(np.mean(np.sum(Q**2, axis=1)))
+    spans = [(c[0], float(c[1]), float(c[2])) for c in candidates]
+    paths = (CACHE if key else PathCache()).get(key or ("once",), spans, read)
+    cost = rerank_kernel(
+        Q,
+        upper,
+        lower,
+        np.ascontiguousarray(paths),
+        w,
+        penalty,
+        AXES[options.vertical],
+        options.rotation,
+        options.scale,
+        keep,
+    )
+    return np.sqrt(np.maximum(cost, 0.0) / POINTS)

@@ -1,0 +1,383 @@
+"""Leave-one-out retrieval on labelled real motions: mdb against simple baselines.
+
+Each set is a folder written by ``scripts/prepare_labelled.py`` (capture files, ``labels.csv``,
+``MANIFEST.json``). It is ingested into its own temporary database (cached in ``--work``);
+every clip then queries the rest through mdb's real path (``mdb.query.query`` on the store
+and its faiss index), and through four baselines computed in the same run from the same
+clips' raw samples:
+
+- ``arc32``: the samples resampled to 32 points uniformly in arc length, centred, L2;
+- ``arc32 scaled``: the same divided by their RMS radius;
+- ``dtw scaled``: DTW (band 10 %) on the samples resampled to 64 points in time, centred and
+  scaled to unit RMS radius;
+- ``time32``: 32 points uniformly in time, centred, L2.
+
+A query's relevant set is the other clips of its label; k is the label's size - 1. Scores:
+P@1, P@k (mean over queries) and mAP over the first ``--depth`` results (relevant clips not
+among them count as not retrieved). With ``--write`` the tables replace the part of
+``docs/retrieval.md`` between the ``eval_labelled`` markers.
+
+    .venv/bin/python scripts/eval_labelled.py SET_DIR [SET_DIR ...] [--variants default,...]
+        [--write] [--work /tmp/mdb_labelled]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import datetime
+import json
+import os
+import platform
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from mdb import query as mquery  # noqa: E402
+from mdb.descriptors import DescriptorOptions  # noqa: E402
+from mdb.dtw import dtw  # noqa: E402
+from mdb import rerank as _rerank  # noqa: E402,F401  (its constants are varied)
+from mdb.index import reindex  # noqa: E402
+from mdb.ingest import IngestOptions, ingest  # noqa: E402
+from mdb.store import Store  # noqa: E402
+
+START, END = "<!-- eval_labelled:start -->", "<!-- eval_labelled:end -->"
+DOC = ROOT / "docs" / "retrieval.md"
+
+
+# -- sets ------------------------------------------------------------------------------------
+
+
+@dataclass
+class LabelledSet:
+    name: str
+    folder: Path
+    manifest: dict[str, object]
+    labels: dict[str, str] = field(default_factory=dict)  # clip name -> label
+
+    def relevant(self, clip: str) -> set[str]:
+        lab = self.labels[clip]
+        return {c for c, l_ in self.labels.items() if l_ == lab and c != clip}
+
+
+def load_set(folder: Path, work: Path, fresh: bool) -> list[tuple[LabelledSet, Store]]:
+    """The set's databases: one, or one per ``group`` of labels.csv (e.g. per writer)."""
+    manifest = json.loads((folder / "MANIFEST.json").read_text())
+    with open(folder / "labels.csv") as f:
+        table = list(csv.DictReader(f))
+    groups: dict[str, dict[str, str]] = {}
+    for r in table:
+        groups.setdefault(r.get("group") or "", {})[r["file"]] = r["label"]
+    work.mkdir(parents=True, exist_ok=True)
+    out = []
+    for group, by_file in sorted(groups.items()):
+        stem = f"{folder.name}-{group}" if group else folder.name
+        db = work / f"{stem}.db"
+        if fresh:
+            for p in work.glob(f"{stem}.db*"):
+                p.unlink()
+        store = Store(db)
+        if not store.clips():
+            t0 = time.perf_counter()
+            markers = tuple(str(m) for m in manifest.get("markers", []))
+            got = ingest(
+                store,
+                [folder / f for f in sorted(by_file)],
+                IngestOptions(workers=2, markers=markers),
+            )
+            log(
+                f"{stem}: ingested {len(got.ingested)} in {time.perf_counter() - t0:.0f} s, "
+                f"{len(got.failed)} failed"
+            )
+            for fail in got.failed[:5]:
+                log(f"  failed: {fail.error}")
+        s = LabelledSet(folder.name, folder, manifest)
+        for c in store.clips():
+            label = by_file.get(Path(c.path).name)
+            if label is not None:
+                s.labels[c.name] = label
+        counts: dict[str, int] = {}
+        for lab in s.labels.values():
+            counts[lab] = counts.get(lab, 0) + 1
+        # a label with one clip has nothing to find
+        s.labels = {c: lab for c, lab in s.labels.items() if counts[lab] > 1}
+        out.append((s, store))
+    return out
+
+
+# -- metrics ---------------------------------------------------------------------------------
+
+
+@dataclass
+class Score:
+    p1: list[float] = field(default_factory=list)
+    pk: list[float] = field(default_factory=list)
+    ap: list[float] = field(default_factory=list)
+    seconds: list[float] = field(default_factory=list)
+
+    def add(self, ranking: Sequence[str], relevant: set[str], seconds: float) -> None:
+        k = len(relevant)
+        self.p1.append(float(bool(ranking) and ranking[0] in relevant))
+        self.pk.append(sum(r in relevant for r in ranking[:k]) / k)
+        hits, total = 0, 0.0
+        for i, r in enumerate(ranking, start=1):
+            if r in relevant:
+                hits += 1
+                total += hits / i
+        self.ap.append(total / k)
+        self.seconds.append(seconds)
+
+    def merge(self, other: Score) -> None:
+        self.p1 += other.p1
+        self.pk += other.pk
+        self.ap += other.ap
+        self.seconds += other.seconds
+
+    def cells(self) -> list[str]:
+        return [
+            f"{np.mean(self.p1):.3f}",
+            f"{np.mean(self.pk):.3f}",
+            f"{np.mean(self.ap):.3f}",
+            f"{1e3 * np.median(self.seconds):.2f}",
+        ]
+
+
+# -- baselines -------------------------------------------------------------------------------
+
+
+def resample_time(t: NDArray[np.float64], X: NDArray[np.float64], n: int) -> NDArray[np.float64]:
+    g = np.linspace(t[0], t[-1], n)
+    return np.column_stack([np.interp(g, t, X[:, d]) for d in range(3)])
+
+
+def resample_arc(X: NDArray[np.float64], n: int) -> NDArray[np.float64]:
+    seg = np.linalg.norm(np.diff(X, axis=0), axis=1)
+    keep = np.concatenate([[True], seg > 0])
+    s = np.concatenate([[0.0], np.cumsum(seg)])[keep]
+    if s[-1] <= 0:
+        return np.repeat(X[:1], n, axis=0)
+    g = np.linspace(0.0, s[-1], n)
+    return np.column_stack([np.interp(g, s, X[keep, d]) for d in range(3)])
+
+
+def centred(P: NDArray[np.float64], scale: bool = False) -> NDArray[np.float64]:
+    P = P - P.mean(axis=0)
+    if scale:
+        r = float(np.sqrt(np.mean(np.sum(P**2, axis=1))))
+        if r > 0:
+            P = P / r
+    return P
+
+
+def baseline_shapes(store: Store, names: Sequence[str]) -> dict[str, dict[str, NDArray]]:
+    out: dict[str, dict[str, NDArray]] = {
+        "arc32": {},
+        "arc32 scaled": {},
+        "dtw scaled": {},
+        "time32": {},
+    }
+    for n in names:
+        d = store.clip_data(n)
+        X = d.samples[:, :3]
+        out["arc32"][n] = centred(resample_arc(X, 32))
+        out["arc32 scaled"][n] = centred(resample_arc(X, 32), True)
+        out["dtw scaled"][n] = centred(resample_time(d.times, X, 64), True)
+        out["time32"][n] = centred(resample_time(d.times, X, 32))
+    return out
+
+
+def eval_baseline(kind: str, shapes: dict[str, NDArray], s: LabelledSet, depth: int) -> Score:
+    names = list(shapes)
+    score = Score()
+    if kind == "dtw scaled":
+        for q in names:
+            t0 = time.perf_counter()
+            d = np.array([dtw(shapes[q], shapes[o]) if o != q else np.inf for o in names])
+            order = np.argsort(d, kind="stable")[:depth]
+            score.add([names[i] for i in order], s.relevant(q), time.perf_counter() - t0)
+        return score
+    M = np.stack([shapes[n].ravel() for n in names])
+    sq = np.sum(M**2, axis=1)
+    for i, q in enumerate(names):
+        t0 = time.perf_counter()
+        d = sq + sq[i] - 2 * M @ M[i]
+        d[i] = np.inf
+        order = np.argsort(d, kind="stable")[:depth]
+        score.add([names[j] for j in order], s.relevant(q), time.perf_counter() - t0)
+    return score
+
+
+# -- mdb -------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A descriptor configuration and query options: one row of the ablation."""
+
+    name: str
+    options: DescriptorOptions
+    rerank: str | None = None
+    settings: tuple[tuple[str, object], ...] = ()  # module constants set for the run
+
+
+def eval_mdb(store: Store, s: LabelledSet, v: Variant, depth: int) -> Score:
+    saved = []
+    for key, value in v.settings:
+        mod_name, attr = key.rsplit(".", 1)
+        mod = sys.modules[mod_name]
+        saved.append((mod, attr, getattr(mod, attr)))
+        setattr(mod, attr, value)
+    try:
+        if store.descriptor_options() != v.options:
+            reindex(store, v.options)
+        score = Score()
+        for q in s.labels:
+            rel = s.relevant(q)
+            t0 = time.perf_counter()
+            res = mquery.query(store, q, k=len(rel), rerank=v.rerank)  # type: ignore[arg-type]
+            dt = time.perf_counter() - t0
+            ranking = [m.name for m in res.results if m.name in s.labels]
+            if depth > len(rel):
+                deep = mquery.query(store, q, k=depth, rerank=v.rerank)  # type: ignore[arg-type]
+                full = [m.name for m in deep.results if m.name in s.labels]
+                # P@1, P@k from the k-result query (as `mdb query -k`), mAP from the deep one
+                score.add(ranking, rel, dt)
+                score.ap[-1] = _ap(full, rel)
+            else:
+                score.add(ranking, rel, dt)
+        return score
+    finally:
+        for mod, attr, value in saved:
+            setattr(mod, attr, value)
+
+
+def _ap(ranking: Sequence[str], relevant: set[str]) -> float:
+    hits, total = 0, 0.0
+    for i, r in enumerate(ranking, start=1):
+        if r in relevant:
+            hits += 1
+            total += hits / i
+    return total / len(relevant)
+
+
+def variants() -> dict[str, Variant]:
+    """The ablation: each row adds or changes one thing (keys for ``--variants``)."""
+    d0 = DescriptorOptions(trim=False)
+    t = replace(d0, trim=True)
+    pen = "mdb.rerank.PENALTY"
+    pts = "mdb.rerank.POINTS"
+    sc = replace(d0, scale=True, size_weight=0.1)
+    out = [
+        ("base", Variant("descriptors as before (no trim, no re-rank)", d0)),
+        ("base+dtw0", Variant("+ re-rank, no penalty", d0, "dtw", ((pen, 0.0),))),
+        ("base+dtw", Variant("+ re-rank, penalty 0.05", d0, "dtw")),
+        ("base+dtw.2", Variant("+ re-rank, penalty 0.2", d0, "dtw", ((pen, 0.2),))),
+        ("base+dtw64", Variant("+ re-rank 64 points", d0, "dtw", ((pts, 64),))),
+        ("trim", Variant("+ still ends trimmed", t)),
+        ("trim+dtw0", Variant("+ trim + re-rank, no penalty", t, "dtw", ((pen, 0.0),))),
+        ("trim+dtw", Variant("+ trim + re-rank, penalty 0.05", t, "dtw")),
+        ("p32", Variant("32 points (16 + 16)", replace(d0, points=32))),
+        ("arc", Variant("arc only", replace(d0, resample="arc"))),
+        ("time", Variant("time only", replace(d0, resample="time"))),
+        ("sw0.5", Variant("speed weight 0.5", replace(d0, speed_weight=0.5))),
+        ("scale", Variant("scale", replace(d0, scale=True))),
+        ("scale+size", Variant("scale + log size 0.1", sc)),
+        ("scale+size+dtw", Variant("scale + log size 0.1 + re-rank", sc, "dtw")),
+        ("scale+dtw", Variant("scale + re-rank", replace(d0, scale=True), "dtw")),
+        ("default", Variant("mdb default", DescriptorOptions())),
+    ]
+    return dict(out)
+
+
+def log(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("sets", nargs="+", type=Path)
+    ap.add_argument("--variants", default="default")
+    ap.add_argument("--baselines", default="arc32,arc32 scaled,dtw scaled,time32")
+    ap.add_argument("--depth", type=int, default=100)
+    ap.add_argument("--work", type=Path, default=Path("/tmp/mdb_labelled"))
+    ap.add_argument("--fresh", action="store_true")
+    ap.add_argument("--write", action="store_true")
+    a = ap.parse_args(argv)
+    t_start = time.perf_counter()
+    table = variants()
+    rows: list[list[str]] = []
+    sources: list[str] = []
+    for folder in a.sets:
+        parts = load_set(folder, a.work, a.fresh)
+        m = parts[0][0].manifest
+        n_clips = sum(len(p.labels) for p, _ in parts)
+        n_labels = sum(len(set(p.labels.values())) for p, _ in parts)
+        sizes = sorted({len(p.relevant(c)) + 1 for p, _ in parts for c in p.labels})
+        dbs = f" in {len(parts)} databases" if len(parts) > 1 else ""
+        sources.append(
+            f"- **{folder.name}**: {n_clips} clips{dbs}, {n_labels} labels "
+            f"(class sizes {sizes[0]}-{sizes[-1]}). Source {m['source']}, commit "
+            f"`{str(m['commit'])[:12]}`, licence: {m['licence']}. Labels: {m['labels']}. "
+            f"{m.get('notes', '')}"
+        )
+        for key in a.variants.split(","):
+            v = table[key]
+            t0 = time.perf_counter()
+            sc = Score()
+            for p, store in parts:
+                sc.merge(eval_mdb(store, p, v, a.depth))
+            log(f"{folder.name} {v.name}: {sc.cells()} ({time.perf_counter() - t0:.0f} s)")
+            rows.append([folder.name, v.name, *sc.cells()])
+        if a.baselines:
+            shapes = [baseline_shapes(store, list(p.labels)) for p, store in parts]
+            for kind in a.baselines.split(","):
+                t0 = time.perf_counter()
+                sc = Score()
+                for (p, _), sh in zip(parts, shapes, strict=True):
+                    sc.merge(eval_baseline(kind, sh[kind], p, a.depth))
+                log(f"{folder.name} {kind}: {sc.cells()} ({time.perf_counter() - t0:.0f} s)")
+                rows.append([folder.name, f"baseline {kind}", *sc.cells()])
+        for _, store in parts:
+            store.close()
+    out = report(rows, sources, a, time.perf_counter() - t_start)
+    print("\n".join(out))
+    if a.write:
+        text = DOC.read_text()
+        head, rest = text.split(START)
+        _, tail = rest.split(END)
+        DOC.write_text(head + START + "\n\n" + "\n".join(out) + "\n\n" + END + tail)
+    return 0
+
+
+def report(
+    rows: list[list[str]], sources: list[str], a: argparse.Namespace, secs: float
+) -> list[str]:
+    now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    load = os.getloadavg()[0]
+    out = [
+        f"Measured {now} on {platform.node()} ({platform.machine()}, {os.cpu_count()} cores, "
+        f"Python {platform.python_version()}, load average {load:.1f}); command "
+        f"`scripts/eval_labelled.py {' '.join(str(p) for p in a.sets)} --variants {a.variants}`; "
+        f"{secs:.0f} s. P@k: k = the label's size - 1; mAP over the first {a.depth} results; "
+        "ms: median per query (mdb: one `query` call with k results; baselines: a scan of the "
+        "set in numpy, DTW one pair at a time).",
+        "",
+        *sources,
+        "",
+        "| set | method | P@1 | P@k | mAP | ms |",
+        "|---|---|---|---|---|---|",
+        *(f"| {' | '.join(r)} |" for r in rows),
+    ]
+    return out
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
