@@ -202,6 +202,7 @@ def rerank_kernel(
     upper: np.ndarray,
     lower: np.ndarray,
     paths: np.ndarray,
+    extra: np.ndarray,
     w: int,
     penalty: float,
     up: int,
@@ -210,7 +211,7 @@ def rerank_kernel(
     keep: int,
 ) -> np.ndarray:  # pragma: no cover
     """Warping-penalised DTW of ``Q (n, 3)`` against centred candidate paths
-    ``(nc, n, 3)``, LB_Keogh-pruned.
+    ``(nc, n, 3)``, LB_Keogh-pruned, plus a fixed cost ``extra[i]`` per candidate.
 
     Each path is turned about axis ``up`` to the angle that best fits ``Q`` (``rotate``)
     and divided by its RMS radius (``scale``). The cost is the summed squared distance along
@@ -256,7 +257,7 @@ def rerank_kernel(
                 for j in range(n):
                     for d in range(3):
                         W[j, d] /= r
-        cutoff = best[-1]
+        cutoff = best[-1] - extra[i]
         lb = 0.0
         for j in range(n):
             for d in range(3):
@@ -298,7 +299,7 @@ def rerank_kernel(
                 break
         if abandoned:
             continue
-        cost = prev[n]
+        cost = prev[n] + extra[i]
         out[i] = cost
         if cost < best[-1]:
             k = best.shape[0] - 1

@@ -89,7 +89,7 @@ def query(
     file: Path | None = None,
     markers: tuple[str, ...] = (),
     k: int = 10,
-    rerank: Rerank = None,
+    rerank: Rerank = "dtw",
 ) -> QueryResult:
     """The ``k`` nearest clips (or segments, for a part) to ``like`` or to a capture ``file``.
 
@@ -99,7 +99,8 @@ def query(
         file: instead of ``like``: a capture read and compressed on the fly (nothing stored).
         markers: with ``file``: the points to track (default: the right wrist).
         k: how many results.
-        rerank: ``"dtw"``: re-order the index's candidates by DTW between target paths.
+        rerank: ``"dtw"`` (the default): re-order the index's whole-clip candidates by
+            warping-penalised DTW between target paths (``mdb.rerank``); None: index order.
     """
     if (like is None) == (file is None):
         raise InvalidInputError("give a clip (like) or a capture file, not both")
@@ -128,7 +129,7 @@ def search_targets(
     *,
     part: bool = False,
     k: int = 10,
-    rerank: Rerank = None,
+    rerank: Rerank = "dtw",
     exclude: str | None = None,
 ) -> tuple[list[Match], list[str]]:
     """The nearest clips (``part=False``) or segments (``part=True``) to a target sequence.
@@ -318,6 +319,7 @@ def _rerank_clips(
         store.descriptor_options(),
         keep=k,
         key=(store.identity(), store.generation(), store.descriptor_options()),
+        descriptor=[m.distance for m in candidates],
     )
     order = sorted(range(len(candidates)), key=lambda j: (not np.isfinite(d[j]), d[j], j))
     return [

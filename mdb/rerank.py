@@ -31,6 +31,10 @@ from mdb.descriptors import AXES, DescriptorOptions, path_at
 POINTS = 32
 #: Sakoe-Chiba band, a fraction of POINTS.
 BAND = 0.1
+#: The score of a candidate is ``sqrt(dtw**2 + (DESCRIPTOR_WEIGHT * descriptor)**2)``, both
+#: RMS-like distances: the index's descriptor distance (which also sees the speed profile
+#: and duration) keeps a say.
+DESCRIPTOR_WEIGHT = 0.0
 #: Cost of one non-diagonal warping step, times the query's mean squared radius
 #: (chosen on the development sets, docs/retrieval.md "Labelled motions").
 PENALTY = 0.05
@@ -129,6 +133,7 @@ def rerank_distances(
     *,
     keep: int,
     key: tuple[object, ...] = (),
+    descriptor: Sequence[float] = (),
 ) -> NDArray[np.float64]:
     """Distances of the query path to each candidate ``(name, start, end)``.
 
@@ -142,6 +147,7 @@ def rerank_distances(
             best is abandoned early.
         key: the database state the candidates come from (identity, generation): paths
             are kept in memory under it; empty: nothing is kept.
+        descriptor: the candidates' descriptor distances (weighted by DESCRIPTOR_WEIGHT).
 
     Returns:
         ``(len(candidates),)`` RMS distances, ``inf`` for the abandoned.
@@ -155,12 +161,17 @@ def rerank_distances(
     upper, lower = envelope(Q, w)
     penalty = PENALTY * float(np.mean(np.sum(Q**2, axis=1)))
     spans = [(c[0], float(c[1]), float(c[2])) for c in candidates]
-    paths = (CACHE if key else PathCache()).get(key or ("once",), spans, read)
+    # the key names the resampling too: paths of another POINTS are never mixed in
+    paths = (CACHE if key else PathCache()).get((*key, POINTS) if key else ("once",), spans, read)
+    extra = np.zeros(len(spans))
+    if descriptor and DESCRIPTOR_WEIGHT:
+        extra = POINTS * (DESCRIPTOR_WEIGHT * np.asarray(descriptor, dtype=np.float64)) ** 2
     cost = rerank_kernel(
         Q,
         upper,
         lower,
         np.ascontiguousarray(paths),
+        extra,
         w,
         penalty,
         AXES[options.vertical],

@@ -20,6 +20,11 @@ The full run writes its section of ``docs/benchmarks.md``; ``--quick`` stops at 
 writes nothing.
 
     .venv/bin/python scripts/bench_query.py [--quick]
+
+``--store`` measures instead the whole-clip query through the store (``mdb.query.query``,
+k = 10, one faiss thread) with and without ``rerank="dtw"`` on a database of ``--clips``
+(100 000) synthetic clips built as ``scripts/bench_serve.py`` builds its own (cached under
+``/tmp``), and writes its own section (``bench_query_store``).
 """
 
 from __future__ import annotations
@@ -381,10 +386,84 @@ def load_average() -> str:
 # ------------------------------------------------------------------------------- main
 
 
+STORE_START, STORE_END = "<!-- bench_query_store:start -->", "<!-- bench_query_store:end -->"
+
+
+def store_bench(clips: int, queries: int, write: bool) -> None:
+    """Whole-clip query latency through the store, with and without the re-rank."""
+    import random
+
+    from bench_serve import build
+
+    from mdb.query import query
+    from mdb.store import Store
+
+    db = Path(f"/tmp/mdb_bench_query_store/{clips}.db")
+    db.parent.mkdir(parents=True, exist_ok=True)
+    if not db.exists():
+        build(db, clips)
+    faiss.omp_set_num_threads(1)
+    with Store(db) as store:
+        names = store.names()
+        pick = random.Random(SEED_QUERIES).sample(names, queries)
+        rows = []
+        for rerank in (None, "dtw"):
+            query(store, pick[0], k=K, rerank=rerank)  # loads the index, compiles numba
+            for label in ("first pass", "second pass"):
+                times = []
+                for name in pick:
+                    t0 = time.perf_counter()
+                    query(store, name, k=K, rerank=rerank)
+                    times.append(time.perf_counter() - t0)
+                times.sort()
+                med = 1e3 * statistics.median(times)
+                p99 = 1e3 * times[min(len(times) - 1, int(0.99 * len(times)))]
+                rows.append((str(rerank or "none"), label, med, p99))
+                print(f"rerank={rerank} {label}: median {med:.2f} ms, p99 {p99:.2f} ms", flush=True)
+                if rerank is None:
+                    break  # nothing is cached without the re-rank
+    now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    lines = [
+        f"Measured {now} on {platform.node()} ({cpu_model()}, {os.cpu_count()} cores, "
+        f"load average {load_average()}); `scripts/bench_query.py --store --clips {clips}`: "
+        f"{queries} whole-clip queries (`mdb.query.query`, k = {K}, clips drawn with seed "
+        f"{SEED_QUERIES}) on a database of {clips} synthetic clips (`bench_serve.build`), one "
+        "faiss thread. The re-rank's first pass reads each candidate's targets (one SQLite "
+        "read per query); the second finds them in its memory cache (`mdb.rerank.PathCache`).",
+        "",
+        "| rerank | pass | median ms | p99 ms |",
+        "|---|---|---|---|",
+        *(f"| {r} | {p} | {m:.2f} | {q:.2f} |" for r, p, m, q in rows),
+    ]
+    print("\n".join(lines))
+    if write:
+        doc = ROOT / "docs" / "benchmarks.md"
+        text = doc.read_text()
+        block = STORE_START + "\n\n" + "\n".join(lines) + "\n\n" + STORE_END
+        if STORE_START in text:
+            head, rest = text.split(STORE_START)
+            text = head + block + rest.split(STORE_END)[1]
+        else:
+            text += "\n## Whole-clip query through the store (scripts/bench_query.py --store)\n\n"
+            text += block + "\n"
+        doc.write_text(text)
+
+
+SEED_QUERIES = 20261218
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="10k and 100k only, write nothing")
+    parser.add_argument("--store", action="store_true", help="whole-clip queries via the store")
+    parser.add_argument("--clips", type=int, default=100_000, help="with --store: clips")
+    parser.add_argument("--queries", type=int, default=300, help="with --store: queries")
+    parser.add_argument("--no-write", action="store_true", help="with --store: print only")
     args = parser.parse_args()
+    if args.store:
+        sys.path.insert(0, str(ROOT / "scripts"))
+        store_bench(args.clips, args.queries, not args.no_write)
+        return
     t_start = time.perf_counter()
     started = datetime.datetime.now(datetime.UTC)
     load_start = load_average()

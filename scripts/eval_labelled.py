@@ -31,7 +31,7 @@ import os
 import platform
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -42,14 +42,13 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from mdb import query as mquery  # noqa: E402
+from mdb import rerank as _rerank  # noqa: E402,F401  (its constants are varied)
 from mdb.descriptors import DescriptorOptions  # noqa: E402
 from mdb.dtw import dtw  # noqa: E402
-from mdb import rerank as _rerank  # noqa: E402,F401  (its constants are varied)
 from mdb.index import reindex  # noqa: E402
 from mdb.ingest import IngestOptions, ingest  # noqa: E402
 from mdb.store import Store  # noqa: E402
 
-START, END = "<!-- eval_labelled:start -->", "<!-- eval_labelled:end -->"
 DOC = ROOT / "docs" / "retrieval.md"
 
 
@@ -269,30 +268,25 @@ def _ap(ranking: Sequence[str], relevant: set[str]) -> float:
 
 
 def variants() -> dict[str, Variant]:
-    """The ablation: each row adds or changes one thing (keys for ``--variants``)."""
-    d0 = DescriptorOptions(trim=False)
-    t = replace(d0, trim=True)
-    pen = "mdb.rerank.PENALTY"
-    pts = "mdb.rerank.POINTS"
-    sc = replace(d0, scale=True, size_weight=0.1)
+    """The ablation, one change a row (keys for ``--variants``)."""
+    d = DescriptorOptions()
+    t = replace(d, trim=True)
+    pen, pts, band = "mdb.rerank.PENALTY", "mdb.rerank.POINTS", "mdb.rerank.BAND"
     out = [
-        ("base", Variant("descriptors as before (no trim, no re-rank)", d0)),
-        ("base+dtw0", Variant("+ re-rank, no penalty", d0, "dtw", ((pen, 0.0),))),
-        ("base+dtw", Variant("+ re-rank, penalty 0.05", d0, "dtw")),
-        ("base+dtw.2", Variant("+ re-rank, penalty 0.2", d0, "dtw", ((pen, 0.2),))),
-        ("base+dtw64", Variant("+ re-rank 64 points", d0, "dtw", ((pts, 64),))),
-        ("trim", Variant("+ still ends trimmed", t)),
-        ("trim+dtw0", Variant("+ trim + re-rank, no penalty", t, "dtw", ((pen, 0.0),))),
-        ("trim+dtw", Variant("+ trim + re-rank, penalty 0.05", t, "dtw")),
-        ("p32", Variant("32 points (16 + 16)", replace(d0, points=32))),
-        ("arc", Variant("arc only", replace(d0, resample="arc"))),
-        ("time", Variant("time only", replace(d0, resample="time"))),
-        ("sw0.5", Variant("speed weight 0.5", replace(d0, speed_weight=0.5))),
-        ("scale", Variant("scale", replace(d0, scale=True))),
-        ("scale+size", Variant("scale + log size 0.1", sc)),
-        ("scale+size+dtw", Variant("scale + log size 0.1 + re-rank", sc, "dtw")),
-        ("scale+dtw", Variant("scale + re-rank", replace(d0, scale=True), "dtw")),
-        ("default", Variant("mdb default", DescriptorOptions())),
+        ("default", Variant("**mdb default** (index + re-rank, penalty 0.05)", d, "dtw")),
+        ("index", Variant("index only (`rerank=None`, the default before)", d)),
+        (
+            "old",
+            Variant("re-rank as before (64 points, no penalty)", d, "dtw", ((pts, 64), (pen, 0.0))),
+        ),
+        ("nopen", Variant("re-rank, no penalty", d, "dtw", ((pen, 0.0),))),
+        ("pen.2", Variant("re-rank, penalty 0.2", d, "dtw", ((pen, 0.2),))),
+        ("band.2", Variant("re-rank, band 0.2", d, "dtw", ((band, 0.2),))),
+        ("trim", Variant("still ends trimmed, index only", t)),
+        ("trim+dtw", Variant("still ends trimmed + re-rank", t, "dtw")),
+        ("scale+dtw", Variant("scale + re-rank", replace(d, scale=True), "dtw")),
+        ("time", Variant("index only, time resampling only", replace(d, resample="time"))),
+        ("arc", Variant("index only, arc-length resampling only", replace(d, resample="arc"))),
     ]
     return dict(out)
 
@@ -304,12 +298,16 @@ def log(msg: str) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("sets", nargs="+", type=Path)
-    ap.add_argument("--variants", default="default")
+    ap.add_argument(
+        "--variants",
+        default="default,index,old,nopen,pen.2,band.2,trim,trim+dtw,scale+dtw,time,arc",
+    )
     ap.add_argument("--baselines", default="arc32,arc32 scaled,dtw scaled,time32")
-    ap.add_argument("--depth", type=int, default=100)
+    ap.add_argument("--depth", type=int, default=50)
     ap.add_argument("--work", type=Path, default=Path("/tmp/mdb_labelled"))
     ap.add_argument("--fresh", action="store_true")
-    ap.add_argument("--write", action="store_true")
+    ap.add_argument("--write", action="store_true", help="replace the section in the docs")
+    ap.add_argument("--section", default="eval_labelled", help="the docs' marker name")
     a = ap.parse_args(argv)
     t_start = time.perf_counter()
     table = variants()
@@ -350,10 +348,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     out = report(rows, sources, a, time.perf_counter() - t_start)
     print("\n".join(out))
     if a.write:
+        start, end = f"<!-- {a.section}:start -->", f"<!-- {a.section}:end -->"
         text = DOC.read_text()
-        head, rest = text.split(START)
-        _, tail = rest.split(END)
-        DOC.write_text(head + START + "\n\n" + "\n".join(out) + "\n\n" + END + tail)
+        head, rest = text.split(start)
+        _, tail = rest.split(end)
+        DOC.write_text(head + start + "\n\n" + "\n".join(out) + "\n\n" + end + tail)
     return 0
 
 
@@ -365,7 +364,7 @@ def report(
     out = [
         f"Measured {now} on {platform.node()} ({platform.machine()}, {os.cpu_count()} cores, "
         f"Python {platform.python_version()}, load average {load:.1f}); command "
-        f"`scripts/eval_labelled.py {' '.join(str(p) for p in a.sets)} --variants {a.variants}`; "
+        f"`scripts/eval_labelled.py {' '.join(str(p) for p in a.sets)}`; "
         f"{secs:.0f} s. P@k: k = the label's size - 1; mAP over the first {a.depth} results; "
         "ms: median per query (mdb: one `query` call with k results; baselines: a scan of the "
         "set in numpy, DTW one pair at a time).",

@@ -77,7 +77,8 @@ def bandai(gitdir: Path, out: Path) -> None:
         "bandai1": (
             groups["1"],
             slice(None),
-            "content (walk, bow, kick, ...): its styles (up to 15) are the class members; contents with a single take left out",
+            "content (walk, bow, kick, ...): its styles (up to 15) are the class members; "
+            "contents with a single take left out",
         ),
         "bandai2": (
             groups["2"],
@@ -113,7 +114,8 @@ def bandai(gitdir: Path, out: Path) -> None:
                 "licence": licence,
                 "labels": how,
                 "markers": ["Hand_R"],
-                "notes": "BVH, 30 fps; tracked at the right hand joint Hand_R (mdb has no wrist alias for it)",
+                "notes": "BVH, 30 fps; tracked at the right hand joint Hand_R "
+                "(mdb has no wrist alias for it)",
             },
         )
 
@@ -159,12 +161,15 @@ def dollar(gitdir: Path, out: Path) -> None:
                 "source": "Wobbrock, Wilson and Li (2007), $1 unistroke gesture logs (xml_logs), "
                 "as carried by github:ITT23/assignment-06-gesture-recognition-vairasza",
                 "commit": commit,
-                "licence": "none stated by the authors (published for research use); kept outside the repository",
-                "labels": f"gesture (16 gestures, 10 takes each at speed '{speed}'), one database per "
-                "subject (11 subjects s01-s11; writer-dependent retrieval as in the $1 paper)",
+                "licence": "none stated by the authors (published for research use); "
+                "kept outside the repository",
+                "labels": f"gesture (16 gestures, 10 takes each at speed '{speed}'), one "
+                "database per subject (11 subjects s01-s11; writer-dependent retrieval as in "
+                "the $1 paper)",
                 "markers": ["pen"],
                 "notes": f"stylus on a Pocket PC screen; pixels x {MM_PER_PIXEL} mm, y flipped, "
-                f"resampled linearly to {DOLLAR_RATE:g} Hz from the logged times; written as CSV in mm",
+                f"resampled linearly to {DOLLAR_RATE:g} Hz from the logged times; "
+                "written as CSV in mm",
             },
         )
 

@@ -119,3 +119,42 @@ def test_turn_turns_the_canonical_heading_only_with_rotation():
     np.testing.assert_array_equal(describe(t, X, rot, turn=1.0)[48:], base[48:])  # speed
     plain = DescriptorOptions()
     assert np.array_equal(describe(t, X, plain, turn=1.0), describe(t, X, plain))
+
+
+def test_still_ends_are_trimmed_despite_noise():
+    from mdb.descriptors import still_span
+
+    rng = np.random.default_rng(0)
+    t = np.linspace(0, 4, 401)
+    X = np.zeros((401, 3))
+    move = (t >= 1.0) & (t <= 3.0)
+    X[move, 0] = 0.3 * (1 - np.cos(np.pi * (t[move] - 1.0) / 2.0)) / 2
+    X[t > 3.0, 0] = 0.3
+    X += rng.normal(scale=0.001, size=X.shape)  # a resting wrist's noise
+    start, end = still_span(t, X)
+    assert 1.0 < start < 1.4 and 2.6 < end < 3.0
+    # a clip that barely moves keeps its whole span
+    still = rng.normal(scale=0.001, size=X.shape)
+    assert still_span(t, still) == (0.0, 4.0)
+
+
+def test_trimmed_descriptors_ignore_the_length_of_still_ends():
+    from mdb.descriptors import DescriptorOptions, describe_clip
+
+    t = np.linspace(0, 2, 201)
+    X = np.column_stack([np.sin(np.pi * t), np.cos(np.pi * t), 0 * t]) * 0.2
+    pad = (
+        lambda before, after: (  # noqa: E731
+            np.concatenate([t[0] - before[::-1], t, t[-1] + after]),
+            np.vstack([np.repeat(X[:1], len(before), 0), X, np.repeat(X[-1:], len(after), 0)]),
+        )
+    )
+    a = pad(np.arange(1, 51) * 0.01, np.arange(1, 11) * 0.01)
+    b = pad(np.arange(1, 11) * 0.01, np.arange(1, 81) * 0.01)
+    opt = DescriptorOptions(trim=True)
+    va, sa, ea = describe_clip(*a, opt)
+    vb, sb, eb = describe_clip(*b, opt)
+    assert np.linalg.norm(va - vb) < 0.01
+    assert ea - sa == pytest.approx(eb - sb, abs=0.02)
+    untrimmed = DescriptorOptions()
+    assert np.linalg.norm(describe_clip(*a, untrimmed)[0] - describe_clip(*b, untrimmed)[0]) > 0.05

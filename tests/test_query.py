@@ -353,3 +353,36 @@ def test_part_query_finds_the_right_serve_of_the_tennis_take(db):
     best = matches[0]
     assert best.name in ("tennis_serve", "kinematics_tennis_serve")
     assert best.start == pytest.approx(14.45, abs=0.1) and best.end == pytest.approx(15.62, abs=0.1)
+
+
+def test_copies_of_one_capture_come_back_once(db):
+    """The serve as C3D and as kineticstoolkit's CSV: the same frames, one result."""
+    with Store(db) as s:
+        times, coords = s.targets_of("tennis_serve")
+        matches, _ = search_targets(s, times, coords, k=3)
+        part, _ = search_targets(s, *_part(s, "tennis_serve", 3.0, 6.0), part=True, k=3)
+    first = matches[0]
+    assert {first.name, *first.copies} == {"tennis_serve", "kinematics_tennis_serve"}
+    assert all(m.name not in first.copies for m in matches[1:])
+    assert {part[0].name, *part[0].copies} == {"tennis_serve", "kinematics_tennis_serve"}
+    # overlapping hits of one clip are merged: no later hit overlaps a better one there
+    for i, a in enumerate(part):
+        for b in part[i + 1 :]:
+            if b.name in (a.name, *a.copies):
+                assert b.start >= a.end or b.end <= a.start
+
+
+def test_copies_are_in_the_json(db):
+    with Store(db) as s:
+        result = query(s, "131_01", k=5)
+    body = result.to_json()
+    schema = json.loads((ROOT / "schemas" / "query.schema.json").read_text())
+    jsonschema.validate(body, schema)
+    pair = [r for r in body["results"] if r["name"] in ("tennis_serve", "kinematics_tennis_serve")]
+    assert len(pair) == 1 and len(pair[0]["copies"]) == 1
+
+
+def _part(s, name, start, end):
+    from mdb.descriptors import excerpt
+
+    return excerpt(*s.targets_of(name), start, end)

@@ -36,9 +36,11 @@ from mdb.cli._common import Settings, echo_json, reports_errors
 )
 @click.option(
     "--rerank",
-    type=click.Choice(["dtw"]),
-    default=None,
-    help="Re-order the index's candidates by DTW between target paths.",
+    type=click.Choice(["dtw", "none"]),
+    default="dtw",
+    show_default=True,
+    help="Whole clips: re-order the index's candidates by warping-penalised DTW between "
+    "target paths, or keep the index's order (none).",
 )
 @click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
 @click.pass_obj
@@ -61,7 +63,9 @@ def query(
     if (like is None) == (file is None):
         raise click.UsageError("give --like CLIP or --file PATH")
     with open_store(settings.db) as store:
-        result = run(store, like, file=file, markers=markers, k=k, rerank="dtw" if rerank else None)
+        result = run(
+            store, like, file=file, markers=markers, k=k, rerank="dtw" if rerank == "dtw" else None
+        )
     if as_json:
         echo_json(result.to_json())
         return
