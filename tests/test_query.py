@@ -386,3 +386,12 @@ def _part(s, name, start, end):
     from mdb.descriptors import excerpt
 
     return excerpt(*s.targets_of(name), start, end)
+
+
+def test_cli_lists_copies_after_the_result(db, runner):
+    out = runner.invoke(main, ["--db", str(db), "query", "--like", "131_01", "-k", "5"])
+    assert out.exit_code == 0, out.output
+    line = [ln for ln in out.output.splitlines() if "tennis_serve" in ln]
+    assert len(line) == 1 and "(copies: " in line[0]
+    none = runner.invoke(main, ["--db", str(db), "query", "--like", "131_01", "--rerank", "none"])
+    assert none.exit_code == 0, none.output
