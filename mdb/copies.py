@@ -23,9 +23,10 @@ from mdb.store import ClipData
 #: Metres: samples of copies differ by the rounding of an export (a CSV in mm with a few
 #: decimals, float32 storage), far below any motion.
 SAMPLE_TOLERANCE = 1e-4
-#: Results whose distances to the query differ by more than this (their own unit, metres
-#: or unitless) are not compared: copies are (nearly) equally far from the query.
-DISTANCE_TOLERANCE = 1e-3
+#: Results whose distances to the query differ by more than this fraction of the larger
+#: (at least this much absolutely) are not compared: copies are (nearly) equally far from
+#: the query, and most results are then never read.
+DISTANCE_TOLERANCE = 1e-4
 #: Seconds: spans of copies agree to within this.
 SPAN_TOLERANCE = 0.05
 
@@ -53,7 +54,7 @@ def same_samples(a: ClipData, b: ClipData) -> bool:
 
 def group(
     hits: Sequence[Hit],
-    frames: dict[str, tuple[int, float]],
+    frames: Callable[[str], tuple[int, float]],
     load: Callable[[str], ClipData],
     *,
     merge_overlaps: bool = False,
@@ -62,13 +63,19 @@ def group(
 
     Args:
         hits: the ranked results.
-        frames: each clip's number of frames and rate (Hz): clips that differ in either are
-            never copies.
+        frames: a clip's number of frames and rate (Hz), asked only for likely copies:
+            clips that differ in either are never copies.
         load: a clip's samples (``Store.clip_data``), called only for likely copies.
         merge_overlaps: part results: a later hit whose span overlaps a kept one in the
             same clip is dropped (folded into the better).
     """
     cache: dict[str, ClipData] = {}
+    sizes: dict[str, tuple[int, float]] = {}
+
+    def size(name: str) -> tuple[int, float]:
+        if name not in sizes:
+            sizes[name] = frames(name)
+        return sizes[name]
 
     def data(name: str) -> ClipData:
         if name not in cache:
@@ -85,10 +92,11 @@ def group(
                 break
             if (
                 k.name != h.name
-                and abs(k.distance - h.distance) <= DISTANCE_TOLERANCE
+                and abs(k.distance - h.distance)
+                <= DISTANCE_TOLERANCE * max(1.0, k.distance, h.distance)
                 and abs(k.start - h.start) <= SPAN_TOLERANCE
                 and abs(k.end - h.end) <= SPAN_TOLERANCE
-                and frames.get(k.name, (-1, 0.0)) == frames.get(h.name, (-2, 0.0))
+                and size(k.name) == size(h.name)
                 and same_samples(data(k.name), data(h.name))
             ):
                 home = g

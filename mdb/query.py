@@ -287,10 +287,12 @@ def _group_copies(store: Store, found: list[Match], *, part: bool) -> list[Match
     """Each capture once (``mdb.copies``): copies listed with the best-ranked of them; part
     hits overlapping a better one in the same clip dropped."""
     from mdb.copies import Hit, group
-    from mdb.store.db import clips_named
+
+    def frames(name: str) -> tuple[int, float]:
+        clip = store.clip(name)
+        return clip.frames, clip.rate
 
     hits = [Hit(m.name, m.start, m.end, m.distance) for m in found]
-    frames = {c.name: (c.frames, c.rate) for c in clips_named(store, list({h.name for h in hits}))}
     out = []
     for i, copies in group(hits, frames, store.clip_data, merge_overlaps=part):
         m = found[i]
