@@ -118,6 +118,7 @@ def load_set(folder: Path, work: Path, fresh: bool) -> list[tuple[LabelledSet, S
 @dataclass
 class Score:
     p1: list[float] = field(default_factory=list)
+    p4: list[float] = field(default_factory=list)
     pk: list[float] = field(default_factory=list)
     ap: list[float] = field(default_factory=list)
     seconds: list[float] = field(default_factory=list)
@@ -125,6 +126,7 @@ class Score:
     def add(self, ranking: Sequence[str], relevant: set[str], seconds: float) -> None:
         k = len(relevant)
         self.p1.append(float(bool(ranking) and ranking[0] in relevant))
+        self.p4.append(sum(r in relevant for r in ranking[:4]) / min(4, k))
         self.pk.append(sum(r in relevant for r in ranking[:k]) / k)
         hits, total = 0, 0.0
         for i, r in enumerate(ranking, start=1):
@@ -136,6 +138,7 @@ class Score:
 
     def merge(self, other: Score) -> None:
         self.p1 += other.p1
+        self.p4 += other.p4
         self.pk += other.pk
         self.ap += other.ap
         self.seconds += other.seconds
@@ -143,7 +146,8 @@ class Score:
     def cells(self) -> list[str]:
         return [
             f"{np.mean(self.p1):.3f}",
-            f"{np.mean(self.pk):.3f}",
+            f"{np.mean(self.p4):.4f}",
+            f"{np.mean(self.pk):.4f}",
             f"{np.mean(self.ap):.3f}",
             f"{1e3 * np.median(self.seconds):.2f}",
         ]
@@ -365,14 +369,15 @@ def report(
         f"Measured {now} on {platform.node()} ({platform.machine()}, {os.cpu_count()} cores, "
         f"Python {platform.python_version()}, load average {load:.1f}); command "
         f"`scripts/eval_labelled.py {' '.join(str(p) for p in a.sets)}`; "
-        f"{secs:.0f} s. P@k: k = the label's size - 1; mAP over the first {a.depth} results; "
+        f"{secs:.0f} s. P@4: of the first min(4, k) results; P@k: k = the label's size - 1; "
+        f"mAP over the first {a.depth} results; "
         "ms: median per query (mdb: one `query` call with k results; baselines: a scan of the "
         "set in numpy, DTW one pair at a time).",
         "",
         *sources,
         "",
-        "| set | method | P@1 | P@k | mAP | ms |",
-        "|---|---|---|---|---|---|",
+        "| set | method | P@1 | P@4 | P@k | mAP | ms |",
+        "|---|---|---|---|---|---|---|",
         *(f"| {' | '.join(r)} |" for r in rows),
     ]
     return out
