@@ -143,12 +143,13 @@ def test_trimmed_descriptors_ignore_the_length_of_still_ends():
 
     t = np.linspace(0, 2, 201)
     X = np.column_stack([np.sin(np.pi * t), np.cos(np.pi * t), 0 * t]) * 0.2
-    pad = (
-        lambda before, after: (  # noqa: E731
-            np.concatenate([t[0] - before[::-1], t, t[-1] + after]),
-            np.vstack([np.repeat(X[:1], len(before), 0), X, np.repeat(X[-1:], len(after), 0)]),
-        )
-    )
+
+    def pad(before, after):
+        """The path with still ends of ``before`` and ``after`` (times after each end)."""
+        times = np.concatenate([t[0] - before[::-1], t, t[-1] + after])
+        rest = [np.repeat(X[:1], len(before), 0), X, np.repeat(X[-1:], len(after), 0)]
+        return times, np.vstack(rest)
+
     a = pad(np.arange(1, 51) * 0.01, np.arange(1, 11) * 0.01)
     b = pad(np.arange(1, 11) * 0.01, np.arange(1, 81) * 0.01)
     opt = DescriptorOptions(trim=True)

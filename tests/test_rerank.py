@@ -68,7 +68,10 @@ def test_no_penalty_is_plain_dtw():
 def test_penalty_separates_a_time_shifted_copy():
     """Unpenalised warping makes a shifted bump as good as the original; a penalty does not."""
     t = np.linspace(0, 1, 32)
-    bump = lambda c: np.column_stack([np.exp(-(((t - c) / 0.08) ** 2)), 0 * t, 0 * t])  # noqa: E731
+
+    def bump(c):
+        return np.column_stack([np.exp(-(((t - c) / 0.08) ** 2)), 0 * t, 0 * t])
+
     Q = bump(0.5) - bump(0.5).mean(axis=0)
     P = np.stack([bump(0.5), bump(0.56)])
     P -= P.mean(axis=1, keepdims=True)
