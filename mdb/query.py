@@ -310,7 +310,8 @@ def _rerank_clips(
     k: int,
 ) -> list[Match]:
     """Re-order whole-clip candidates by warping-penalised DTW (``mdb.rerank``); those that
-    cannot be among the ``k`` best keep their index order after the rest."""
+    cannot be among the ``2k + 1`` best (the results before copies are folded) keep their
+    index order after the rest."""
     from mdb.rerank import rerank_distances
 
     d = rerank_distances(
@@ -319,7 +320,7 @@ def _rerank_clips(
         [(m.name, m.start, m.end) for m in candidates],
         store.targets_many,
         store.descriptor_options(),
-        keep=k,
+        keep=2 * k + 1,
         key=(store.identity(), store.generation(), store.descriptor_options()),
         descriptor=[m.distance for m in candidates],
     )
