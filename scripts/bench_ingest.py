@@ -47,7 +47,7 @@ from mdb.capture.c3d_points import Unsupported, read_points  # noqa: E402
 from mdb.dppla import approximate  # noqa: E402
 from mdb.errors import MdbError  # noqa: E402
 from mdb.ingest import IngestOptions, file_hash, process_file, walk  # noqa: E402
-from mdb.retrieval.descriptors import track_descriptors  # noqa: E402
+from mdb.retrieval.descriptors import keep_options, track_descriptors  # noqa: E402
 from mdb.store import Store  # noqa: E402
 
 START, END = "<!-- bench_ingest:start -->", "<!-- bench_ingest:end -->"
@@ -172,7 +172,7 @@ def stages(files: list[Path]) -> tuple[dict[str, float], dict[str, tuple[int, fl
     per_format: dict[str, tuple[int, float]] = {}
     options = IngestOptions()
     with Store(":memory:") as store:
-        describe = store.keep_descriptor_options()
+        describe = keep_options(store)
         for i, path in enumerate(files):
             t0 = time.perf_counter()
             sha, size = file_hash(path)

@@ -36,9 +36,11 @@ from mdb.cli._common import Settings, echo_json, reports_errors
 )
 @click.option(
     "--rerank",
-    type=click.Choice(["dtw"]),
-    default=None,
-    help="Re-order the index's candidates by DTW between target paths.",
+    type=click.Choice(["dtw", "none"]),
+    default="dtw",
+    show_default=True,
+    help="Whole clips: re-order the index's candidates by warping-penalised DTW between "
+    "target paths, or keep the index's order (none).",
 )
 @click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
 @click.pass_obj
@@ -63,12 +65,14 @@ def query(
     item = parse_clip(like) if like is not None else None
     with open_store(settings.db) as store:
         if item is not None:
-            result = run(store, item, k=k, rerank="dtw" if rerank else None)
+            result = run(store, item, k=k, rerank="dtw" if rerank == "dtw" else None)
         else:
             from mdb.ingest import options_of, read_targets
 
             path = read_targets(Path(str(file)), options_of(store, markers=markers))
-            result = run(store, path, k=k, rerank="dtw" if rerank else None, label=str(file))
+            result = run(
+                store, path, k=k, rerank="dtw" if rerank == "dtw" else None, label=str(file)
+            )
     if as_json:
         echo_json(result.to_json())
         return
@@ -81,4 +85,5 @@ def query(
     click.echo("rank    distance" + ("     start-end      " if segment else "  ") + "clip")
     for m in result.results:
         span = f"  {m.start:8.2f}-{m.end:<8.2f}" if segment else ""
-        click.echo(f"{m.rank:>3}  {m.distance:10.4f}{span}  {m.name}")
+        copies = f"  (copies: {', '.join(m.copies)})" if m.copies else ""
+        click.echo(f"{m.rank:>3}  {m.distance:10.4f}{span}  {m.name}{copies}")

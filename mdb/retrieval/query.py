@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from mdb.errors import InvalidInputError
 from mdb.items import ClipRef, Part, clip_of, item_text
 from mdb.retrieval import index as mindex
-from mdb.retrieval.descriptors import describe, stored_options
+from mdb.retrieval.descriptors import describe, stored_options, trim_still
 from mdb.store import Store
 from mdb.targets import TargetPath, excerpt
 
@@ -31,11 +31,15 @@ DTW_POINTS = 64
 
 @dataclass(frozen=True)
 class Match:
+    """One result: a clip (or a span of it, seconds) and its distance to the query;
+    ``copies``: other clips holding the same capture, found at the same place."""
+
     rank: int
     name: str
     distance: float
     start: float
     end: float
+    copies: tuple[str, ...] = ()
 
 
 @dataclass
@@ -57,6 +61,7 @@ class QueryResult:
                     "distance": m.distance,
                     "start": m.start,
                     "end": m.end,
+                    "copies": list(m.copies),
                 }
                 for m in self.results
             ],
@@ -69,7 +74,7 @@ def query(
     like: ClipRef | TargetPath,
     *,
     k: int = 10,
-    rerank: Rerank = None,
+    rerank: Rerank = "dtw",
     label: str | None = None,
 ) -> QueryResult:
     """The ``k`` nearest clips (or segments, for a part) to ``like``.
@@ -81,7 +86,9 @@ def query(
             database (the nearest clips; ``mdb.ingest.read_targets`` makes one from a capture
             file, as ingest would have).
         k: how many results.
-        rerank: ``"dtw"``: re-order the index's candidates by DTW between target paths.
+        rerank: ``"dtw"`` (the default): re-order the index's whole-clip candidates by
+            warping-penalised DTW between target paths (``mdb.retrieval.rerank``); None: index
+            order.
         label: what the result calls the query (default: the clip or part's text form).
     """
     exclude: str | None = None
@@ -109,7 +116,7 @@ def search_targets(
     *,
     part: bool = False,
     k: int = 10,
-    rerank: Rerank = None,
+    rerank: Rerank = "dtw",
     exclude: str | None = None,
 ) -> tuple[list[Match], list[str]]:
     """The nearest clips (``part=False``) or segments (``part=True``) to a target sequence.
@@ -132,13 +139,17 @@ def search_targets(
         raise InvalidInputError(f"unknown re-ranking {rerank!r}; choose: dtw")
     options = stored_options(store)
     loaded = mindex.load(store, "segment" if part else "clip")
-    fetch = k + 1  # the query clip itself may come first
+    fetch = 2 * k + 1  # the query clip itself may come first; copies fold into one result
     if part:
         fetch = max(k * OVERFETCH, REFINE_CANDIDATES)
     if rerank:
         fetch = max(fetch, k * OVERFETCH, 50)
     turns = PROBE_TURNS if part and options.rotation else (0.0,)
-    vectors = np.stack([describe(times, coords, options, turn=a) for a in turns])
+    if part:
+        vectors = np.stack([describe(times, coords, options, turn=a) for a in turns])
+    else:  # as the stored clip descriptors: without still ends (options.trim)
+        times, coords = trim_still(times, coords, options)
+        vectors = describe(times, coords, options)[None]
     dists, ids = mindex.search(loaded, vectors, fetch)
     nearest: dict[int, float] = {}  # the nearest of the query's headings per descriptor
     for d, i in zip(dists.ravel(), ids.ravel(), strict=True):
@@ -160,9 +171,12 @@ def search_targets(
         if SUB_CLIPS:
             found += _sub_probes(store, loaded, times, coords, found, exclude)
         found = _localise(store, times, coords, found, k)
-    if rerank == "dtw" and not part:  # parts are already ranked by this DTW
-        found = _rerank_dtw(store, times, coords, found)
-    results = [Match(r + 1, m.name, m.distance, m.start, m.end) for r, m in enumerate(found[:k])]
+    if rerank == "dtw" and not part:  # parts are already ranked by DTW
+        found = _rerank_clips(store, times, coords, found, k)
+    found = _group_copies(store, found[: 2 * k + 1], part=part)
+    results = [
+        Match(r + 1, m.name, m.distance, m.start, m.end, m.copies) for r, m in enumerate(found[:k])
+    ]
     rebuilt = [f"{loaded.kind} index: {loaded.rebuilt}"] if loaded.rebuilt else []
     return results, rebuilt
 
@@ -257,29 +271,50 @@ def _localise(
     return [Match(0, p.name, p.distance, p.start, p.end) for p in places]
 
 
-def _rerank_dtw(
+def _group_copies(store: Store, found: list[Match], *, part: bool) -> list[Match]:
+    """Each capture once (``mdb.retrieval.copies``): copies listed with the best-ranked of them;
+    part hits overlapping a better one in the same clip dropped."""
+    from mdb.retrieval.copies import Hit, group
+
+    def frames(name: str) -> tuple[int, float]:
+        clip = store.clip(name)
+        return clip.frames, clip.rate
+
+    hits = [Hit(m.name, m.start, m.end, m.distance) for m in found]
+    out = []
+    for i, copies in group(hits, frames, store.clip_data, merge_overlaps=part):
+        m = found[i]
+        out.append(
+            Match(0, m.name, m.distance, m.start, m.end, tuple(found[j].name for j in copies))
+        )
+    return out
+
+
+def _rerank_clips(
     store: Store,
     times: NDArray[np.float64],
     coords: NDArray[np.float64],
     candidates: list[Match],
+    k: int,
 ) -> list[Match]:
-    """Re-score candidates by DTW between the query's target path and each candidate's span,
-    compared as the localisation compares them (``mdb.retrieval.localise.window_distances``:
-    64 points uniform in time, centred, heading fitted with ``rotation``, RMS-scaled with
-    ``scale``)."""
-    from mdb.retrieval.localise import query_path, window_distances
+    """Re-order whole-clip candidates by warping-penalised DTW (``mdb.retrieval.rerank``);
+    those that cannot be among the ``2k + 1`` best (the results before copies are folded) keep
+    their index order after the rest."""
+    from mdb.retrieval.rerank import rerank_distances
 
-    options = stored_options(store)
-    q = query_path(times, coords, options)
-    by_clip: dict[str, list[int]] = {}
-    for j, m in enumerate(candidates):
-        by_clip.setdefault(m.name, []).append(j)
-    scored = list(candidates)
-    for name, js in by_clip.items():
-        t, c = store.targets_of(name)
-        starts = np.array([candidates[j].start for j in js])
-        lengths = np.array([candidates[j].end - candidates[j].start for j in js])
-        for j, d in zip(js, window_distances(q, t, c, starts, lengths, options), strict=True):
-            m = candidates[j]
-            scored[j] = Match(0, m.name, float(d), m.start, m.end)
-    return sorted(scored, key=lambda m: m.distance)
+    d = rerank_distances(
+        times,
+        coords,
+        [(m.name, m.start, m.end) for m in candidates],
+        store.targets_many,
+        stored_options(store),
+        keep=2 * k + 1,
+        key=(store.identity(), store.generation(), stored_options(store)),
+        descriptor=[m.distance for m in candidates],
+    )
+    order = sorted(range(len(candidates)), key=lambda j: (not np.isfinite(d[j]), d[j], j))
+    return [
+        Match(0, candidates[j].name, float(d[j]), candidates[j].start, candidates[j].end)
+        for j in order
+        if np.isfinite(d[j])
+    ] + [candidates[j] for j in order if not np.isfinite(d[j])]
