@@ -356,8 +356,7 @@ def main() -> None:
         f"The 2-worker ingest takes **{t2 / t_ezc3d:.2f}x** the time ezc3d alone needs to "
         f"parse the same files (goal <= 0.5x) at **{fps2:,.0f} frames/s** end to end (goal "
         f">= 100 000). Ingest summary: {runs[2][2]}. CPU seconds count the command and its "
-        "worker processes, and grow less than wall seconds when other jobs share the "
-        "cores, as wall seconds do.",
+        "worker processes: they grow less than wall seconds when other jobs share the cores.",
         "",
         "Where the time goes (the same files, one process, summed):",
         "",
