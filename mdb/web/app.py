@@ -231,11 +231,9 @@ async def clip_routes(request: Request) -> Response:
         return JsonResponse(await _blocking(_clip_json, service, name, max_samples))
     if route == "similar":
         k = p.integer("k", default=10, low=1, high=MAX_K)
-        rerank = p.choice("rerank", ("dtw", ""))
+        rerank = _rerank(p)
         return JsonResponse(
-            await _blocking(
-                lambda: views.similar(service.checked(name), name, k=k, rerank=rerank or None)
-            )
+            await _blocking(lambda: views.similar(service.checked(name), name, k=k, rerank=rerank))
         )
     if route == "segments":
         start = p.required_number("start", low=0.0)
@@ -243,12 +241,12 @@ async def clip_routes(request: Request) -> Response:
         if not start < end:
             raise BadParameter(f"start must be before end ({start:g} >= {end:g})")
         k = p.integer("k", default=10, low=1, high=MAX_K)
-        rerank = p.choice("rerank", ("dtw", ""))
+        rerank = _rerank(p)
 
         def segments() -> dict[str, Any]:
             store = service.checked(name)
             return views.segments(
-                store, store.clip(name), start=start, end=end, k=k, rerank=rerank or None
+                store, store.clip(name), start=start, end=end, k=k, rerank=rerank
             )
 
         return JsonResponse(await _blocking(segments))
@@ -289,6 +287,11 @@ async def _clip_page(service: Service, name: str) -> Response:
         )
         return HTMLResponse(body, status_code=404)
     return _shell(service, "clip.html")
+
+
+def _rerank(p: Params) -> str | None:
+    """``rerank=``: ``dtw`` (the default, as ``mdb query``) or ``none``."""
+    return None if p.choice("rerank", ("dtw", "none", "")) == "none" else "dtw"
 
 
 def _items(p: Params) -> list[Item]:

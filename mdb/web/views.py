@@ -134,7 +134,7 @@ def similar(store: Store, name: str, *, k: int, rerank: str | None) -> dict[str,
     characters its name holds)."""
     from mdb.retrieval.query import query
 
-    return query_json(query(store, name, k=k, rerank="dtw" if rerank else None))
+    return query_json(query(store, name, k=k, rerank="dtw" if rerank == "dtw" else None))
 
 
 def segments(
@@ -151,7 +151,8 @@ def segments(
         raise BadParameter(
             f"the part {start:g}-{end:g} s is outside the clip ({first:g}-{last:g} s)"
         )
-    result = query(store, Part(clip.name, start, end), k=k, rerank="dtw" if rerank else None)
+    how = "dtw" if rerank == "dtw" else None
+    result = query(store, Part(clip.name, start, end), k=k, rerank=how)
     return query_json(result)
 
 
