@@ -320,6 +320,15 @@ class TextFile:
         end = int(self._starts[min(n, len(self._starts) - 1)])
         return decode(self.data[:end]).splitlines()[:n]
 
+    def body(self, first_line: int) -> NDArray[np.uint8]:
+        """The bytes from line ``first_line`` on, as a uint8 view (the file must be plain)."""
+        start = int(self._starts[min(first_line, len(self._starts) - 1)])
+        return self._buf[start:]
+
+    def line_at(self, offset: int) -> int:
+        """The index of the line holding byte ``offset`` (the file must be plain)."""
+        return int(np.searchsorted(self._starts, offset, side="right")) - 1
+
     def table(
         self,
         first_line: int,

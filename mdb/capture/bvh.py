@@ -33,6 +33,7 @@ The MOTION numbers are parsed and the forward kinematics run in compiled loops
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -42,16 +43,16 @@ from numpy.typing import NDArray
 from mdb.capture._common import (
     MAX_FRAMES,
     UNIT_SCALE,
+    TextFile,
     build_capture,
     check_frame_count,
     check_rate,
     checked_unit,
     fail,
-    file_size,
-    read_lines,
 )
 from mdb.capture.base import Capture
 from mdb.capture.registry import FunctionReader, register
+from mdb.errors import CaptureError
 
 _HUMAN_HEIGHT_M = 1.7
 _HEIGHT_RANGE_M = (0.5, 2.6)  # a plausible rest-pose extent, children to tall adults
@@ -59,6 +60,8 @@ _MAX_HAND_SPEED_M_S = 30.0  # a pitcher's hand peaks near 25 m/s
 _REST_JUMP_M = 1.0  # a first-frame jump of the hands this large is a rest pose, not motion
 _GUESS_UNITS = ("m", "cm", "mm", "in", "cmu")
 _AXES = {"x": 0, "y": 1, "z": 2}
+_MOTION = re.compile(rb"^[ \t\r]*MOTION[ \t\r]*$", re.MULTILINE | re.IGNORECASE)
+_MOTION_HEADER_LINES = 8  # lines decoded after MOTION to find 'Frames:' and 'Frame Time:'
 
 
 @dataclass
@@ -304,13 +307,11 @@ def _motion_header(lines: list[str], start: int, display: str) -> tuple[int, flo
     return frames, frame_time, i
 
 
-def _motion_values(lines: list[str], display: str) -> NDArray[np.float64]:
-    """All numbers of the MOTION rows, in order (one compiled pass, ``float()`` for the rare
-    tokens it does not take)."""
+def _motion_values(buf: NDArray[np.uint8], display: str) -> NDArray[np.float64]:
+    """All numbers of the MOTION rows (their bytes), in order (one compiled pass, ``float()``
+    for the rare tokens it does not take)."""
     from mdb.capture._kernels import parse_flat
 
-    data = "\n".join(lines).encode("utf-8")
-    buf = np.frombuffer(data, dtype=np.uint8)
     parts: list[NDArray[np.float64]] = []
     while True:
         values, bad, lo, hi = parse_flat(buf)
@@ -344,21 +345,38 @@ def read_bvh(
     Returns:
         A Capture with ``positions`` ``(n_frames, n_joints + n_end_sites, 3)`` in metres.
     """
-    file_size(path, display)
-    lines = read_lines(path, display)
-    if not lines or lines[0].strip().upper() != "HIERARCHY":
+    text = TextFile(path, display)
+    head = text.head(1)
+    if not head or head[0].strip().upper() != "HIERARCHY":
         raise fail(display, "is not a BVH file (no HIERARCHY on the first line)")
-    motion_at = next((i for i, ln in enumerate(lines) if ln.strip().upper() == "MOTION"), None)
+    found = _MOTION.search(text.data) if text.plain else None
+    motion_at: int | None
+    if found is not None:  # decode the hierarchy and the motion header only
+        motion_at = text.line_at(found.start())
+        lines = text.head(motion_at + _MOTION_HEADER_LINES)
+    else:
+        lines = text.lines
+        motion_at = next((i for i, ln in enumerate(lines) if ln.strip().upper() == "MOTION"), None)
     if motion_at is None:
         raise fail(display, "BVH file has no MOTION section")
     joints = parse_hierarchy(" ".join(lines[1:motion_at]).split(), display)
     n_channels = sum(len(j.channels) for j in joints)
     if n_channels == 0:
         raise fail(display, "BVH hierarchy has no channels")
-    frames, frame_time, data_at = _motion_header(lines, motion_at + 1, display)
+    try:
+        frames, frame_time, data_at = _motion_header(lines, motion_at + 1, display)
+    except CaptureError:
+        if len(lines) == len(text.lines):
+            raise
+        lines = text.lines  # the motion header is further down than the lines decoded
+        frames, frame_time, data_at = _motion_header(lines, motion_at + 1, display)
     notes: list[str] = []
 
-    values = _motion_values(lines[data_at:], display)
+    if text.plain:
+        values = _motion_values(text.body(data_at), display)
+    else:
+        data = "\n".join(lines[data_at:]).encode("utf-8")
+        values = _motion_values(np.frombuffer(data, dtype=np.uint8), display)
     if values.size % n_channels:
         raise fail(
             display,

@@ -152,3 +152,21 @@ def test_compiled_fk_equals_scipy(tmp_path: Path, seed: int) -> None:
     capture = read_capture(path, units="cm")
     ref = bvh_reference(path, UNIT_SCALE["cm"])
     np.testing.assert_allclose(capture.positions, ref.positions, rtol=0, atol=1e-9)
+
+
+def test_line_ends_and_a_late_motion_header(tmp_path: Path) -> None:
+    """The bytes path (LF, CRLF), the decoded-lines path (CR only) and a motion header after
+    many blank lines read the same."""
+    path = tmp_path / "plain.bvh"
+    _write(path, _six_channel_motion(5, np.random.default_rng(2)), six=True)
+    text = path.read_text()
+    want = read_capture(path, units="cm").positions
+    variants = {
+        "crlf": text.replace("\n", "\r\n"),
+        "cr": text.replace("\n", "\r"),
+        "late": text.replace("MOTION\n", "MOTION\n" + "\n" * 20),
+    }
+    for name, variant in variants.items():
+        other = tmp_path / f"{name}.bvh"
+        other.write_bytes(variant.encode())
+        np.testing.assert_array_equal(read_capture(other, units="cm").positions, want)
