@@ -39,18 +39,15 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from harness import BENCHMARKS, ROOT, cpu_model, write_section
+from mdb.capture import extract_tracks, read_capture, read_capture_isolated
+from mdb.capture.c3d_points import Unsupported, read_points
+from mdb.dppla import approximate
+from mdb.errors import MdbError
+from mdb.ingest import IngestOptions, file_hash, process_file, walk
+from mdb.retrieval.descriptors import keep_options, track_descriptors
+from mdb.store import Store
 
-from mdb.capture import extract_tracks, read_capture, read_capture_isolated  # noqa: E402
-from mdb.capture.c3d_points import Unsupported, read_points  # noqa: E402
-from mdb.dppla import approximate  # noqa: E402
-from mdb.errors import MdbError  # noqa: E402
-from mdb.ingest import IngestOptions, file_hash, process_file, walk  # noqa: E402
-from mdb.retrieval.descriptors import keep_options, track_descriptors  # noqa: E402
-from mdb.store import Store  # noqa: E402
-
-START, END = "<!-- bench_ingest:start -->", "<!-- bench_ingest:end -->"
 #: a file the numpy reader hands to ezc3d, so that it goes through the reader child
 CHILD_FILE = "BTKData/C3DSamples/c3d.org/sample28/type1.C3D"
 CMU_FRAMES, AMASS_FRAMES = 4_500_000, 17_000_000
@@ -213,7 +210,8 @@ def isolation_cost(corpus: Path, n: int = 40) -> list[tuple[str, float, float, f
     out = []
     for rel in ("missing.trc", CHILD_FILE, "BTKData/TRCSamples/Knee.trc"):
         path = corpus / rel
-        inner, outer = [], []
+        inner: list[float] = []
+        outer: list[float] = []
         for i in range(n + 1):
             for read, times in ((read_capture, inner), (read_capture_isolated, outer)):
                 t0 = time.perf_counter()
@@ -307,20 +305,12 @@ def main() -> None:
     one = one_file(originals[0], args.repeats)
     load_end = load()
 
-    cpu = next(
-        (
-            ln.split(":", 1)[1].strip()
-            for ln in Path("/proc/cpuinfo").read_text().splitlines()
-            if ln.startswith("model name")
-        ),
-        platform.processor(),
-    )
+    cpu = cpu_model()
     n_files = len(files)
     handed = sum(1 for f in originals if not _numpy_reads(f))
     t2 = runs[2][0]
     fps2 = frames / t2
     lines = [
-        START,
         "## Ingest (`scripts/bench_ingest.py`)",
         "",
         f"{started:%Y-%m-%d %H:%M} UTC, {cpu}, {os.cpu_count()} cores, Python "
@@ -407,17 +397,10 @@ def main() -> None:
     lines += ["| format | frames | seconds | frames/s |", "|---|---:|---:|---:|"]
     for fmt, (n, secs) in sorted(per_format.items()):
         lines.append(f"| {fmt} | {n:,} | {secs:.3f} | {n / max(secs, 1e-9):,.0f} |")
-    lines.append(END)
     text = "\n".join(lines)
     print(text)
     if not args.no_write:
-        doc = ROOT / "docs" / "benchmarks.md"
-        old = doc.read_text() if doc.exists() else "# Benchmarks\n"
-        if START in old:
-            old = old[: old.index(START)] + text + old[old.index(END) + len(END) :]
-        else:
-            old = old.rstrip() + "\n\n" + text + "\n"
-        doc.write_text(old)
+        write_section(BENCHMARKS, "bench_ingest", text)
 
 
 if __name__ == "__main__":

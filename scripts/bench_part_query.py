@@ -20,41 +20,33 @@ between the ``bench_part_query`` markers of ``docs/benchmarks.md`` (``--no-write
 from __future__ import annotations
 
 import argparse
-import datetime
 import hashlib
 import os
-import platform
 import shutil
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
+import eval_retrieval as ev
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "scripts"))
-
-import eval_retrieval as ev  # noqa: E402
-
-from mdb.datasets import gesture, smooth_3d  # noqa: E402
-from mdb.datasets.trajectories import GESTURES  # noqa: E402
-from mdb.dppla import approximate  # noqa: E402
-from mdb.retrieval import index as mindex  # noqa: E402
-from mdb.retrieval import query as mquery  # noqa: E402
-from mdb.retrieval.descriptors import (  # noqa: E402
+from harness import BENCHMARKS, stamp, write_section
+from mdb.datasets import gesture, smooth_3d
+from mdb.datasets.trajectories import GESTURES
+from mdb.dppla import approximate
+from mdb.retrieval import index as mindex
+from mdb.retrieval import query as mquery
+from mdb.retrieval.descriptors import (
     describe,
     keep_options,
     stored_options,
     track_descriptors,
 )
-from mdb.retrieval.query import search_targets  # noqa: E402
-from mdb.store import CaptureInfo, Store, TrackRecord  # noqa: E402
-from mdb.targets import excerpt  # noqa: E402
+from mdb.retrieval.query import search_targets
+from mdb.store import CaptureInfo, Store, TrackRecord
+from mdb.targets import excerpt
 
-START, END = "<!-- bench_part_query:start -->", "<!-- bench_part_query:end -->"
-DOC = ROOT / "docs" / "benchmarks.md"
+DOC = BENCHMARKS
 WORK = Path("/tmp/mdb_bench_part")
 RATE = 100.0
 SEED = 20261213
@@ -245,23 +237,21 @@ def main() -> int:
         r = run(db, excerpts, copies)
         ev.log(f"{label}: {r}")
         rows.append((label, r))
-    load = os.getloadavg()
-    now = datetime.datetime.now().strftime("%Y-%m-%d %H:%M")
+    command = (
+        f".venv/bin/python scripts/bench_part_query.py --clips {args.clips} "
+        f"--excerpts {args.excerpts}"
+    )
     lines = [
-        START,
         "## Part-query latency (`scripts/bench_part_query.py`)",
         "",
-        f"Measured {now} on {platform.node()} ({os.cpu_count()} cores, Python "
-        f"{platform.python_version()}, load average {load[0]:.2f} at the end), "
-        f"`.venv/bin/python scripts/bench_part_query.py --clips {args.clips} "
-        f"--excerpts {args.excerpts}`: {args.excerpts} (b) excerpts (not rotated) queried one "
+        f"{stamp(command)} {args.excerpts} (b) excerpts (not rotated) queried one "
         "at a time, k = 10. The stages are timed separately, repeating the work the query "
         "does: *whole part*: describing it, the segment-index search and the candidates' "
         "rows; *sub-windows*: describing and searching its sub-windows (`_sub_probes`); "
         "*localisation*: the rest (the candidate clips' targets from SQLite, windowed DTW, "
         "polish), as the median of the total minus the two. *Without sub-windows*: the same "
-        "queries again with `mdb.retrieval.query.SUB_CLIPS` set to 0 for that pass (only the whole "
-        "part's 40 nearest segments are localised). *Recall*: the share of the exact 40 (10) "
+        "queries again with `mdb.retrieval.query.SUB_CLIPS` set to 0 for that pass (only the "
+        "whole part's 40 nearest segments are localised). *Recall*: the share of the exact 40 (10) "
         "nearest segment vectors (a flat scan) that `mdb.retrieval.index.search` returns for "
         "k = 40, for the "
         "excerpts' whole-part descriptors and for their sub-window descriptors "
@@ -282,16 +272,10 @@ def main() -> int:
             f"{r['recall40_whole']:.3f} ({r['recall10_whole']:.3f}) | "
             f"{r['recall40_sub']:.3f} ({r['recall10_sub']:.3f}) |".replace(",", " ")
         )
-    lines += ["", END]
     text = "\n".join(lines) + "\n"
     print(text)
     if not args.no_write:
-        old = DOC.read_text()
-        if START in old and END in old:
-            old = old[: old.index(START)] + text + old[old.index(END) + len(END) + 1 :]
-        else:
-            old = old + "\n" + text
-        DOC.write_text(old)
+        write_section(DOC, "bench_part_query", text)
         ev.log(f"wrote {DOC}")
     return 0
 

@@ -1,11 +1,11 @@
 """Query latency, build time and recall of the descriptor index at 10 000 to 1 000 000 vectors.
 
 Descriptors are realistic, not uniform noise: a few thousand real descriptors (clip and
-segment, ``mdb.retrieval.descriptors.track_descriptors`` of DPPLA targets) of seeded synthetic gestures
-and smooth paths, grown to 1 000 000 by mixing each with a near neighbour and adding a little
-Gaussian noise; the queries are 1 000 more such vectors, held out of the index. Every index is
-wrapped in ``IndexIDMap2`` as ``mdb.retrieval.index.build`` does and queried one vector at a time with
-k = 10, as the CLI does. Measures:
+segment, ``mdb.retrieval.descriptors.track_descriptors`` of DPPLA targets) of seeded synthetic
+gestures and smooth paths, grown to 1 000 000 by mixing each with a near neighbour and adding a
+little Gaussian noise; the queries are 1 000 more such vectors, held out of the index. Every index
+is wrapped in ``IndexIDMap2`` as ``mdb.retrieval.index.build`` does and queried one vector at a time
+with k = 10, as the CLI does. Measures:
 
 * the exact ``IndexFlatL2`` at each size with 1 and 2 faiss threads, and other exact
   single-query paths at 100 000 (numpy matvec, ``IndexFlatIP`` over norm-augmented vectors, a
@@ -35,7 +35,6 @@ import math
 import os
 import platform
 import statistics
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -46,16 +45,13 @@ import faiss
 import numpy as np
 from numpy.typing import NDArray
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from harness import BENCHMARKS, cpu_model, write_section
+from mdb.datasets import gesture, smooth_3d
+from mdb.datasets.trajectories import GESTURES
+from mdb.dppla import approximate
+from mdb.retrieval import index as mdb_index
+from mdb.retrieval.descriptors import DescriptorOptions, track_descriptors
 
-from mdb.datasets import gesture, smooth_3d  # noqa: E402
-from mdb.datasets.trajectories import GESTURES  # noqa: E402
-from mdb.dppla import approximate  # noqa: E402
-from mdb.retrieval import index as mdb_index  # noqa: E402
-from mdb.retrieval.descriptors import DescriptorOptions, track_descriptors  # noqa: E402
-
-START, END = "<!-- bench_query:start -->", "<!-- bench_query:end -->"
 K = 10
 DIM = DescriptorOptions().dim  # the shipped descriptors (65 since the duration element)
 RATE = 100.0
@@ -367,26 +363,12 @@ def measure(
     return row
 
 
-def cpu_model() -> str:
-    """The CPU model from /proc/cpuinfo."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
 def load_average() -> str:
     """The 1, 5 and 15 minute load averages."""
     return ", ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
 # ------------------------------------------------------------------------------- main
-
-
-STORE_START, STORE_END = "<!-- bench_query_store:start -->", "<!-- bench_query_store:end -->"
 
 
 def store_bench(clips: int, queries: int, write: bool) -> None:
@@ -426,10 +408,12 @@ def store_bench(clips: int, queries: int, write: bool) -> None:
     lines = [
         f"Measured {now} on {platform.node()} ({cpu_model()}, {os.cpu_count()} cores, "
         f"load average {load_average()}); `scripts/bench_query.py --store --clips {clips}`: "
-        f"{queries} whole-clip queries (`mdb.retrieval.query.query`, k = {K}, clips drawn with seed "
+        f"{queries} whole-clip queries (`mdb.retrieval.query.query`, k = {K}, clips drawn with "
+        "seed "
         f"{SEED_QUERIES}) on a database of {clips} synthetic clips (`bench_serve.build`), one "
         "faiss thread. The re-rank's first pass reads each candidate's targets (one SQLite "
-        "read per query); the second finds them in its memory cache (`mdb.retrieval.rerank.PathCache`).",
+        "read per query); the second finds them in its memory cache "
+        "(`mdb.retrieval.rerank.PathCache`).",
         "",
         "| rerank | pass | median ms | p99 ms |",
         "|---|---|---|---|",
@@ -437,22 +421,13 @@ def store_bench(clips: int, queries: int, write: bool) -> None:
     ]
     print("\n".join(lines))
     if write:
-        doc = ROOT / "docs" / "benchmarks.md"
-        text = doc.read_text()
-        block = STORE_START + "\n\n" + "\n".join(lines) + "\n\n" + STORE_END
-        if STORE_START in text:
-            head, rest = text.split(STORE_START)
-            text = head + block + rest.split(STORE_END)[1]
-        else:
-            text += "\n## Whole-clip query through the store (scripts/bench_query.py --store)\n\n"
-            text += block + "\n"
-        doc.write_text(text)
+        write_section(BENCHMARKS, "bench_query_store", "\n" + "\n".join(lines) + "\n")
 
 
 SEED_QUERIES = 20261218
 
 
-def main() -> None:
+def main() -> None:  # noqa: PLR0915 - a report: one section after another
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="10k and 100k only, write nothing")
     parser.add_argument("--store", action="store_true", help="whole-clip queries via the store")
@@ -461,7 +436,6 @@ def main() -> None:
     parser.add_argument("--no-write", action="store_true", help="with --store: print only")
     args = parser.parse_args()
     if args.store:
-        sys.path.insert(0, str(ROOT / "scripts"))
         store_bench(args.clips, args.queries, not args.no_write)
         return
     t_start = time.perf_counter()
@@ -551,7 +525,7 @@ def main() -> None:
                     f"{mdb_index.PREFIX_DIMS} dims, {mdb_index.PREFIX_CANDIDATES} candidates)",
                     "yes (proven bound, flat fallback)",
                     t_shipped,
-                    lambda q, shipped=shipped: mdb_index.search(shipped, q, K),
+                    lambda q, shipped=shipped: mdb_index.search(shipped, q, K),  # type: ignore[misc]
                     queries,
                     truth,
                     None,
@@ -638,13 +612,7 @@ def main() -> None:
     print()
     print(text)
     if not args.quick:
-        doc = ROOT / "docs" / "benchmarks.md"
-        old = doc.read_text() if doc.exists() else "# Benchmarks\n"
-        if START in old and END in old:
-            old = old[: old.index(START)] + text + old[old.index(END) + len(END) :]
-        else:
-            old = old.rstrip() + "\n\n" + text + "\n"
-        doc.write_text(old)
+        write_section(BENCHMARKS, "bench_query", text)
 
 
 def hnsw_rows(
@@ -764,7 +732,6 @@ def report(
     """The markdown section."""
     command = ".venv/bin/python scripts/bench_query.py" + (" --quick" if args.quick else "")
     lines = [
-        START,
         "## Query latency and recall (`scripts/bench_query.py`)",
         "",
         "Generated by the script; do not edit by hand.",
@@ -868,7 +835,8 @@ def report(
     lines += [
         "### Other single-query paths (exact unless stated)",
         "",
-        "The PCA-prefix bound is not in faiss: it would be a change to `mdb.retrieval.index`. It is "
+        "The PCA-prefix bound is not in faiss: it would be a change to `mdb.retrieval.index`. "
+        "It is "
         "exact by construction (a rotation keeps distances; the distance over a prefix of "
         "coordinates is a lower bound; a relative slack of "
         f"{BOUND_SLACK:g} covers float32 rounding; unproven queries fall back to the full "
@@ -909,7 +877,6 @@ def report(
             f"({mdb_index.EXACT_LIMIT:,}) means ~{per * mdb_index.EXACT_LIMIT * 1e3:.1f} ms "
             "exact searches just below it."
         )
-    lines.append(END)
     return lines
 
 

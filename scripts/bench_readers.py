@@ -28,13 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from harness import BENCHMARKS, ROOT, write_section
+from mdb.capture import read_capture
+from mdb.capture.bvh import forward_kinematics, parse_hierarchy
 
-from mdb.capture import read_capture  # noqa: E402
-from mdb.capture.bvh import forward_kinematics, parse_hierarchy  # noqa: E402
-
-START, END = "<!-- bench_readers:start -->", "<!-- bench_readers:end -->"
 BASELINE = "f5a1933"  # the readers before #19 item 2
 CMU = ROOT.parent / "shared" / "data" / "captures" / "bvh11-cmu131" / "131_01.bvh"
 N_MARKERS = 40
@@ -122,8 +119,8 @@ def main() -> None:
         old = {name: old_module(name, args.baseline) for name in ("trc", "csv", "bvh")}
         for name, path in (("trc", trc), ("csv", csv), ("bvh", bvh)):
             reader = getattr(old[name], f"read_{name}")
-            new_s = median_seconds(lambda p=path: read_capture(p), args.repeats)
-            old_s = median_seconds(lambda r=reader, p=path: r(p, display=str(p)), args.repeats)
+            new_s = median_seconds(lambda p=path: read_capture(p), args.repeats)  # type: ignore[misc]
+            old_s = median_seconds(lambda r=reader, p=path: r(p, display=str(p)), args.repeats)  # type: ignore[misc]
             rows.append((f"{name.upper()} read_capture", new_s, old_s))
         lines = bvh.read_text().splitlines()
         motion_at = lines.index("MOTION")
@@ -143,7 +140,6 @@ def main() -> None:
 
     now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     out = [
-        START,
         "## Reader parse speed (`scripts/bench_readers.py`)",
         "",
         f"{now}; {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
@@ -165,22 +161,11 @@ def main() -> None:
         "",
         "Goals (#19 item 2): TRC/CSV >= 200 k frames/s per core on 40-marker files; BVH forward "
         "kinematics >= 100 k frames/s per core on CMU-size skeletons.",
-        END,
     ]
     text = "\n".join(out)
     print(text)
     if not args.no_write:
-        doc = ROOT / "docs" / "benchmarks.md"
-        old_text = doc.read_text()
-        if START in old_text and END in old_text:
-            head, tail = (
-                old_text[: old_text.index(START)],
-                old_text[old_text.index(END) + len(END) :],
-            )
-            old_text = head + text + tail
-        else:
-            old_text = old_text.rstrip("\n") + "\n\n" + text + "\n"
-        doc.write_text(old_text)
+        write_section(BENCHMARKS, "bench_readers", text)
 
 
 if __name__ == "__main__":

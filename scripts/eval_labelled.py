@@ -38,16 +38,14 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from mdb import rerank as _rerank  # noqa: E402,F401  (its constants are varied)
-from mdb.ingest import IngestOptions, ingest  # noqa: E402
-from mdb.retrieval import query as mquery  # noqa: E402
-from mdb.retrieval.descriptors import DescriptorOptions, stored_options  # noqa: E402
-from mdb.retrieval.dtw import dtw  # noqa: E402
-from mdb.retrieval.index import reindex  # noqa: E402
-from mdb.store import Store  # noqa: E402
+from harness import ROOT, write_section
+from mdb.ingest import IngestOptions, ingest
+from mdb.retrieval import query as mquery
+from mdb.retrieval import rerank as _rerank  # noqa: F401  (its constants are varied)
+from mdb.retrieval.descriptors import DescriptorOptions, stored_options
+from mdb.retrieval.dtw import dtw
+from mdb.retrieval.index import reindex
+from mdb.store import Store
 
 DOC = ROOT / "docs" / "retrieval.md"
 
@@ -356,11 +354,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     out = report(rows, sources, a, time.perf_counter() - t_start)
     print("\n".join(out))
     if a.write:
-        start, end = f"<!-- {a.section}:start -->", f"<!-- {a.section}:end -->"
-        text = DOC.read_text()
-        head, rest = text.split(start)
-        _, tail = rest.split(end)
-        DOC.write_text(head + start + "\n\n" + "\n".join(out) + "\n\n" + end + tail)
+        write_section(DOC, a.section, "\n" + "\n".join(out) + "\n")
     return 0
 
 

@@ -40,23 +40,20 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from harness import ROOT, table, write_section
+from mdb.datasets import gesture
+from mdb.datasets.trajectories import GESTURES
+from mdb.dppla import approximate
+from mdb.ingest import IngestOptions, ingest
+from mdb.retrieval.descriptors import DescriptorOptions, stored_options
+from mdb.retrieval.dtw import dtw
+from mdb.retrieval.index import reindex
+from mdb.retrieval.localise import distance_near
+from mdb.retrieval.query import Match, query, search_targets
+from mdb.store import Store
 
-from mdb.datasets import gesture  # noqa: E402
-from mdb.datasets.trajectories import GESTURES  # noqa: E402
-from mdb.dppla import approximate  # noqa: E402
-from mdb.ingest import IngestOptions, ingest  # noqa: E402
-from mdb.retrieval.descriptors import DescriptorOptions, stored_options  # noqa: E402
-from mdb.retrieval.dtw import dtw  # noqa: E402
-from mdb.retrieval.index import reindex  # noqa: E402
-from mdb.retrieval.localise import distance_near  # noqa: E402
-from mdb.retrieval.query import Match, query, search_targets  # noqa: E402
-from mdb.store import Store  # noqa: E402
-
-START, END = "<!-- eval_retrieval:start -->", "<!-- eval_retrieval:end -->"
 DOC = ROOT / "docs" / "retrieval.md"
-CORPUS = Path(os.environ.get("MDB_CORPUS", "/work/shared/data/captures"))
+CORPUS = Path(os.environ.get("MDB_CORPUS", ROOT.parent / "shared" / "data" / "captures"))
 WORK = Path("/tmp/mdb_eval")
 #: Points per sequence in the brute-force DTW baseline (raw samples resampled in time, centred).
 BASE_POINTS = 64
@@ -591,10 +588,9 @@ def eval_excerpts_baseline(
 # -- the run ---------------------------------------------------------------------------------
 
 
-def table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
-    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    out += ["| " + " | ".join(r) + " |" for r in rows]
-    return out
+def table_lines(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+    """:func:`harness.table` as lines."""
+    return table(header, rows).splitlines()
 
 
 def log(msg: str) -> None:
@@ -732,8 +728,6 @@ def main(argv: Sequence[str] | None = None) -> int:  # noqa: PLR0915 - one table
     now = datetime.datetime.now().strftime("%Y-%m-%d %H:%M")
     d = default
     lines = [
-        START,
-        "",
         f"Measured {now} on {platform.node()} ({platform.machine()}, {os.cpu_count()} cores, "
         f"Python {platform.python_version()}; a shared machine with another benchmark "
         f"running, so times are noisy); command `.venv/bin/python scripts/eval_retrieval.py"
@@ -754,7 +748,7 @@ def main(argv: Sequence[str] | None = None) -> int:  # noqa: PLR0915 - one table
         "### Default descriptors against brute-force DTW",
         "",
     ]
-    lines += table(
+    lines += table_lines(
         ["set", "method", "P@1", "mAP", "ms/query"],
         [
             ["(a) near-duplicates (14)", "mdb index", *d["a"].cells()],
@@ -794,7 +788,7 @@ def main(argv: Sequence[str] | None = None) -> int:  # noqa: PLR0915 - one table
         '"+dtw" columns with `rerank="dtw"`.',
         "",
     ]
-    lines += table(
+    lines += table_lines(
         [
             "variant",
             "(a) P@1",
@@ -823,7 +817,7 @@ def main(argv: Sequence[str] | None = None) -> int:  # noqa: PLR0915 - one table
         "database has one vertical axis.",
         "",
     ]
-    lines += table(
+    lines += table_lines(
         ["descriptors", "excerpts", "rerank", "P@1 clip+place", "P@1 clip", "MRR", "ms/query"],
         [
             [a, b, c, f"{p.P1:.3f}", f"{q.P1:.3f}", f"{p.mAP:.3f}", f"{p.ms:.0f}"]
@@ -843,17 +837,11 @@ def main(argv: Sequence[str] | None = None) -> int:  # noqa: PLR0915 - one table
         ms = sc.misses
         shown = "; ".join(ms[:10]) + (f"; ... ({len(ms) - 10} more)" if len(ms) > 10 else "")
         lines.append(f"- {label}: {len(ms)} misses{': ' + shown if ms else ''}")
-    lines += ["", END]
     text = "\n".join(lines) + "\n"
     print(text)
     (WORK / ("report-partial.md" if partial else "report.md")).write_text(text)
     if not args.no_write and not partial:
-        old = DOC.read_text() if DOC.exists() else ""
-        if START in old and END in old:
-            old = old[: old.index(START)] + text + old[old.index(END) + len(END) + 1 :]
-        else:
-            old = old + "\n" + text
-        DOC.write_text(old)
+        write_section(DOC, "eval_retrieval", text, title="# Retrieval")
         log(f"wrote {DOC}")
     return 0
 

@@ -21,6 +21,7 @@ import re
 import subprocess
 import xml.etree.ElementTree as ET
 from collections import defaultdict
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -49,7 +50,7 @@ def files(gitdir: Path, prefix: str) -> list[str]:
     return sorted(out)
 
 
-def write_set(root: Path, rows: list[tuple[str, ...]], manifest: dict[str, object]) -> None:
+def write_set(root: Path, rows: Sequence[tuple[str, ...]], manifest: dict[str, object]) -> None:
     """``rows``: (file, label) or (file, label, group); each group is its own database."""
     with open(root / "labels.csv", "w", newline="") as f:
         w = csv.writer(f)
@@ -136,7 +137,8 @@ def dollar(gitdir: Path, out: Path) -> None:
             gesture = re.sub(r"\d+\.xml$", "", fname)
             g = ET.fromstring(git(gitdir, "show", f"HEAD:{p}").decode("utf-8-sig"))
             pts = [
-                (float(e.get("X")), float(e.get("Y")), float(e.get("T"))) for e in g.iter("Point")
+                (float(e.get("X", "nan")), float(e.get("Y", "nan")), float(e.get("T", "nan")))
+                for e in g.iter("Point")
             ]
             A = np.array(pts)
             t = (A[:, 2] - A[0, 2]) / 1000.0

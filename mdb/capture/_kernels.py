@@ -19,7 +19,7 @@ _POW10 = np.array([10.0**k for k in range(23)])
 
 
 @njit(cache=True, nogil=True)
-def _number(buf, lo, hi, pow10):  # type: ignore[no-untyped-def]
+def _number(buf, lo, hi, pow10):  # type: ignore[no-untyped-def]  # noqa: C901 - a compiled kernel: one loop nest
     """Value of ``buf[lo:hi]`` (stripped, not empty) and a status: 0 number, 1 NaN, 2 hard."""
     i = lo
     neg = False
@@ -91,7 +91,7 @@ def _number(buf, lo, hi, pow10):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, nogil=True)
-def parse_table(buf, starts, delim, n_cols, max_hard):  # type: ignore[no-untyped-def]
+def parse_table(buf, starts, delim, n_cols, max_hard):  # type: ignore[no-untyped-def]  # noqa: C901, PLR0915 - a compiled kernel: one loop nest
     """Parse lines of delimited numbers, in one pass over the bytes.
 
     Args:
@@ -272,7 +272,7 @@ def parse_flat(buf):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, nogil=True)
-def forward_kinematics(motion, parents, offsets, kinds, axes, columns, counts):  # type: ignore[no-untyped-def]
+def forward_kinematics(motion, parents, offsets, kinds, axes, columns, counts):  # type: ignore[no-untyped-def]  # noqa: C901 - a compiled kernel: one loop nest
     """World positions of every joint over all frames (see :mod:`mdb.capture.bvh`).
 
     Args:

@@ -226,7 +226,7 @@ def _frames(claims: list[tuple[int, str]], present: int) -> tuple[int, list[str]
     raise Unsupported(f"frame counts disagree: {claims}, the data holds {present}")
 
 
-def read_points(path: Path, *, size: int) -> C3DPoints:
+def read_points(path: Path, *, size: int) -> C3DPoints:  # noqa: C901, PLR0915 - header, parameters, point block: one format
     """Read a C3D file's points with numpy.
 
     Args:

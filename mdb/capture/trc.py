@@ -103,7 +103,7 @@ def _is_number(text: str) -> bool:
     return True
 
 
-def read_trc(
+def read_trc(  # noqa: C901, PLR0915 - the header's fields, then the rows: one format
     path: Path,
     *,
     display: str,

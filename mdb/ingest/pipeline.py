@@ -388,7 +388,7 @@ def ingest(
         ) from None
 
 
-def _ingest(
+def _ingest(  # noqa: PLR0915 - walk, hash, name, record, index: the ingest's steps in order
     store: Store,
     paths: Sequence[Path | str],
     options: IngestOptions | None,

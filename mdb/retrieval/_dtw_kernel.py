@@ -197,7 +197,7 @@ def span_paths_kernel(
 
 
 @njit(cache=True, nogil=True)
-def rerank_kernel(
+def rerank_kernel(  # noqa: C901, PLR0915 - a compiled kernel: one loop nest
     Q: np.ndarray,
     upper: np.ndarray,
     lower: np.ndarray,

@@ -245,9 +245,7 @@ async def clip_routes(request: Request) -> Response:
 
         def segments() -> dict[str, Any]:
             store = service.checked(name)
-            return views.segments(
-                store, store.clip(name), start=start, end=end, k=k, rerank=rerank
-            )
+            return views.segments(store, store.clip(name), start=start, end=end, k=k, rerank=rerank)
 
         return JsonResponse(await _blocking(segments))
     range_header = request.headers.get("range")

@@ -151,8 +151,9 @@ def segments(
         raise BadParameter(
             f"the part {start:g}-{end:g} s is outside the clip ({first:g}-{last:g} s)"
         )
-    how = "dtw" if rerank == "dtw" else None
-    result = query(store, Part(clip.name, start, end), k=k, rerank=how)
+    result = query(
+        store, Part(clip.name, start, end), k=k, rerank="dtw" if rerank == "dtw" else None
+    )
     return query_json(result)
 
 

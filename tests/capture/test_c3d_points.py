@@ -63,14 +63,14 @@ C3D_FILES = sorted(
 )
 
 
-def _either(read, path: Path, rel: str):  # type: ignore[no-untyped-def]
+def _either(read, path: Path, rel: str):
     try:
         return read(path, display=rel)
     except CaptureError as exc:
         return exc
 
 
-def assert_same(a, b) -> None:  # type: ignore[no-untyped-def]
+def assert_same(a, b) -> None:
     assert (a.labels, a.rate, a.units, a.notes) == (b.labels, b.rate, b.units, b.notes)
     np.testing.assert_array_equal(a.gaps, b.gaps)
     np.testing.assert_allclose(a.positions, b.positions, rtol=2**-23, atol=0)

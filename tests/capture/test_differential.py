@@ -9,7 +9,6 @@ difference that is not in them fails, and so does an entry that no longer holds.
 from __future__ import annotations
 
 import struct
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -67,10 +66,6 @@ C3D_DIFFERENCES: dict[str, tuple[str, ...]] = {
 SGI = "MIPS processor type not supported"
 #: C3D files mdb refuses: (fragment of mdb's message, what ezc3d does with the file).
 C3D_REFUSED: dict[str, tuple[str, str]] = {
-    C3D + "c3d.org/sample01/Eb015si.c3d": (SGI, "refuses: SGI/MIPS"),
-    C3D + "c3d.org/sample01/Eb015sr.c3d": (SGI, "refuses: SGI/MIPS"),
-    C3D + "c3d.org/sample02/sgi_int.c3d": (SGI, "refuses: SGI/MIPS"),
-    C3D + "c3d.org/sample02/sgi_real.c3d": (SGI, "refuses: SGI/MIPS"),
     C3D + "c3d.org/sample06/MACsample.c3d": (SGI, "refuses: SGI/MIPS"),
     C3D + "c3d.org/sample13/Dance.c3d": ("OFFSET parameter is not an INT", "refuses"),
     C3D + "c3d.org/sample13/golfswing.c3d": ("OFFSET parameter is not an INT", "refuses"),
@@ -79,7 +74,6 @@ C3D_REFUSED: dict[str, tuple[str, str]] = {
         "refuses (crashes when told to ignore bad formatting)",
     ),
     C3D + "c3d.org/sample20/phasespace_sample.c3d": ("holds no 3D points", "no points"),
-    C3D + "c3d.org/sample22/BKINtechnologies.c3d": ("not standard", "refuses"),
     C3D + "others/1123x01EMG.c3d": ("holds no 3D points", "no points (analog only)"),
     C3D + "others/Analysis.c3d": (
         "holds only model outputs",
@@ -87,7 +81,13 @@ C3D_REFUSED: dict[str, tuple[str, str]] = {
     ),
     C3D + "others/Empty.c3d": ("the file is empty", "refuses: empty"),
     C3D + "others/badParameterOffset.c3d": ("not standard", "refuses"),
-    C3D + "others/mocap36.c3d": ("not standard", "refuses"),
+}
+
+
+#: C3D files mdb reads (its numpy points reader) that neither ezc3d nor the ``c3d`` package
+#: reads, so nothing independent to compare with: why each has no reference.
+C3D_UNREFERENCED: dict[str, str] = {
+    C3D + "others/mocap36.c3d": "ezc3d: 'not standard'; c3d package: a truncated parameter",
 }
 
 
@@ -96,7 +96,7 @@ def _files(suffix: str) -> list[str]:
 
 
 @pytest.mark.parametrize("rel", _files(".c3d"))
-def test_c3d_against_ezc3d(rel: str, corpus: Path, read_corpus) -> None:  # type: ignore[no-untyped-def]
+def test_c3d_against_ezc3d(rel: str, corpus: Path, read_corpus) -> None:
     path = corpus / rel
     capture = read_corpus(rel)  # shared with test_corpus: each file is parsed once a session
     if isinstance(capture, CaptureError):
@@ -107,6 +107,9 @@ def test_c3d_against_ezc3d(rel: str, corpus: Path, read_corpus) -> None:  # type
     try:
         ref = ezc3d_reference(path)
     except (RuntimeError, OSError, ValueError) as exc:  # ezc3d refuses: the c3d package decides
+        if rel in C3D_UNREFERENCED:
+            assert capture.n_frames > 0 and capture.n_points > 0
+            return
         ref = c3d_reference(path)
         assert classify(capture, ref) == C3D_DIFFERENCES.get(rel, ()), f"{rel} ({exc})"
         return
@@ -163,24 +166,6 @@ def _optotrak_like(path: Path, claimed: int, present: int) -> None:
     path.write_bytes(bytes(data))
 
 
-def _reads_frames_present() -> bool:
-    """Whether this branch's C3D reader reads the frames present (decides the xfail)."""
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "probe.c3d"
-        _optotrak_like(path, claimed=1149, present=29)
-        try:
-            return read_capture(path).n_frames == 29
-        except CaptureError:
-            return False
-
-
-@pytest.mark.xfail(
-    not _reads_frames_present(),
-    reason="header claims more frames than present: read the frames present (fixed in c3d.py "
-    "by the C3D reader branch; this branch still refuses with 'header claims ... but the file "
-    "has ... bytes')",
-    strict=True,
-)
 def test_c3d_header_claims_more_frames_than_present(tmp_path: Path) -> None:
     path = tmp_path / "optotrak.c3d"
     _optotrak_like(path, claimed=1149, present=29)

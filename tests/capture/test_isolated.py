@@ -26,7 +26,7 @@ SEGFAULT = "BTKData/C3DSamples/c3d.org/sample18/bad_parameter_section.c3d"
 
 
 @pytest.fixture(autouse=True)
-def fresh_child():  # type: ignore[no-untyped-def]
+def fresh_child():
     """Each test forks its own reader child, so that a monkeypatched worker is the one used."""
     isolated.reset()
     yield

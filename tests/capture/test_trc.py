@@ -116,7 +116,7 @@ def test_parse_table_refuses_text() -> None:
         lambda t: (t + "\n\n").encode(),
     ],
 )
-def test_line_ends_and_encodings(tmp_path: Path, variant) -> None:  # type: ignore[no-untyped-def]
+def test_line_ends_and_encodings(tmp_path: Path, variant) -> None:
     plain = tmp_path / "plain.trc"
     text = _trc(ROWS + ["3\t0.02\t\t\t\t1e3\t-2.5E-1\t7"], frames=3)
     plain.write_text(text)

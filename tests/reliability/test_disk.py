@@ -58,7 +58,7 @@ def folder(examples: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def clean(folder: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[list, int, int]:  # type: ignore[type-arg]
+def clean(folder: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[list, int, int]:
     """A clean ingest's clips, and the database's pages before and after it."""
     path = tmp_path_factory.mktemp("clean") / "clean.sqlite"
     with Store(path) as s:
@@ -73,7 +73,7 @@ def one_line(message: str) -> None:
     assert "\n" not in message.strip() and "Traceback" not in message
 
 
-def test_database_full_mid_ingest(folder: Path, tmp_path: Path, clean) -> None:  # type: ignore[no-untyped-def]
+def test_database_full_mid_ingest(folder: Path, tmp_path: Path, clean) -> None:
     expected, before, after = clean
     assert after - before > 20, (before, after)
     db = tmp_path / "db.sqlite"
@@ -96,7 +96,7 @@ def test_database_full_mid_ingest(folder: Path, tmp_path: Path, clean) -> None: 
     assert_whole(db)
 
 
-def test_read_only_database(folder: Path, tmp_path: Path, clean) -> None:  # type: ignore[no-untyped-def]
+def test_read_only_database(folder: Path, tmp_path: Path, clean) -> None:
     expected, _, _ = clean
     db = tmp_path / "db.sqlite"
     first = sorted(folder.iterdir())[0]
@@ -134,7 +134,7 @@ def tiny_tmpfs(tmp_path: Path) -> Iterator[Path]:
         subprocess.run(["umount", "-l", str(where)], check=False)
 
 
-def test_full_disk(folder: Path, tiny_tmpfs: Path, runner, clean) -> None:  # type: ignore[no-untyped-def]
+def test_full_disk(folder: Path, tiny_tmpfs: Path, runner, clean) -> None:
     expected, _, _ = clean
     db = tiny_tmpfs / "db.sqlite"
     result = runner.invoke(main, ["--db", str(db), "ingest", str(folder)])
@@ -196,7 +196,7 @@ def read_only_db(
             restore()
 
 
-def test_read_only_file(folder: Path, read_only_db, runner, clean) -> None:  # type: ignore[no-untyped-def]
+def test_read_only_file(folder: Path, read_only_db, runner, clean) -> None:
     expected, _, _ = clean
     db, make_writable, before = read_only_db
     result = runner.invoke(main, ["--db", str(db), "ingest", str(folder)])
