@@ -17,6 +17,7 @@ import pytest
 from mdb.capture import UNIT_SCALE, read_capture
 from mdb.errors import CaptureError
 from tests.capture.conftest import KNOWN_BAD, corpus_files
+from tests.capture.ezc3d_writer import write_c3d
 from tests.capture.reference import (
     bvh_reference,
     c3d_reference,
@@ -151,16 +152,9 @@ def test_c3d_against_the_c3d_package(rel: str, corpus: Path) -> None:
 def _optotrak_like(path: Path, claimed: int, present: int) -> None:
     """A float C3D with ``present`` frames whose header claims ``claimed`` (as Optotrak
     exports do: the header counts the whole trial, the file holds what was kept)."""
-    import ezc3d
-
-    c = ezc3d.c3d()
-    c["parameters"]["POINT"]["RATE"]["value"] = [100.0]
-    c["parameters"]["POINT"]["LABELS"]["value"] = ["RWR", "LWR"]
-    c["parameters"]["POINT"]["UNITS"]["value"] = ["mm"]
     points = np.ones((4, 2, present))
     points[:3] = np.arange(present)[None, None, :] + 10.0
-    c["data"]["points"] = points
-    c.write(str(path))
+    write_c3d(path, rate=100.0, labels=["RWR", "LWR"], units="mm", points=points)
     data = bytearray(path.read_bytes())
     data[8:10] = struct.pack("<H", claimed)  # last frame, 1-based
     path.write_bytes(bytes(data))

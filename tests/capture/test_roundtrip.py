@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from mdb.capture import UNIT_SCALE, read_capture
 from mdb.compose.output import write_c3d, write_csv
 from mdb.compose.records import Composition, Side
+from tests.capture.ezc3d_writer import write_c3d as ezc3d_write
 
 RATES = st.sampled_from([25.0, 50.0, 60.0, 100.0, 120.0, 148.0, 200.0, 240.0, 1000.0])
 
@@ -44,25 +45,21 @@ def captures(draw: st.DrawFn) -> dict[str, object]:
 
 
 def _write_ezc3d(path: Path, spec: dict[str, object]) -> None:
-    import ezc3d
-
     coords = np.asarray(spec["coords"])
     n_frames, n_points, _ = coords.shape
-    c = ezc3d.c3d()
-    c["parameters"]["POINT"]["RATE"]["value"] = [spec["rate"]]
-    c["parameters"]["POINT"]["LABELS"]["value"] = list(spec["labels"])  # type: ignore[call-overload]
-    c["parameters"]["POINT"]["UNITS"]["value"] = [spec["unit"]]
     points = np.ones((4, n_points, n_frames))
     points[:3] = coords.transpose(2, 1, 0)
     points[:3, np.asarray(spec["nan_gaps"]).T] = np.nan
-    c["data"]["points"] = points
     residuals = np.zeros((1, n_points, n_frames))
     residuals[0, np.asarray(spec["residual_gaps"]).T] = -1.0
-    c["data"]["meta_points"] = {
-        "residuals": residuals,
-        "camera_masks": np.zeros((7, n_points, n_frames), dtype=bool),
-    }
-    c.write(str(path))
+    ezc3d_write(
+        path,
+        rate=float(spec["rate"]),  # type: ignore[arg-type]
+        labels=list(spec["labels"]),  # type: ignore[call-overload]
+        units=str(spec["unit"]),
+        points=points,
+        residuals=residuals,
+    )
 
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])

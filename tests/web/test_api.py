@@ -209,7 +209,7 @@ def test_segments_are_the_part_query_of_the_cli(client, schemas, web_db):
         ("k=1e3", "k must be an integer, not '1e3'"),
         ("k=ten", "k must be an integer, not 'ten'"),
         ("k=99999999999999999999999999", "k must be in 1..100, not 99999999999999999999999999"),
-        ("rerank=bogus", "rerank must be one of dtw, , not 'bogus'"),
+        ("rerank=bogus", "rerank must be one of dtw, none, , not 'bogus'"),
     ],
 )
 def test_bad_k_is_400(client, schemas, query, message):
