@@ -19,9 +19,22 @@ LOOPBACK = ("127.0.0.1", "::1", "localhost")
     show_default=True,
     help="Longest clip or composition the service renders as video.",
 )
+@click.option(
+    "--allow-host",
+    multiple=True,
+    metavar="NAME",
+    help="Another name the service may be reached under (a request's Host header); "
+    "loopback names and --host are always allowed. Repeatable.",
+)
 @click.pass_obj
 @reports_errors
-def serve(settings: Settings, host: str, port: int, max_render_seconds: float) -> None:
+def serve(
+    settings: Settings,
+    host: str,
+    port: int,
+    max_render_seconds: float,
+    allow_host: tuple[str, ...],
+) -> None:
     """Serve the database read-only over HTTP: clip list, clip view, similar clips,
     figures, playback videos, composition (see docs/web.md). Ctrl-C stops it."""
     import errno
@@ -29,11 +42,16 @@ def serve(settings: Settings, host: str, port: int, max_render_seconds: float) -
 
     from mdb.web.app import create_app
 
-    app = create_app(settings.db, max_render_seconds=max_render_seconds)
+    app = create_app(
+        settings.db,
+        max_render_seconds=max_render_seconds,
+        allowed_hosts=(host, *allow_host),
+    )
     if host not in LOOPBACK:
         click.echo(
             f"warning: serving on {host}, not loopback: anyone who can reach this address "
-            "can read the whole database (there is no authentication)",
+            "can read the whole database (there is no authentication); requests must name "
+            f"{host}, a loopback name or an --allow-host name in their Host header",
             err=True,
         )
     family = socket.AF_INET6 if ":" in host else socket.AF_INET

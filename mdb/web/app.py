@@ -14,7 +14,7 @@ import html
 import logging
 import os
 import threading
-from collections.abc import Awaitable, Callable
+from collections.abc import Awaitable, Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar
@@ -22,6 +22,7 @@ from typing import Any, TypeVar
 from starlette.applications import Starlette
 from starlette.concurrency import run_in_threadpool
 from starlette.exceptions import HTTPException
+from starlette.middleware import Middleware
 from starlette.requests import Request
 from starlette.responses import (
     FileResponse,
@@ -37,6 +38,7 @@ from mdb.errors import InvalidInputError, MdbError, UnknownClipError
 from mdb.items import Item, parse_item
 from mdb.store import Store, open_read_only, ready_for_reading
 from mdb.web import media, views
+from mdb.web.hosts import HostCheck, allowed_names
 from mdb.web.listing import Catalogue, ClipFilter
 from mdb.web.names import name_of
 from mdb.web.params import BadParameter, Busy, Params, RenderTooLong, parse_query
@@ -381,6 +383,7 @@ def create_app(
     video_size: tuple[int, int] = (640, 480),
     max_renders: int = 2,
     static_dir: Path | None = None,
+    allowed_hosts: Sequence[str] = (),
 ) -> Starlette:
     """The web service over the database ``db`` (which must exist).
 
@@ -391,6 +394,8 @@ def create_app(
         video_size: ``(width, height)`` of rendered videos, pixels (multiples of 8).
         max_renders: renders allowed at once; beyond them a request is 503.
         static_dir: the page's files (default: the packaged ``mdb/web/static``).
+        allowed_hosts: names besides loopback that a request's ``Host`` may give (the
+            ``--host`` it is served on); any other ``Host`` is 421 (:mod:`mdb.web.hosts`).
 
     Raises:
         StoreError: ``db`` is missing or not an mdb database.
@@ -428,7 +433,8 @@ def create_app(
         Route("/compose/video.mp4", compose_video),
         Mount("/static", StaticFiles(directory=service.static, check_dir=False), name="static"),
     ]
-    app = Starlette(routes=routes, exception_handlers=handlers)
+    guard = Middleware(HostCheck, names=allowed_names(allowed_hosts))
+    app = Starlette(routes=routes, exception_handlers=handlers, middleware=[guard])
     app.state.service = service
     return app
 

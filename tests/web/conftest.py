@@ -104,7 +104,7 @@ def web_app(web_db: Path, web_cache: Path, web_static: Path) -> Any:
 def client(web_app: Any) -> Iterator[Any]:
     from starlette.testclient import TestClient
 
-    with TestClient(web_app) as c:
+    with TestClient(web_app, base_url="http://127.0.0.1") as c:
         yield c
 
 

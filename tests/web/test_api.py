@@ -473,7 +473,7 @@ def test_too_many_renders_is_503(web_db, tmp_path, web_static, schemas):
     cache = app.state.service.cache
     assert cache._slots.acquire(blocking=False)  # a render in progress holds the only slot
     try:
-        with TestClient(app) as c:
+        with TestClient(app, base_url="http://localhost") as c:
             r = c.get("/clips/gait/fig2.png")
             assert r.status_code == 503
             assert r.headers["retry-after"] == "5"
@@ -581,7 +581,7 @@ def test_unexpected_error_is_a_bare_500(web_db, web_static, tmp_path, monkeypatc
 
     monkeypatch.setattr(views, "clip_detail", boom)
     app = create_app(web_db, cache_dir=tmp_path, static_dir=web_static)
-    with TestClient(app, raise_server_exceptions=False) as c:
+    with TestClient(app, base_url="http://localhost", raise_server_exceptions=False) as c:
         r = c.get("/clips/gait.json")
     assert r.status_code == 500
     assert r.json() == {"error": "internal error"}
@@ -620,7 +620,9 @@ def test_the_listing_follows_a_change_of_the_database(web_db, web_static, tmp_pa
 
     db = tmp_path / "copy.sqlite"
     shutil.copy(web_db, db)
-    with TestClient(create_app(db, cache_dir=tmp_path / "c", static_dir=web_static)) as c:
+    with TestClient(
+        create_app(db, cache_dir=tmp_path / "c", static_dir=web_static), base_url="http://[::1]"
+    ) as c:
         assert c.get("/clips.json").json()["total"] == 5
         with Store(db) as store:
             store.remove("gait")
@@ -797,7 +799,7 @@ def test_compose_json_gives_both_wrists_of_two_wrist_captures(tmp_path, schemas,
         )
         comp = compose_items(store, ["131_01", "131_03"])
     app = create_app(db, cache_dir=tmp_path / "cache", static_dir=web_static)
-    with TestClient(app) as client:
+    with TestClient(app, base_url="http://localhost") as client:
         r = client.get("/compose.json?item=131_01&item=131_03")
     assert r.status_code == 200, r.text
     body = r.json()

@@ -46,7 +46,8 @@ def raw_request(base: str, target: bytes, *, timeout: float = 10.0) -> tuple[int
     """Send ``GET target`` as raw bytes (no client normalises it); status and body."""
     url = urlsplit(base)
     with socket.create_connection((url.hostname, url.port), timeout=timeout) as s:
-        s.sendall(b"GET " + target + b" HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")
+        head = b" HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n"
+        s.sendall(b"GET " + target + head)
         data = b""
         while chunk := s.recv(65536):
             data += chunk
@@ -241,7 +242,7 @@ def odd_client(tmp_path_factory, web_static):
         summary = ingest(store, [folder], IngestOptions(workers=1))
     assert not summary.failed, summary.failed
     app = create_app(db, cache_dir=folder / "cache", static_dir=web_static)
-    with TestClient(app) as c:
+    with TestClient(app, base_url="http://localhost") as c:
         yield c
 
 
@@ -379,3 +380,134 @@ def test_a_path_in_a_parameter_is_never_opened(client, tmp_path):
         assert b"TOP-SECRET" not in r.content
         assert r.status_code in (200, 400, 404)
     assert Path(secret).read_text() == "TOP-SECRET-CONTENT"
+
+
+# ------------------------------------------------------------ the Host allow-list (rebinding)
+
+
+def host_request(base: str, host: bytes | None) -> tuple[int, bytes]:
+    """``GET /clips.json`` to the real server with this ``Host`` header (none for ``None``)."""
+    url = urlsplit(base)
+    with socket.create_connection((url.hostname, url.port), timeout=10) as s:
+        head = b"" if host is None else b"Host: " + host + b"\r\n"
+        s.sendall(b"GET /clips.json HTTP/1.1\r\n" + head + b"Connection: close\r\n\r\n")
+        data = b""
+        while chunk := s.recv(65536):
+            data += chunk
+    head_, _, body = data.partition(b"\r\n\r\n")
+    return int(head_.split(b" ", 2)[1]), body
+
+
+ALLOWED_HOSTS = [
+    b"127.0.0.1",
+    b"127.0.0.1:8765",
+    b"localhost",
+    b"LOCALHOST:80",
+    b"localhost:65535",
+    b"[::1]",
+    b"[::1]:8765",
+]
+REFUSED_HOSTS = [
+    b"evil.example",  # a rebinding page's own name
+    b"evil.example:8765",
+    b"127.0.0.1.evil.example",
+    b"localhost.evil.example:8765",
+    b"127.0.0.1.nip.io",
+    b"evil-127.0.0.1",
+    b"127.0.0.1:8765@evil.example",
+    b"127.0.0.1:99999",  # not a port
+    b"127.0.0.1:",  # an empty port
+    b"127.0.0.1:abc",
+    b"localhost.",  # the FQDN form, refused: no name other than the three
+    b"0.0.0.0",
+    b"127.1",
+    b"[::1",
+    b"::1",  # IPv6 must be bracketed in Host
+    b"[::ffff:127.0.0.1]",
+    b"[fe80::1]:8765",
+    b"[::1]evil",
+    b"",
+]
+
+
+@pytest.mark.parametrize("host", ALLOWED_HOSTS)
+def test_loopback_hosts_are_answered(web_server, host):
+    status, body = host_request(web_server, host)
+    assert status == 200, (host, body[:200])
+
+
+@pytest.mark.parametrize("host", REFUSED_HOSTS)
+def test_other_hosts_are_421_with_a_json_error(web_server, schemas, host):
+    import json
+
+    status, body = host_request(web_server, host)
+    if host == b"":  # an empty Host: uvicorn (h11) may refuse it first, with 400
+        assert status in (400, 421), status
+        if status == 400:
+            return
+    assert status == 421, (host, status)
+    answer = json.loads(body)
+    validate(answer, schemas["error"])
+    assert "Host header refused" in answer["error"]
+    clean(body)
+
+
+def test_a_request_without_host_is_refused(web_server):
+    url = urlsplit(web_server)
+    with socket.create_connection((url.hostname, url.port), timeout=10) as s:
+        s.sendall(b"GET /clips.json HTTP/1.0\r\n\r\n")  # HTTP/1.0 may leave Host out
+        data = b""
+        while chunk := s.recv(65536):
+            data += chunk
+    assert data.split(b" ", 2)[1] == b"421"
+
+
+def test_every_route_checks_the_host(client):
+    for url in (
+        "/",
+        "/clips",
+        "/clips/gait",
+        "/clips/gait.json",
+        "/clips/gait/fig2.png",
+        "/static/app.css",
+        "/compose.json?item=gait&item=pig_motion",
+        "/nope",
+    ):
+        r = client.get(url, headers={"host": "evil.example:8765"})
+        assert r.status_code == 421, url
+        assert r.headers["content-type"] == "application/json"
+
+
+def test_named_hosts_are_added_to_loopback(web_db, web_static, tmp_path):
+    from starlette.testclient import TestClient
+
+    from mdb.web.app import create_app
+
+    app = create_app(
+        web_db, cache_dir=tmp_path, static_dir=web_static, allowed_hosts=["MDB.lan", "[fd00::5]"]
+    )
+    with TestClient(app, base_url="http://mdb.lan:8765") as c:
+        assert c.get("/clips.json").status_code == 200
+        for host in ("mdb.lan", "[fd00::5]:80", "localhost:1", "[::1]"):
+            assert c.get("/clips.json", headers={"host": host}).status_code == 200, host
+        for host in ("mdb.lan.evil.example", "evil.example", "[fd00::6]"):
+            assert c.get("/clips.json", headers={"host": host}).status_code == 421, host
+
+
+def test_serve_allows_its_host_and_allow_host(runner, web_db, monkeypatch):
+    import uvicorn
+    from starlette.testclient import TestClient
+
+    from mdb.cli import main
+    from tests.web.conftest import free_port
+
+    ran: dict = {}
+    monkeypatch.setattr(uvicorn, "run", lambda app, **kw: ran.update(kw, app=app))
+    args = ["serve", "--host", "0.0.0.0", "--port", str(free_port()), "--allow-host", "mdb.lan"]
+    result = runner.invoke(main, ["--db", str(web_db), *args])
+    assert result.exit_code == 0, result.output
+    assert "must name 0.0.0.0, a loopback name or an --allow-host name" in result.output
+    with TestClient(ran["app"], base_url="http://mdb.lan:8765") as c:
+        assert c.get("/clips.json").status_code == 200
+        assert c.get("/clips.json", headers={"host": "127.0.0.1:9"}).status_code == 200
+        assert c.get("/clips.json", headers={"host": "evil.example"}).status_code == 421
