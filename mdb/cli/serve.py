@@ -26,6 +26,15 @@ LOOPBACK = ("127.0.0.1", "::1", "localhost")
     help="Another name the service may be reached under (a request's Host header); "
     "loopback names and --host are always allowed. Repeatable.",
 )
+@click.option(
+    "--cache-limit",
+    type=click.IntRange(min=0),
+    default=2 * 2**30,
+    show_default=True,
+    metavar="BYTES",
+    help="Bytes the render cache (<db>.cache/) may hold; the least recently used videos "
+    "and figures are removed first.",
+)
 @click.pass_obj
 @reports_errors
 def serve(
@@ -34,6 +43,7 @@ def serve(
     port: int,
     max_render_seconds: float,
     allow_host: tuple[str, ...],
+    cache_limit: int,
 ) -> None:
     """Serve the database read-only over HTTP: clip list, clip view, similar clips,
     figures, playback videos, composition (see docs/web.md). Ctrl-C stops it."""
@@ -46,6 +56,7 @@ def serve(
         settings.db,
         max_render_seconds=max_render_seconds,
         allowed_hosts=(host, *allow_host),
+        cache_limit=cache_limit,
     )
     if host not in LOOPBACK:
         click.echo(

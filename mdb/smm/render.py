@@ -14,6 +14,7 @@ suffix writes a GIF.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -53,8 +54,14 @@ def render(
     fps: float = 30.0,
     width: int = 640,
     height: int = 480,
+    progress: Callable[[int, int], None] | None = None,
 ) -> RenderStats:
     """Write a video of ``result`` to ``out`` (``.mp4`` or ``.gif``).
+
+    Args:
+        progress: called as ``progress(done, total)`` (frames) before the first frame and
+            after each one. An exception it raises stops the render between two frames and
+            is raised from here (the file is then incomplete: the caller removes it).
 
     Raises:
         SmmError: no OpenGL context could be made, or the encoder failed.
@@ -91,13 +98,18 @@ def render(
     try:
         writer: Any
         with imageio.get_writer(str(out), **kwargs) as writer:
-            for t, q in zip(frame_times, qpos, strict=True):
+            total = len(qpos)
+            if progress is not None:
+                progress(0, total)
+            for i, (t, q) in enumerate(zip(frame_times, qpos, strict=True)):
                 data.qpos[:] = q
                 mujoco.mj_kinematics(model, data)
                 renderer.update_scene(data, camera)
                 _draw_path(renderer.scene, result)
                 _draw_capture(renderer.scene, result, float(t))
                 writer.append_data(renderer.render())
+                if progress is not None:
+                    progress(i + 1, total)
     except (OSError, RuntimeError, ValueError) as exc:
         raise SmmError(f"could not write {out}: {exc}") from None
     finally:

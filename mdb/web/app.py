@@ -43,7 +43,7 @@ from mdb.web.listing import Catalogue, ClipFilter
 from mdb.web.names import name_of
 from mdb.web.params import BadParameter, Busy, Params, RenderTooLong, parse_query
 from mdb.web.ranges import file_response
-from mdb.web.render_cache import RenderCache
+from mdb.web.render_cache import RenderCache, RenderCancelled
 
 log = logging.getLogger(__name__)
 
@@ -55,6 +55,8 @@ MAX_LIMIT = 500
 MAX_K = 100
 MAX_SAMPLES = 100_000
 MIN_ITEMS, MAX_ITEMS = 2, 8
+#: The render cache's default size bound (``mdb serve --cache-limit``), bytes.
+DEFAULT_CACHE_LIMIT = 2 * 2**30
 
 
 class JsonResponse(JSONResponse):
@@ -203,6 +205,7 @@ _CLIP_ROUTES: dict[bytes, str] = {
     b"/fig2.png": "fig2",
     b"/fig4.png": "fig4",
     b"/video.mp4": "video",
+    b"/video/progress.json": "progress",
 }
 
 
@@ -254,8 +257,8 @@ async def clip_routes(request: Request) -> Response:
             )
 
         return JsonResponse(await _blocking(segments))
-    range_header = request.headers.get("range")
     if route in ("fig2", "fig4"):
+        range_header = request.headers.get("range")
 
         def draw() -> Path:
             store = service.checked(name)
@@ -263,11 +266,80 @@ async def clip_routes(request: Request) -> Response:
 
         return file_response(await _blocking(draw), range_header, "image/png")
 
-    def render() -> Path:
+    def job() -> media.VideoJob:
         store = service.checked(name)
-        return media.clip_video(store, service.cache, store.clip(name), service.video)
+        return media.clip_video_job(store, store.clip(name), service.video)
 
-    return file_response(await _blocking(render), range_header, "video/mp4")
+    if route == "progress":
+        return await _progress(service, job)
+    return await _video(request, service, job)
+
+
+def _progress_json(service: Service, job: media.VideoJob) -> dict[str, Any]:
+    status = service.cache.status(job.target(service.cache))
+    return {
+        "stage": status.stage,
+        "frames_done": status.done,
+        "frames_total": status.total,
+        "waiters": status.waiters,
+    }
+
+
+async def _progress(service: Service, job: Callable[[], media.VideoJob]) -> Response:
+    answer = await _blocking(lambda: _progress_json(service, job()))
+    return JsonResponse(answer, headers={"Cache-Control": "no-store"})
+
+
+async def _until_gone(request: Request) -> None:
+    """Return when the client has closed the connection (``http.disconnect``)."""
+    while True:
+        message = await request.receive()
+        if message["type"] == "http.disconnect":
+            return
+
+
+async def _video(
+    request: Request, service: Service, job_of: Callable[[], media.VideoJob]
+) -> Response:
+    """Serve a video, rendering it first when missing. While it renders, this request counts
+    as one waiting for it: when its client goes away, it stops waiting, and a render nobody
+    waits for is cancelled (:meth:`RenderCache.leave`)."""
+    import anyio
+
+    job = await _blocking(job_of)
+    cache = service.cache
+    target = job.target(cache)
+    range_header = request.headers.get("range")
+    if target.is_file():
+        return file_response(
+            await _blocking(cache.get_tracked, job.kind, job.key, ".mp4", job.draw),
+            range_header,
+            "video/mp4",
+        )
+    ticket = cache.join(target)
+    left = False
+    outcome: list[Path | BaseException] = []
+
+    async def watch() -> None:
+        nonlocal left
+        await _until_gone(request)
+        if not outcome:
+            left = True
+            cache.leave(target, ticket, gone=True)
+
+    async with anyio.create_task_group() as group:
+        group.start_soon(watch)
+        try:
+            outcome.append(await _blocking(cache.get_tracked, job.kind, job.key, ".mp4", job.draw))
+        except Exception as exc:  # raised again below, outside the task group
+            outcome.append(exc)
+        group.cancel_scope.cancel()
+    if not left:
+        cache.leave(target, ticket, gone=False)
+    result = outcome[0]
+    if isinstance(result, BaseException):
+        raise result
+    return file_response(result, range_header, "video/mp4")
 
 
 def _clip_json(service: Service, name: str, max_samples: int) -> dict[str, Any]:
@@ -323,15 +395,22 @@ async def compose_json(request: Request) -> Response:
     return JsonResponse(await _blocking(work))
 
 
+def _composition_job(service: Service, items: list[Item]) -> Callable[[], media.VideoJob]:
+    def job() -> media.VideoJob:
+        store, comp = _compose(service, items)
+        return media.composition_video_job(store, comp, service.video)
+
+    return job
+
+
 async def compose_video(request: Request) -> Response:
     service: Service = request.app.state.service
-    items = _items(_params(request))
+    return await _video(request, service, _composition_job(service, _items(_params(request))))
 
-    def work() -> Path:
-        store, comp = _compose(service, items)
-        return media.composition_video(store, service.cache, comp, service.video)
 
-    return file_response(await _blocking(work), request.headers.get("range"), "video/mp4")
+async def compose_progress(request: Request) -> Response:
+    service: Service = request.app.state.service
+    return await _progress(service, _composition_job(service, _items(_params(request))))
 
 
 # ------------------------------------------------------------------------- errors
@@ -342,7 +421,7 @@ def _status(exc: MdbError) -> int:
         return 404
     if isinstance(exc, RenderTooLong):
         return 413
-    if isinstance(exc, Busy):
+    if isinstance(exc, Busy | RenderCancelled):
         return 503
     if isinstance(exc, InvalidInputError):
         return 400
@@ -384,6 +463,7 @@ def create_app(
     max_renders: int = 2,
     static_dir: Path | None = None,
     allowed_hosts: Sequence[str] = (),
+    cache_limit: int | None = DEFAULT_CACHE_LIMIT,
 ) -> Starlette:
     """The web service over the database ``db`` (which must exist).
 
@@ -396,6 +476,8 @@ def create_app(
         static_dir: the page's files (default: the packaged ``mdb/web/static``).
         allowed_hosts: names besides loopback that a request's ``Host`` may give (the
             ``--host`` it is served on); any other ``Host`` is 421 (:mod:`mdb.web.hosts`).
+        cache_limit: bytes the cache folder may hold (least recently used files are
+            removed first, after each render and once at start); ``None``: no bound.
 
     Raises:
         StoreError: ``db`` is missing or not an mdb database.
@@ -407,17 +489,24 @@ def create_app(
         raise InvalidInputError(
             f"video size must be multiples of 8 up to 3840x2160, not {video_size}"
         )
+    if cache_limit is not None and cache_limit < 0:
+        raise InvalidInputError(f"the cache limit must be >= 0 bytes, not {cache_limit}")
     if not max_render_seconds > 0 or max_renders < 1:
         raise InvalidInputError("max_render_seconds must be positive and max_renders at least 1")
     ready_for_reading(db)
     service = Service(
         db=db,
-        cache=RenderCache(cache_dir or db.with_name(db.name + ".cache"), max_renders=max_renders),
+        cache=RenderCache(
+            cache_dir or db.with_name(db.name + ".cache"),
+            max_renders=max_renders,
+            max_bytes=cache_limit,
+        ),
         video=media.VideoSettings(
             width=width, height=height, max_seconds=float(max_render_seconds)
         ),
         static=Path(static_dir) if static_dir is not None else STATIC,
     )
+    service.cache.trim()
     handlers: dict[Any, Callable[[Request, Exception], Awaitable[Response]]] = {
         MdbError: on_mdb_error,
         HTTPException: on_http_error,
@@ -431,6 +520,7 @@ def create_app(
         Route("/compose", compose_page),
         Route("/compose.json", compose_json),
         Route("/compose/video.mp4", compose_video),
+        Route("/compose/video/progress.json", compose_progress),
         Mount("/static", StaticFiles(directory=service.static, check_dir=False), name="static"),
     ]
     guard = Middleware(HostCheck, names=allowed_names(allowed_hosts))

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import threading
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +20,7 @@ import numpy as np
 from mdb import __version__
 from mdb.store import Clip, Store
 from mdb.web.params import RenderTooLong
-from mdb.web.render_cache import RenderCache
+from mdb.web.render_cache import Progress, RenderCache
 from mdb.web.views import content_hash
 
 #: pyplot keeps global state: one figure is drawn at a time in this process.
@@ -114,8 +115,21 @@ def figure(store: Store, cache: RenderCache, clip: Clip, which: str) -> Path:
     return cache.get(which, key, ".png", draw)
 
 
-def clip_video(store: Store, cache: RenderCache, clip: Clip, settings: VideoSettings) -> Path:
-    """The cached MP4 of ``clip`` played on the arm.
+@dataclasses.dataclass(frozen=True)
+class VideoJob:
+    """What a video request renders: its cache ``kind``, ``key`` and ``draw(out, progress)``."""
+
+    kind: str
+    key: dict[str, Any]
+    draw: Callable[[Path, Progress], None]
+
+    def target(self, cache: RenderCache) -> Path:
+        """The cache file of this video."""
+        return cache.target(self.kind, self.key, ".mp4")
+
+
+def clip_video_job(store: Store, clip: Clip, settings: VideoSettings) -> VideoJob:
+    """The render of ``clip`` played on the arm (nothing is rendered yet).
 
     Raises:
         RenderTooLong: the clip lasts longer than ``settings.max_seconds``.
@@ -134,20 +148,28 @@ def clip_video(store: Store, cache: RenderCache, clip: Clip, settings: VideoSett
         **settings.key(),
     }
 
-    def draw(out: Path) -> None:
+    def draw(out: Path, progress: Progress) -> None:
         from mdb.smm import play_tracks
         from mdb.smm.render import render
 
+        progress.stage("preparing")
         result = play_tracks(
             tracks, controller=settings.controller, profile=settings.profile, up=up
         )
-        render(result, out, fps=settings.fps, width=settings.width, height=settings.height)
+        render(
+            result,
+            out,
+            fps=settings.fps,
+            width=settings.width,
+            height=settings.height,
+            progress=progress,
+        )
 
-    return cache.get("video", key, ".mp4", draw)
+    return VideoJob("video", key, draw)
 
 
-def composition_video(store: Store, cache: RenderCache, comp: Any, settings: VideoSettings) -> Path:
-    """The cached MP4 of a composition (:class:`mdb.compose.Composition`) on the arm."""
+def composition_video_job(store: Store, comp: Any, settings: VideoSettings) -> VideoJob:
+    """The render of a composition (:class:`mdb.compose.Composition`) on the arm."""
     _check_length("the composition", comp.duration, settings)
     key = {
         "store": store.identity(),
@@ -155,11 +177,35 @@ def composition_video(store: Store, cache: RenderCache, comp: Any, settings: Vid
         **settings.key(),
     }
 
-    def draw(out: Path) -> None:
+    def draw(out: Path, progress: Progress) -> None:
         from mdb.compose.figure import play_composition
         from mdb.smm.render import render
 
+        progress.stage("preparing")
         result = play_composition(comp, controller=settings.controller, profile=settings.profile)
-        render(result, out, fps=settings.fps, width=settings.width, height=settings.height)
+        render(
+            result,
+            out,
+            fps=settings.fps,
+            width=settings.width,
+            height=settings.height,
+            progress=progress,
+        )
 
-    return cache.get("compose-video", key, ".mp4", draw)
+    return VideoJob("compose-video", key, draw)
+
+
+def clip_video(store: Store, cache: RenderCache, clip: Clip, settings: VideoSettings) -> Path:
+    """The cached MP4 of ``clip`` played on the arm (rendered now when missing).
+
+    Raises:
+        RenderTooLong: the clip lasts longer than ``settings.max_seconds``.
+    """
+    job = clip_video_job(store, clip, settings)
+    return cache.get_tracked(job.kind, job.key, ".mp4", job.draw)
+
+
+def composition_video(store: Store, cache: RenderCache, comp: Any, settings: VideoSettings) -> Path:
+    """The cached MP4 of a composition (:class:`mdb.compose.Composition`) on the arm."""
+    job = composition_video_job(store, comp, settings)
+    return cache.get_tracked(job.kind, job.key, ".mp4", job.draw)

@@ -325,3 +325,32 @@ def test_api_errors_are_shown(page: Page, server: str) -> None:
     page.click("#compose-preview")  # one item is not a composition
     page.wait_for_selector("#error:not([hidden])")
     assert "2 to 8 items" in page.inner_text("#error")
+
+
+def test_render_progress_is_shown_and_leaving_cancels(page: Page, server: str) -> None:
+    """An uncached clip's video: the page shows frames done / total while it renders, then
+    plays it; a page left while its video renders cancels that render."""
+    frames = len(np.arange(0.0, _json(server, "/clips/131_01.json")["duration"] + 1e-9, 1 / 30))
+    page.goto(f"{server}/clips/131_01")
+    page.wait_for_function("document.body.dataset.renderProgress", timeout=120_000)
+    done, total = map(int, page.evaluate("document.body.dataset.renderProgress").split("/"))
+    assert total == frames and 0 <= done <= total
+    note = page.locator("#video-note").inner_text()
+    assert "Rendering the video:" in note or "Rendered" in note, note
+    page.wait_for_function("document.getElementById('video').readyState >= 1", timeout=120_000)
+    assert page.locator("#video-progress").is_hidden()
+    assert "Rendered by the SMM" in page.locator("#video-note").inner_text()
+    assert _json(server, "/clips/131_01/video/progress.json")["stage"] == "cached"
+
+    # another uncached clip, left while it renders: the service stops rendering it
+    page.goto(f"{server}/clips/131_03")
+    page.wait_for_function("document.body.dataset.renderProgress", timeout=120_000)
+    page.goto(f"{server}/clips")
+    deadline = time.monotonic() + 30
+    stage = None
+    while time.monotonic() < deadline:
+        stage = _json(server, "/clips/131_03/video/progress.json")["stage"]
+        if stage == "missing":
+            break
+        time.sleep(0.1)
+    assert stage == "missing", stage

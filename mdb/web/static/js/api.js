@@ -156,3 +156,56 @@ export async function loadMedia(element, url, ready, { retries = 8 } = {}) {
     throw new Error(why.message || "the file could not be loaded");
   }
 }
+
+/**
+ * Show how far a video's render is while it loads: poll `progressUrl` (the route's
+ * progress.json) every 400 ms and write "Rendering the video: 120 / 250 frames (48 %)" into
+ * `note` and the fraction into `bar` (a <progress>). Returns a function that stops it.
+ * The last frames seen are kept in document.body.dataset.renderProgress ("120/250").
+ */
+export function watchRender(progressUrl, note, bar) {
+  let stopped = false;
+  let timer = null;
+  const tick = async () => {
+    timer = null;
+    try {
+      const response = await fetch(progressUrl, { cache: "no-store" });
+      const p = response.ok ? await response.json() : null;
+      if (p && !stopped) {
+        if (p.stage === "rendering" && p.frames_total > 0) {
+          const pct = Math.round((100 * p.frames_done) / p.frames_total);
+          note.textContent = `Rendering the video: ${p.frames_done} / ${p.frames_total} frames (${pct} %)`;
+          bar.hidden = false;
+          bar.max = p.frames_total;
+          bar.value = p.frames_done;
+          document.body.dataset.renderProgress = `${p.frames_done}/${p.frames_total}`;
+        } else if (p.stage === "preparing") {
+          note.textContent = "Simulating the arm's playback before rendering…";
+        } else if (p.stage === "queued") {
+          note.textContent = "Waiting for a free renderer…";
+        }
+      }
+    } catch {
+      // the video's own request reports a service that is gone
+    }
+    if (!stopped) timer = setTimeout(tick, 400);
+  };
+  timer = setTimeout(tick, 150);
+  return () => {
+    stopped = true;
+    if (timer !== null) clearTimeout(timer);
+    bar.hidden = true;
+  };
+}
+
+/**
+ * Stop loading a <video> when the page is left, so that its request closes and the service
+ * cancels a render nobody waits for any more.
+ */
+export function abandonOnLeave(video) {
+  window.addEventListener("pagehide", () => {
+    if (video.readyState >= 2) return;
+    video.removeAttribute("src");
+    video.load();
+  });
+}

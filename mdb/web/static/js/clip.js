@@ -3,7 +3,18 @@
 // an A/B overlay of wrist speed, a part-query (segments.json), and the paper's figures.
 import { PathView } from "./view3d.js";
 import { QUERY_COLOUR, RESULT_COLOUR, between, drawPlot, speed } from "./plot.js";
-import { clearError, el, getJSON, interpolate, loadMedia, plain, reportError, showError } from "./api.js";
+import {
+  abandonOnLeave,
+  clearError,
+  el,
+  getJSON,
+  interpolate,
+  loadMedia,
+  plain,
+  reportError,
+  showError,
+  watchRender,
+} from "./api.js";
 
 const $ = (id) => document.getElementById(id);
 const slider = $("time-slider");
@@ -83,12 +94,17 @@ function setupSlider() {
 /** The video and the figures are rendered on first request: at most two at once from here. */
 function loadMediaFiles() {
   const note = $("video-note");
+  const stopWatching = watchRender(`/clips/${clip.key}/video/progress.json`, note, $("video-progress"));
+  abandonOnLeave(video);
   const shown = loadMedia(video, `/clips/${clip.key}/video.mp4`, "loadedmetadata").then(
     // A retried load starts the video at 0 again: put it back at the slider's time.
     () => {
+      stopWatching();
+      note.textContent = "Rendered by the SMM, then cached; video time 0 is the clip's first sample.";
       video.currentTime = Math.min(video.duration, Math.max(0, Number(slider.value) - clip.start_time));
     },
     (err) => {
+      stopWatching();
       note.textContent = `video: ${err.message}`;
       showError(`video: ${err.message}`);
     },

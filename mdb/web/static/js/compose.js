@@ -2,13 +2,24 @@
 // /clips.json?q=), a preview of the composed path from /compose.json, and its playback
 // rendered by /compose/video.mp4. API errors are shown in #error.
 import { PathView } from "./view3d.js";
-import { clearError, debounce, el, getJSON, loadMedia, reportError, showError } from "./api.js";
+import {
+  abandonOnLeave,
+  clearError,
+  debounce,
+  el,
+  getJSON,
+  loadMedia,
+  reportError,
+  showError,
+  watchRender,
+} from "./api.js";
 
 const $ = (id) => document.getElementById(id);
 const input = $("compose-input");
 const names = $("compose-names");
 const itemsBox = $("compose-items");
 const video = $("compose-video");
+abandonOnLeave(video);
 const summary = $("compose-summary");
 const PALETTE = [
   [0.12, 0.47, 0.71],
@@ -156,14 +167,21 @@ function render() {
   clearError();
   const note = $("compose-video-note");
   note.textContent = "Rendering on the simulated arm…";
+  const stopWatching = watchRender(
+    `/compose/video/progress.json?${itemQuery()}`,
+    note,
+    $("compose-video-progress"),
+  );
   loadMedia(video, `/compose/video.mp4?${itemQuery()}`, "loadeddata").then(
     () => {
+      stopWatching();
       note.textContent = `${video.duration.toFixed(2)} s, rendered by the SMM.`;
       video.play().catch(() => {
         // autoplay may be refused; the controls are there
       });
     },
     (err) => {
+      stopWatching();
       note.textContent = `video: ${err.message}`;
       showError(`video: ${err.message}`);
     },
