@@ -54,6 +54,7 @@ STATIC = Path(__file__).with_name("static")
 MAX_LIMIT = 500
 MAX_K = 100
 MAX_SAMPLES = 100_000
+MAX_FRAMES = 2_000
 MIN_ITEMS, MAX_ITEMS = 2, 8
 #: The render cache's default size bound (``mdb serve --cache-limit``), bytes.
 DEFAULT_CACHE_LIMIT = 2 * 2**30
@@ -206,6 +207,7 @@ _CLIP_ROUTES: dict[bytes, str] = {
     b"/fig4.png": "fig4",
     b"/video.mp4": "video",
     b"/video/progress.json": "progress",
+    b"/skeleton.json": "skeleton",
 }
 
 
@@ -234,6 +236,16 @@ async def clip_routes(request: Request) -> Response:
     if route == "json":
         max_samples = p.integer("max_samples", default=2000, low=2, high=MAX_SAMPLES)
         return JsonResponse(await _blocking(_clip_json, service, name, max_samples))
+    if route == "skeleton":
+        max_frames = p.integer("max_frames", default=300, low=2, high=MAX_FRAMES)
+
+        def skeleton() -> dict[str, Any]:
+            from mdb.web.skeleton import clip_skeleton
+
+            store = service.checked(name)
+            return clip_skeleton(store, store.clip(name), max_frames=max_frames).to_json()
+
+        return JsonResponse(await _blocking(skeleton))
     if route == "similar":
         k = p.integer("k", default=10, low=1, high=MAX_K)
         rerank = p.choice("rerank", ("dtw", ""))

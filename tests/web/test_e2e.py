@@ -354,3 +354,25 @@ def test_render_progress_is_shown_and_leaving_cancels(page: Page, server: str) -
             break
         time.sleep(0.1)
     assert stage == "missing", stage
+
+
+def test_skeleton_is_drawn_and_follows_the_slider(page: Page, server: str) -> None:
+    """pig_motion's markers and landmark segments are drawn from its capture file, under the
+    path, and move with the slider to the pose skeleton.json gives at that time."""
+    body = _json(server, f"/clips/{OTHER}/skeleton.json?max_frames=300")
+    page.goto(f"{server}/clips/{OTHER}")
+    page.wait_for_function("document.body.dataset.skeleton === 'capture'", timeout=60_000)
+    note = page.locator("#skeleton-note").inner_text()
+    assert note.startswith("Skeleton from the capture file: read from pig_motion.c3d"), note
+    bone = (0x7A, 0x8C, 0xA3)
+    assert _colour_pixels(page.locator("#view3d").screenshot(), bone, tol=25) > 50
+    i, j = body["edges"][0]
+    for k in (0, len(body["times"]) // 2, len(body["times"]) - 1):
+        t = body["times"][k]
+        page.evaluate(f"window.mdbView.setTime({t})")
+        drawn = page.evaluate(
+            "Array.from(window.mdbView.view.skeleton.boneLines.geometry.attributes.position.array"
+            ".slice(0, 6))"
+        )
+        want = body["frames"][k][i] + body["frames"][k][j]
+        np.testing.assert_allclose(drawn, want, atol=1e-4)

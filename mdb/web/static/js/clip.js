@@ -34,6 +34,7 @@ let view = null;
 let lastSliderInput = 0;
 let mode = { kind: "similar", start: null, end: null };
 let selected = null;
+let skeleton = null;
 
 function fetchClip(k) {
   if (!clipCache.has(k)) {
@@ -49,10 +50,43 @@ function endTime(c) {
   return times.length ? times[times.length - 1] : c.start_time + c.duration;
 }
 
+/** The skeleton's pose at time t: each point linearly between the two nearest frames. */
+function poseAt(t) {
+  const { times, frames } = skeleton;
+  const n = times.length;
+  if (t <= times[0]) return frames[0];
+  if (t >= times[n - 1]) return frames[n - 1];
+  let lo = 0;
+  let hi = n - 1;
+  while (hi - lo > 1) {
+    const mid = (lo + hi) >> 1;
+    if (times[mid] <= t) lo = mid;
+    else hi = mid;
+  }
+  const w = (t - times[lo]) / (times[hi] - times[lo]);
+  return frames[lo].map((a, i) => {
+    const b = frames[hi][i];
+    if (!a || !b) return a || b;
+    return [0, 1, 2].map((k) => a[k] + w * (b[k] - a[k]));
+  });
+}
+
+/** Fetch and draw the clip's skeleton or markers (skeleton.json), and say where it is from. */
+async function loadSkeleton() {
+  const note = $("skeleton-note");
+  skeleton = await getJSON(`/clips/${clip.key}/skeleton.json?max_frames=300`);
+  view.setSkeleton(skeleton.edges, skeleton.frames);
+  view.setSkeletonPose(poseAt(Number(slider.value)));
+  const from = skeleton.source === "capture" ? "from the capture file" : "from the store";
+  note.textContent = `Skeleton ${from}: ${skeleton.note}.`;
+  document.body.dataset.skeleton = skeleton.source;
+}
+
 /** Move the marker to time t (s, the clip's time line); optionally drive the video. */
 function setTime(t, { driveVideo = true } = {}) {
   const p = interpolate(clip.samples.times, clip.samples.points, t);
   view.setMarker(p);
+  if (skeleton) view.setSkeletonPose(poseAt(t));
   readout.textContent = `${t.toFixed(2)} s`;
   if (driveVideo) {
     let v = Math.max(0, t - clip.start_time);
@@ -136,6 +170,9 @@ function drawClip() {
   view.setTargets(clip.targets_data.points);
   view.addMarker();
   setupSlider();
+  loadSkeleton().catch((err) => {
+    $("skeleton-note").textContent = `skeleton: ${err.message}`;
+  });
   segStart.min = segEnd.min = String(clip.start_time);
   segStart.max = segEnd.max = String(endTime(clip));
   const span = endTime(clip) - clip.start_time;
@@ -238,6 +275,8 @@ async function main() {
   drawClip();
   window.mdbView = {
     markerPosition: () => view.markerPosition(),
+    skeleton: () => skeleton,
+    skeletonPose: (t) => (skeleton ? poseAt(t) : null),
     setTime: (t) => {
       slider.value = String(t);
       setTime(Number(slider.value));

@@ -8,6 +8,8 @@ const PATH_COLOUR = 0x3b4a5a;
 const TARGET_COLOUR = 0xd62728;
 const MARKER_COLOUR = 0x2ca02c;
 const SPAN_COLOUR = 0x9467bd;
+const BONE_COLOUR = 0x7a8ca3;
+const JOINT_COLOUR = 0x55657a;
 
 /** A path as a line: (n, 3) metres, optional (n, 3) sRGB colours in 0..1 per vertex. */
 function pathLine(points, colours) {
@@ -39,6 +41,7 @@ export class PathView {
     this.controls.addEventListener("change", () => this.render());
     this.marker = null;
     this.span = null;
+    this.skeleton = null;
     this.radius = 1;
     this.resize();
     new ResizeObserver(() => this.resize()).observe(canvas);
@@ -61,6 +64,73 @@ export class PathView {
     }
     this.marker = null;
     this.span = null;
+    this.skeleton = null;
+  }
+
+  /**
+   * A skeleton or marker set under the path: n points joined by edges ([i, j] index pairs).
+   * frames: every pose the skeleton will take ((n) of [x, y, z] metres or null each), used to
+   * frame the view on everything it reaches. Pose it with setSkeletonPose.
+   */
+  setSkeleton(edges, frames) {
+    const n = frames.length ? frames[0].length : 0;
+    const bones = new THREE.BufferGeometry();
+    bones.setAttribute("position", new THREE.BufferAttribute(new Float32Array(edges.length * 6), 3));
+    const joints = new THREE.BufferGeometry();
+    joints.setAttribute("position", new THREE.BufferAttribute(new Float32Array(n * 3), 3));
+    const boneLines = new THREE.LineSegments(
+      bones,
+      new THREE.LineBasicMaterial({ color: BONE_COLOUR, transparent: true, opacity: 0.85 }),
+    );
+    const jointPoints = new THREE.Points(
+      joints,
+      new THREE.PointsMaterial({ color: JOINT_COLOUR, size: 4, sizeAttenuation: false }),
+    );
+    this.inner.add(boneLines, jointPoints);
+    this.skeleton = { edges, boneLines, jointPoints, n };
+    const box = new THREE.Box3();
+    for (const child of this.inner.children) {
+      if ((child.isLine || child.isPoints) && child !== boneLines && child !== jointPoints) {
+        child.geometry.computeBoundingBox();
+        box.union(child.geometry.boundingBox);
+      }
+    }
+    const v = new THREE.Vector3();
+    for (const pose of frames) {
+      for (const p of pose) if (p) box.expandByPoint(v.set(p[0], p[1], p[2]));
+    }
+    if (!box.isEmpty()) {
+      this.inner.position.copy(box.getCenter(new THREE.Vector3())).negate();
+      this.radius = Math.max(box.getSize(new THREE.Vector3()).length() / 2, 0.05);
+      this.frame();
+    }
+    if (frames.length) this.setSkeletonPose(frames[0]);
+  }
+
+  /** Move the skeleton to a pose: (n) of [x, y, z] metres or null (a missing point). */
+  setSkeletonPose(pose) {
+    if (!this.skeleton) return;
+    const { edges, boneLines, jointPoints } = this.skeleton;
+    // A missing point is put on a present one: its segments shrink to nothing, unseen.
+    const anchor = pose.find((p) => p) || [0, 0, 0];
+    const at = (p) => p || anchor;
+    const bones = boneLines.geometry.attributes.position;
+    edges.forEach(([i, j], k) => {
+      const a = pose[i] && pose[j] ? pose[i] : anchor;
+      const b = pose[i] && pose[j] ? pose[j] : anchor;
+      bones.setXYZ(2 * k, a[0], a[1], a[2]);
+      bones.setXYZ(2 * k + 1, b[0], b[1], b[2]);
+    });
+    bones.needsUpdate = true;
+    const joints = jointPoints.geometry.attributes.position;
+    pose.forEach((p, i) => {
+      const q = at(p);
+      joints.setXYZ(i, q[0], q[1], q[2]);
+    });
+    joints.needsUpdate = true;
+    boneLines.geometry.computeBoundingSphere();
+    jointPoints.geometry.computeBoundingSphere();
+    this.render();
   }
 
   /**
