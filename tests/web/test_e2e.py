@@ -376,3 +376,111 @@ def test_skeleton_is_drawn_and_follows_the_slider(page: Page, server: str) -> No
         )
         want = body["frames"][k][i] + body["frames"][k][j]
         np.testing.assert_allclose(drawn, want, atol=1e-4)
+
+
+def _open_without_video(page: Page, server: str, name: str) -> dict:
+    """Open a clip's page with its video refused; its clip JSON."""
+    clip = _json(server, f"/clips/{_key(name)}.json?max_samples=2000")
+    page.route("**/video.mp4", lambda r: r.abort())
+    page.goto(f"{server}/clips/{_key(name)}")
+    page.wait_for_function("document.body.dataset.ready === '1'", timeout=60_000)
+    page.wait_for_function("document.getElementById('video').error !== null", timeout=60_000)
+    page.locator("#view3d").click()  # focus on the page, not on a field
+    return clip
+
+
+def _transport(page: Page) -> dict:
+    return page.evaluate("window.mdbView.transport()")
+
+
+def _marker_at(page: Page, clip: dict, t: float) -> None:
+    times = np.array(clip["samples"]["times"])
+    points = np.array(clip["samples"]["points"])
+    got = np.array(page.evaluate("window.mdbView.markerPosition()"))
+    want = [np.interp(t, times, points[:, i]) for i in range(3)]
+    assert got == pytest.approx(want, abs=1e-5)
+    assert float(page.locator("#time-slider").input_value()) == pytest.approx(t, abs=1e-6)
+
+
+def test_transport_keys_move_the_marker_with_no_video(page: Page, server: str) -> None:
+    """With the video refused, the page's own transport plays, pauses, steps frames, plays
+    backward, loops and changes speed from the keyboard; the marker, the slider and the
+    overlay's cursor follow."""
+    clip = _open_without_video(page, server, OTHER)
+    start, frame = clip["samples"]["times"][0], 1 / clip["rate"]
+
+    def state() -> dict:
+        return _transport(page)
+
+    def marker_at(t: float) -> None:
+        _marker_at(page, clip, t)
+
+    page.keyboard.press("Space")
+    page.wait_for_function(f"window.mdbView.transport().t > {start + 0.3}", timeout=20_000)
+    assert state()["playing"] and page.inner_text("#play") == "Pause"
+    page.keyboard.press("k")
+    s = state()
+    assert not s["playing"] and page.inner_text("#play") == "Play"
+    marker_at(s["t"])
+    page.wait_for_timeout(300)
+    assert state()["t"] == s["t"]  # paused stays put
+
+    page.keyboard.press("ArrowRight")
+    assert state()["t"] == pytest.approx(s["t"] + frame)
+    marker_at(state()["t"])
+    page.keyboard.press("ArrowLeft")
+    page.keyboard.press("ArrowLeft")
+    assert state()["t"] == pytest.approx(s["t"] - frame)
+    marker_at(state()["t"])
+
+    # J plays backward, L forward, L again faster
+    before = state()["t"]
+    page.keyboard.press("j")
+    page.wait_for_function(f"window.mdbView.transport().t < {before - 0.1}", timeout=20_000)
+    assert state()["direction"] == -1
+    page.keyboard.press("l")
+    assert state()["direction"] == 1 and state()["speed"] == 1
+    page.keyboard.press("l")
+    assert state()["speed"] == 1.5
+    page.keyboard.press("Space")
+    assert not state()["playing"]
+    page.select_option("#speed", "0.25")
+    assert state()["speed"] == 0.25
+
+
+def test_transport_loops_stops_at_the_end_and_moves_the_cursor(page: Page, server: str) -> None:
+    clip = _open_without_video(page, server, OTHER)
+    start, end = clip["samples"]["times"][0], clip["samples"]["times"][-1]
+
+    def state() -> dict:
+        return _transport(page)
+
+    def marker_at(t: float) -> None:
+        _marker_at(page, clip, t)
+
+    # loop: played past the end, it goes on from the start
+    page.check("#loop")
+    page.evaluate(f"window.mdbView.setTime({end - 0.05})")
+    page.select_option("#speed", "2")
+    page.locator("#view3d").click()
+    page.keyboard.press("Space")
+    page.wait_for_function(f"window.mdbView.transport().t < {start + 1.0}", timeout=20_000)
+    assert state()["playing"]
+    page.keyboard.press("k")
+
+    # without loop, playing stops at the end
+    page.uncheck("#loop")
+    page.evaluate(f"window.mdbView.setTime({end - 0.1})")
+    page.locator("#view3d").click()
+    page.keyboard.press("Space")
+    page.wait_for_function("!window.mdbView.transport().playing", timeout=20_000)
+    assert state()["t"] == pytest.approx(end)
+    marker_at(end)
+
+    # the overlay's cursor follows the time once a comparison is drawn
+    page.locator("#similar-list li button.compare").first.click()
+    page.wait_for_function("document.getElementById('overlay').dataset.cursor", timeout=20_000)
+    x0 = int(page.evaluate("document.getElementById('overlay').dataset.cursor"))
+    page.evaluate(f"window.mdbView.setTime({start + 0.5})")
+    x1 = int(page.evaluate("document.getElementById('overlay').dataset.cursor"))
+    assert x1 < x0

@@ -1,6 +1,7 @@
 // One clip: the 3-D wrist path with its targets, a time slider that moves a marker along the
 // path and drives the playback video (and follows it while it plays), the Similar panel with
 // an A/B overlay of wrist speed, a part-query (segments.json), and the paper's figures.
+import { SPEEDS, Transport } from "./transport.js";
 import { PathView } from "./view3d.js";
 import { QUERY_COLOUR, RESULT_COLOUR, between, drawPlot, speed } from "./plot.js";
 import {
@@ -31,10 +32,11 @@ const key = location.pathname.replace(/^\/clips\//, "").replace(/\/$/, "");
 const clipCache = new Map();
 let clip = null;
 let view = null;
-let lastSliderInput = 0;
 let mode = { kind: "similar", start: null, end: null };
 let selected = null;
 let skeleton = null;
+let transport = null;
+let overlayDrawn = null; // {series, qStart}: the overlay's curves, redrawn with the cursor
 
 function fetchClip(k) {
   if (!clipCache.has(k)) {
@@ -76,53 +78,64 @@ async function loadSkeleton() {
   const note = $("skeleton-note");
   skeleton = await getJSON(`/clips/${clip.key}/skeleton.json?max_frames=300`);
   view.setSkeleton(skeleton.edges, skeleton.frames);
-  view.setSkeletonPose(poseAt(Number(slider.value)));
+  view.setSkeletonPose(poseAt(transport.t));
   const from = skeleton.source === "capture" ? "from the capture file" : "from the store";
   note.textContent = `Skeleton ${from}: ${skeleton.note}.`;
   document.body.dataset.skeleton = skeleton.source;
 }
 
-/** Move the marker to time t (s, the clip's time line); optionally drive the video. */
-function setTime(t, { driveVideo = true } = {}) {
+/** Show time t (s, the clip's time line): the marker, the skeleton, the slider, the readout
+ * and the overlay's cursor. The transport calls it; the video follows the transport. */
+function showTime(t) {
   const p = interpolate(clip.samples.times, clip.samples.points, t);
   view.setMarker(p);
   if (skeleton) view.setSkeletonPose(poseAt(t));
-  readout.textContent = `${t.toFixed(2)} s`;
-  if (driveVideo) {
-    let v = Math.max(0, t - clip.start_time);
-    if (Number.isFinite(video.duration)) v = Math.min(v, video.duration);
-    video.currentTime = v;
-  }
-}
-
-function followVideo() {
-  if (video.paused || video.ended) return;
-  const t = clip.start_time + video.currentTime;
   slider.value = String(t);
-  setTime(Number(slider.value), { driveVideo: false });
-  requestAnimationFrame(followVideo);
+  readout.textContent = `${t.toFixed(2)} s`;
+  if (overlayDrawn) drawOverlay();
 }
 
-function setupSlider() {
+function drawOverlay() {
+  const { series, qStart } = overlayDrawn;
+  const t = transport ? transport.t : clip.start_time;
+  drawPlot(overlay, series, {
+    xLabel: "time from the start of each span (s)",
+    yLabel: "wrist speed (m/s)",
+    cursor: t - qStart,
+  });
+}
+
+function transportState() {
+  $("play").textContent = transport.playing ? "Pause" : "Play";
+  $("play").setAttribute("aria-pressed", String(transport.playing));
+  $("speed").value = String(transport.speed);
+  $("loop").checked = transport.loop;
+  document.body.dataset.playing = transport.playing ? (transport.direction > 0 ? "forward" : "backward") : "";
+}
+
+function setupTransport() {
   slider.min = String(clip.start_time);
   slider.max = String(endTime(clip));
-  slider.step = "0.01";
+  slider.step = "any";
   slider.value = String(clip.start_time);
-  slider.addEventListener("input", () => {
-    lastSliderInput = performance.now();
-    setTime(Number(slider.value));
+  transport = new Transport({
+    start: clip.start_time,
+    end: endTime(clip),
+    frame: 1 / clip.rate,
+    onTime: showTime,
+    onState: transportState,
   });
-  video.addEventListener("play", () => requestAnimationFrame(followVideo));
-  // A seek made with the video's own controls moves the slider too.
-  video.addEventListener("seeked", () => {
-    if (performance.now() - lastSliderInput < 400) return;
-    const t = clip.start_time + video.currentTime;
-    if (Math.abs(t - Number(slider.value)) > 0.02) {
-      slider.value = String(t);
-      setTime(Number(slider.value), { driveVideo: false });
-    }
-  });
-  setTime(clip.start_time, { driveVideo: false });
+  transport.attachVideo(video, clip.start_time);
+  transport.bindKeys(document);
+  slider.addEventListener("input", () => transport.seek(Number(slider.value)));
+  $("speed").replaceChildren(...SPEEDS.map((v) => el("option", { value: String(v) }, `${v}×`)));
+  $("speed").addEventListener("change", () => transport.setSpeed(Number($("speed").value)));
+  $("loop").addEventListener("change", () => transport.setLoop($("loop").checked));
+  $("play").addEventListener("click", () => transport.toggle());
+  $("step-back").addEventListener("click", () => transport.step(-1));
+  $("step-forward").addEventListener("click", () => transport.step(1));
+  transportState();
+  showTime(clip.start_time);
 }
 
 /** The video and the figures are rendered on first request: at most two at once from here. */
@@ -135,7 +148,9 @@ function loadMediaFiles() {
     () => {
       stopWatching();
       note.textContent = "Rendered by the SMM, then cached; video time 0 is the clip's first sample.";
-      video.currentTime = Math.min(video.duration, Math.max(0, Number(slider.value) - clip.start_time));
+      // the video follows the transport from now on: put it at the transport's time
+      transport.seek(transport.t);
+      transport.followWithVideo();
     },
     (err) => {
       stopWatching();
@@ -169,7 +184,7 @@ function drawClip() {
   view.setPath(clip.samples.points);
   view.setTargets(clip.targets_data.points);
   view.addMarker();
-  setupSlider();
+  setupTransport();
   loadSkeleton().catch((err) => {
     $("skeleton-note").textContent = `skeleton: ${err.message}`;
   });
@@ -235,6 +250,7 @@ async function loadSegments() {
 }
 
 function clearOverlay() {
+  overlayDrawn = null;
   drawPlot(overlay, [], { xLabel: "time from the start of each span (s)", yLabel: "wrist speed (m/s)" });
   legend.replaceChildren(el("span", { class: "muted" }, "Press “compare” on a result to overlay it on this clip."));
 }
@@ -245,14 +261,14 @@ async function compare(result, item) {
   const qEnd = mode.kind === "segments" ? mode.end : endTime(clip);
   const query = between(speed(clip.samples.times, clip.samples.points), qStart, qEnd);
   const match = between(speed(other.samples.times, other.samples.points), result.start, result.end);
-  drawPlot(
-    overlay,
-    [
+  overlayDrawn = {
+    series: [
       { ...query, colour: QUERY_COLOUR },
       { ...match, colour: RESULT_COLOUR },
     ],
-    { xLabel: "time from the start of each span (s)", yLabel: "wrist speed (m/s)" },
-  );
+    qStart,
+  };
+  drawOverlay();
   legend.replaceChildren(
     el("span", { class: "swatch", style: `background:${QUERY_COLOUR}` }),
     `${clip.name} ${qStart.toFixed(2)}–${qEnd.toFixed(2)} s`,
@@ -277,10 +293,14 @@ async function main() {
     markerPosition: () => view.markerPosition(),
     skeleton: () => skeleton,
     skeletonPose: (t) => (skeleton ? poseAt(t) : null),
-    setTime: (t) => {
-      slider.value = String(t);
-      setTime(Number(slider.value));
-    },
+    setTime: (t) => transport.seek(t),
+    transport: () => ({
+      t: transport.t,
+      playing: transport.playing,
+      speed: transport.speed,
+      direction: transport.direction,
+      loop: transport.loop,
+    }),
     clip,
     view,
   };

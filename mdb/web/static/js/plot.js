@@ -69,9 +69,11 @@ function label(v) {
 
 /**
  * Draw series on the canvas. series: [{times, values, colour}]; xLabel/yLabel include units.
- * The canvas keeps its CSS size and is drawn at the device pixel ratio.
+ * The canvas keeps its CSS size and is drawn at the device pixel ratio. cursor: an x value
+ * (s) drawn as a vertical line (the transport's time), or null; its pixel column is kept in
+ * canvas.dataset.cursor.
  */
-export function drawPlot(canvas, series, { xLabel, yLabel }) {
+export function drawPlot(canvas, series, { xLabel, yLabel, cursor = null }) {
   const ratio = window.devicePixelRatio || 1;
   const width = canvas.clientWidth || 760;
   const height = canvas.clientHeight || 260;
@@ -150,6 +152,17 @@ export function drawPlot(canvas, series, { xLabel, yLabel }) {
       else ctx.lineTo(x(t), y(s.values[i]));
     });
     ctx.stroke();
+  }
+  delete canvas.dataset.cursor;
+  if (cursor !== null && all.length && cursor >= 0 && cursor <= xMax) {
+    ctx.strokeStyle = "#222";
+    ctx.lineWidth = 1.5;
+    ctx.setLineDash([4, 3]);
+    ctx.beginPath();
+    ctx.moveTo(x(cursor), margin.top);
+    ctx.lineTo(x(cursor), margin.top + plotH);
+    ctx.stroke();
+    canvas.dataset.cursor = String(Math.round(x(cursor)));
   }
   ctx.restore();
 }
