@@ -16,7 +16,16 @@ from numpy.typing import NDArray
 
 from mdb.errors import UnknownClipError
 from mdb.items import Item, Part, clip_of
-from mdb.store import Clip, ClipData, Store, clips_named, has_clip, neighbour_names, wrist_names
+from mdb.store import (
+    Clip,
+    ClipData,
+    Store,
+    clips_named,
+    has_clip,
+    neighbour_names,
+    wrist_names,
+    wrist_side,
+)
 from mdb.web.listing import Catalogue, ClipFilter, folder_of
 from mdb.web.names import display, key_of
 from mdb.web.params import BadParameter
@@ -115,6 +124,10 @@ def clip_detail(store: Store, data: ClipData, *, max_samples: int) -> dict[str, 
             },
         }
     )
+    from mdb.web.wrists import partner_json
+
+    out["side"] = wrist_side(c.name)[0]
+    out["partner"] = partner_json(store, c, idx)
     return out
 
 

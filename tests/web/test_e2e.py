@@ -484,3 +484,109 @@ def test_transport_loops_stops_at_the_end_and_moves_the_cursor(page: Page, serve
     page.evaluate(f"window.mdbView.setTime({start + 0.5})")
     x1 = int(page.evaluate("document.getElementById('overlay').dataset.cursor"))
     assert x1 < x0
+
+
+def _project_content(page: Page) -> list[list[float]]:
+    """The 8 corners of what the 3-D view draws, in normalised device coordinates."""
+    return page.evaluate(
+        """() => {
+          const v = window.mdbView.view;
+          v.inner.updateWorldMatrix(true, true);
+          const box = v.contentBox().applyMatrix4(v.inner.matrixWorld);
+          const out = [];
+          for (const x of [box.min.x, box.max.x])
+            for (const y of [box.min.y, box.max.y])
+              for (const z of [box.min.z, box.max.z]) {
+                const p = box.min.clone().set(x, y, z).project(v.camera);
+                out.push([p.x, p.y]);
+              }
+          return out;
+        }"""
+    )
+
+
+@pytest.mark.parametrize("width", [1280, 390])
+def test_the_view_has_a_grid_a_scale_and_fits_its_canvas(
+    browser: Browser, server: str, width: int
+) -> None:
+    """The grid's size and a scale bar are shown; the camera fits everything drawn inside
+    the canvas at a desktop and a phone width."""
+    context = browser.new_context(viewport={"width": width, "height": 800})
+    try:
+        page = context.new_page()
+        page.route("**/video.mp4", lambda r: r.abort())
+        page.goto(f"{server}/clips/{_key('tennis_serve')}")
+        page.wait_for_function("document.body.dataset.skeleton", timeout=60_000)
+        grid = page.inner_text("#grid-label")
+        assert grid.startswith("grid: ") and " squares, " in grid and grid.endswith(" across")
+        cell = float(page.get_attribute("#view3d", "data-grid-cell") or "nan")
+        assert any(np.isclose(cell, m * 10.0**k) for m in (1, 2, 5) for k in range(-3, 2))
+        label = page.inner_text("#scale-label")
+        assert label.split()[-1] in ("mm", "cm", "m")
+        bar = page.evaluate("document.getElementById('scale-bar').getBoundingClientRect().width")
+        assert 20 < bar <= 121
+        corners = np.array(_project_content(page))
+        assert np.all(np.abs(corners) <= 1.0), corners
+        assert "right wrist (this clip)" in page.inner_text("#wrist-legend")
+    finally:
+        context.close()
+
+
+@pytest.fixture(scope="module")
+def both_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
+    """pig_motion ingested with both wrists (pig_motion.R, pig_motion.L), served."""
+    import shutil
+
+    import uvicorn
+
+    from mdb.ingest import IngestOptions, ingest
+    from mdb.store import Store
+    from mdb.web.app import create_app
+
+    folder = tmp_path_factory.mktemp("both-e2e")
+    root = Path(__file__).resolve().parents[2]
+    shutil.copy(root / "examples" / "captures" / "pig_motion.c3d", folder / "pig_motion.c3d")
+    db = folder / "mdb.sqlite"
+    with Store(db) as store:
+        ingest(store, [folder], IngestOptions(workers=1, effector="both"))
+    app = create_app(db, cache_dir=folder / "cache", video_size=(320, 240))
+    port = _free_port()
+    uv = uvicorn.Server(
+        uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", lifespan="off")
+    )
+    thread = threading.Thread(target=uv.run, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 20
+    while not uv.started:
+        if time.monotonic() > deadline or not thread.is_alive():
+            raise RuntimeError("uvicorn did not start")
+        time.sleep(0.05)
+    yield f"http://127.0.0.1:{port}"
+    uv.should_exit = True
+    thread.join(timeout=10)
+
+
+def test_both_wrists_in_two_labelled_colours(browser: Browser, both_server: str) -> None:
+    context = browser.new_context(viewport={"width": 1280, "height": 800})
+    try:
+        page = context.new_page()
+        page.route("**/video.mp4", lambda r: r.abort())
+        page.goto(f"{both_server}/clips/pig_motion.R")
+        page.wait_for_function("document.body.dataset.partner === 'pig_motion.L'", timeout=60_000)
+        legend = page.inner_text("#wrist-legend")
+        assert "right wrist (this clip)" in legend
+        assert "left wrist (pig_motion.L, dashed)" in legend
+        shot = page.locator("#view3d").screenshot()
+        assert _colour_pixels(shot, (0xB3, 0x58, 0x06), tol=30) > 30  # the other wrist
+        body = _json(both_server, "/clips/pig_motion.R.json?max_samples=2000")
+        t = body["samples"]["times"][len(body["samples"]["times"]) // 2]
+        page.evaluate(f"window.mdbView.setTime({t})")
+        k = body["samples"]["times"].index(t)
+        got = page.evaluate(
+            "window.mdbView.view.inner.children.filter(c => c.isMesh)"
+            ".map(m => m.position.toArray())"
+        )
+        want = body["partner"]["points"][k]
+        assert any(np.allclose(g, want, atol=1e-5) for g in got), (got, want)
+    finally:
+        context.close()

@@ -2,7 +2,7 @@
 // path and drives the playback video (and follows it while it plays), the Similar panel with
 // an A/B overlay of wrist speed, a part-query (segments.json), and the paper's figures.
 import { SPEEDS, Transport } from "./transport.js";
-import { PathView } from "./view3d.js";
+import { PathView, formatLength } from "./view3d.js";
 import { QUERY_COLOUR, RESULT_COLOUR, between, drawPlot, speed } from "./plot.js";
 import {
   abandonOnLeave,
@@ -36,6 +36,9 @@ let mode = { kind: "similar", start: null, end: null };
 let selected = null;
 let skeleton = null;
 let transport = null;
+let partnerMarker = null;
+let partnerPoints = null; // the other wrist at the samples' times, gaps filled from before
+const PARTNER_COLOUR = 0xb35806;
 let overlayDrawn = null; // {series, qStart}: the overlay's curves, redrawn with the cursor
 
 function fetchClip(k) {
@@ -73,6 +76,45 @@ function poseAt(t) {
   });
 }
 
+/** Both wrists of a two-wrist clip: the other one dashed, in its own colour, labelled. */
+function drawPartner() {
+  const legend = $("wrist-legend");
+  const side = (s) => (s === "L" ? "left" : "right");
+  const own = el("span", { class: "wrist-own" }, `${side(clip.side)} wrist (this clip)`);
+  if (!clip.partner) {
+    legend.replaceChildren(own);
+    return;
+  }
+  let last = null;
+  partnerPoints = clip.partner.points.map((p) => (p ? (last = p) : last));
+  const first = partnerPoints.find((p) => p);
+  partnerPoints = partnerPoints.map((p) => p || first);
+  view.addPath(
+    clip.partner.points.filter((p) => p),
+    { colour: PARTNER_COLOUR, dashed: true },
+  );
+  partnerMarker = view.addMarker({ colour: PARTNER_COLOUR });
+  legend.replaceChildren(
+    own,
+    el(
+      "a",
+      { class: "wrist-other", href: `/clips/${clip.partner.key}` },
+      `${side(clip.partner.side)} wrist (${clip.partner.name}, dashed)`,
+    ),
+  );
+  document.body.dataset.partner = clip.partner.key;
+}
+
+/** The scale bar (a round length at the orbit centre's distance) and the grid's size. */
+function showScale() {
+  if (!view || !view.info) return;
+  const { metres, pixels } = view.scaleBar();
+  $("scale-bar").style.width = `${pixels.toFixed(1)}px`;
+  $("scale-label").textContent = formatLength(metres);
+  $("grid-label").textContent =
+    `grid: ${formatLength(view.info.cell)} squares, ${formatLength(view.info.size)} across`;
+}
+
 /** Fetch and draw the clip's skeleton or markers (skeleton.json), and say where it is from. */
 async function loadSkeleton() {
   const note = $("skeleton-note");
@@ -89,6 +131,7 @@ async function loadSkeleton() {
 function showTime(t) {
   const p = interpolate(clip.samples.times, clip.samples.points, t);
   view.setMarker(p);
+  if (partnerMarker) view.moveMarker(partnerMarker, interpolate(clip.samples.times, partnerPoints, t));
   if (skeleton) view.setSkeletonPose(poseAt(t));
   slider.value = String(t);
   readout.textContent = `${t.toFixed(2)} s`;
@@ -181,9 +224,11 @@ function drawClip() {
     ].map((text) => el("span", {}, text)),
   );
   view = new PathView($("view3d"), { vertical: clip.vertical });
+  view.onRender = showScale;
   view.setPath(clip.samples.points);
   view.setTargets(clip.targets_data.points);
   view.addMarker();
+  drawPartner();
   setupTransport();
   loadSkeleton().catch((err) => {
     $("skeleton-note").textContent = `skeleton: ${err.message}`;

@@ -12,9 +12,23 @@ const BONE_COLOUR = 0x7a8ca3;
 const JOINT_COLOUR = 0x55657a;
 
 /** A path as a line: (n, 3) metres, optional (n, 3) sRGB colours in 0..1 per vertex. */
-function pathLine(points, colours) {
+function pathLine(points, colours, colour = null, dashed = false) {
   const geometry = lineGeometry(points);
-  if (!colours) return new THREE.Line(geometry, new THREE.LineBasicMaterial({ color: PATH_COLOUR }));
+  if (dashed) {
+    geometry.computeBoundingBox();
+    const dash = Math.max(geometry.boundingBox.getSize(new THREE.Vector3()).length() / 120, 1e-3);
+    const material = new THREE.LineDashedMaterial({
+      color: colour ?? PATH_COLOUR,
+      dashSize: dash,
+      gapSize: dash * 0.6,
+    });
+    const line = new THREE.Line(geometry, material);
+    line.computeLineDistances();
+    return line;
+  }
+  if (!colours) {
+    return new THREE.Line(geometry, new THREE.LineBasicMaterial({ color: colour ?? PATH_COLOUR }));
+  }
   geometry.setAttribute("color", new THREE.Float32BufferAttribute(linear(colours), 3));
   return new THREE.Line(geometry, new THREE.LineBasicMaterial({ vertexColors: true }));
 }
@@ -42,7 +56,14 @@ export class PathView {
     this.marker = null;
     this.span = null;
     this.skeleton = null;
+    this.floor = null;
     this.radius = 1;
+    this.userMoved = false;
+    this.controls.addEventListener("start", () => {
+      this.userMoved = true;
+    });
+    this.vertical = vertical;
+    this.info = null; // {cell, size}: the grid's cell and extent (m), for the page's caption
     this.resize();
     new ResizeObserver(() => this.resize()).observe(canvas);
   }
@@ -53,7 +74,8 @@ export class PathView {
     this.renderer.setSize(width, height, false);
     this.camera.aspect = width / height;
     this.camera.updateProjectionMatrix();
-    this.render();
+    if (!this.userMoved) this.frame();
+    else this.render();
   }
 
   clear() {
@@ -65,6 +87,92 @@ export class PathView {
     this.marker = null;
     this.span = null;
     this.skeleton = null;
+    this.floor = null;
+  }
+
+  /** The box of what is drawn (paths, targets, skeleton poses), data coordinates. */
+  contentBox() {
+    const box = new THREE.Box3();
+    for (const child of this.inner.children) {
+      if ((child.isLine || child.isPoints) && !child.userData.pose) {
+        child.geometry.computeBoundingBox();
+        box.union(child.geometry.boundingBox);
+      }
+    }
+    if (this.skeleton) box.union(this.skeleton.box);
+    return box;
+  }
+
+  /**
+   * Centre the view on everything drawn, lay the floor grid under its lowest point (square
+   * cells of a round size: 1, 2 or 5 x 10^k m, at least the content's width across), put the
+   * axes at the grid's corner, and frame the camera.
+   */
+  refit() {
+    const box = this.contentBox();
+    if (box.isEmpty()) return;
+    const centre = box.getCenter(new THREE.Vector3());
+    const size = box.getSize(new THREE.Vector3());
+    this.radius = Math.max(size.length() / 2, 0.05);
+    this.inner.position.copy(centre).negate();
+    if (this.floor) {
+      this.inner.remove(this.floor);
+      this.floor.traverse((o) => {
+        o.geometry?.dispose();
+        o.material?.map?.dispose();
+        o.material?.dispose();
+      });
+    }
+    const up = this.vertical === "z" ? 2 : 1;
+    const across = [0, 1, 2].filter((i) => i !== up).map((i) => size.getComponent(i));
+    const span = Math.max(...across, 0.05) * 1.4;
+    const cell = niceStep(span / 10);
+    const cells = Math.max(2, Math.ceil(span / cell / 2) * 2);
+    const extent = cells * cell;
+    const floor = new THREE.Group();
+    const grid = new THREE.GridHelper(extent, cells, 0xb8b8b0, 0xe0e0da);
+    // GridHelper lies in three.js's XZ plane: in data coordinates (outer's rotation undone)
+    // that is the plane normal to the vertical axis.
+    if (up === 2) grid.rotation.x = Math.PI / 2;
+    floor.add(grid);
+    // axes from the grid's corner: x red-ish, y green-ish, z blue-ish, each one cell long
+    // times two, labelled
+    const corner = new THREE.Vector3(-extent / 2, -extent / 2, -extent / 2);
+    corner.setComponent(up, 0);
+    const axes = new THREE.Group();
+    const colours = [0xc0392b, 0x2e8b57, 0x2a6fdb];
+    for (let i = 0; i < 3; i++) {
+      const end = corner.clone();
+      end.setComponent(i, corner.getComponent(i) + (i === up ? 2 * cell : 2 * cell));
+      const g = new THREE.BufferGeometry().setFromPoints([corner, end]);
+      axes.add(new THREE.Line(g, new THREE.LineBasicMaterial({ color: colours[i] })));
+      const labelAt = corner.clone();
+      labelAt.setComponent(i, corner.getComponent(i) + 2.35 * cell);
+      axes.add(textSprite("xyz"[i], colours[i], labelAt, cell * 0.6));
+    }
+    floor.add(axes);
+    floor.position.copy(centre);
+    floor.position.setComponent(up, box.min.getComponent(up));
+    floor.userData.helper = true;
+    this.floor = floor;
+    this.inner.add(floor);
+    this.info = { cell, size: extent };
+    this.canvas.dataset.gridCell = String(cell);
+    this.canvas.dataset.gridSize = String(extent);
+    this.frame();
+  }
+
+  /**
+   * A scale bar for the view: a round length (m) and its length in CSS pixels at the
+   * distance of the orbit's centre (where the content is).
+   */
+  scaleBar(maxPixels = 120) {
+    const height = this.canvas.clientHeight || 400;
+    const distance = this.camera.position.distanceTo(this.controls.target);
+    const perMetre = height / (2 * distance * Math.tan((this.camera.fov * Math.PI) / 360));
+    let metres = niceStep(maxPixels / perMetre);
+    if (metres * perMetre > maxPixels) metres = niceStep(metres / 2.1);
+    return { metres, pixels: metres * perMetre };
   }
 
   /**
@@ -86,24 +194,15 @@ export class PathView {
       joints,
       new THREE.PointsMaterial({ color: JOINT_COLOUR, size: 4, sizeAttenuation: false }),
     );
+    boneLines.userData.pose = jointPoints.userData.pose = true;
     this.inner.add(boneLines, jointPoints);
-    this.skeleton = { edges, boneLines, jointPoints, n };
     const box = new THREE.Box3();
-    for (const child of this.inner.children) {
-      if ((child.isLine || child.isPoints) && child !== boneLines && child !== jointPoints) {
-        child.geometry.computeBoundingBox();
-        box.union(child.geometry.boundingBox);
-      }
-    }
     const v = new THREE.Vector3();
     for (const pose of frames) {
       for (const p of pose) if (p) box.expandByPoint(v.set(p[0], p[1], p[2]));
     }
-    if (!box.isEmpty()) {
-      this.inner.position.copy(box.getCenter(new THREE.Vector3())).negate();
-      this.radius = Math.max(box.getSize(new THREE.Vector3()).length() / 2, 0.05);
-      this.frame();
-    }
+    this.skeleton = { edges, boneLines, jointPoints, n, box };
+    this.refit();
     if (frames.length) this.setSkeletonPose(frames[0]);
   }
 
@@ -139,49 +238,20 @@ export class PathView {
    */
   setPath(points, { colours = null } = {}) {
     this.clear();
-    const box = new THREE.Box3();
-    for (const p of points) box.expandByPoint(new THREE.Vector3(p[0], p[1], p[2]));
-    const centre = box.getCenter(new THREE.Vector3());
-    const size = box.getSize(new THREE.Vector3());
-    this.radius = Math.max(size.length() / 2, 0.05);
-    this.inner.position.copy(centre).negate();
-
     this.inner.add(pathLine(points, colours));
-
-    // A floor grid under the path, in the data's horizontal plane.
-    const grid = new THREE.GridHelper(this.radius * 4, 20, 0xcccccc, 0xe4e4e0);
-    const floor = new THREE.Group();
-    floor.add(grid);
-    // GridHelper lies in three.js's XZ plane; in data coordinates that is the plane normal to
-    // the vertical axis once outer's rotation is undone.
-    if (this.outer.rotation.x !== 0) grid.rotation.x = Math.PI / 2;
-    const vertical = this.outer.rotation.x !== 0 ? 2 : 1;
-    floor.position.copy(centre);
-    floor.position.setComponent(vertical, box.min.getComponent(vertical));
-    this.inner.add(floor);
-
-    this.frame();
+    this.refit();
   }
 
   /**
    * Another path over the first (e.g. the other wrist), same colouring rules as setPath; the
    * view is framed again on everything drawn.
    */
-  addPath(points, { colours = null } = {}) {
-    if (!points.length) return;
-    this.inner.add(pathLine(points, colours));
-    const box = new THREE.Box3();
-    for (const child of this.inner.children) {
-      // the paths and targets, in data coordinates (not the floor grid, a group)
-      if (child.isLine || child.isPoints) {
-        child.geometry.computeBoundingBox();
-        box.union(child.geometry.boundingBox);
-      }
-    }
-    const centre = box.getCenter(new THREE.Vector3());
-    this.radius = Math.max(box.getSize(new THREE.Vector3()).length() / 2, 0.05);
-    this.inner.position.copy(centre).negate();
-    this.frame();
+  addPath(points, { colours = null, colour = null, dashed = false } = {}) {
+    if (!points.length) return null;
+    const line = pathLine(points, colours, colour, dashed);
+    this.inner.add(line);
+    this.refit();
+    return line;
   }
 
   /**
@@ -210,13 +280,20 @@ export class PathView {
     this.render();
   }
 
-  /** A marker sphere; returns it. Its position is in data coordinates. */
-  addMarker() {
+  /** A marker sphere; returns it. Its position is in data coordinates. The first one made is
+   * the one setMarker moves; pass others to moveMarker. */
+  addMarker({ colour = MARKER_COLOUR } = {}) {
     const geometry = new THREE.SphereGeometry(this.radius * 0.035, 20, 14);
-    this.marker = new THREE.Mesh(geometry, new THREE.MeshBasicMaterial({ color: MARKER_COLOUR }));
-    this.inner.add(this.marker);
+    const marker = new THREE.Mesh(geometry, new THREE.MeshBasicMaterial({ color: colour }));
+    if (!this.marker) this.marker = marker;
+    this.inner.add(marker);
     this.render();
-    return this.marker;
+    return marker;
+  }
+
+  moveMarker(marker, p) {
+    marker.position.set(p[0], p[1], p[2]);
+    this.render();
   }
 
   setMarker(p) {
@@ -250,8 +327,12 @@ export class PathView {
 
   /** Put the camera at a three-quarter view that shows the whole path. */
   frame() {
-    const distance = this.radius / Math.sin((this.camera.fov * Math.PI) / 360);
-    this.camera.position.set(distance * 0.45, distance * 0.38, distance * 0.5);
+    // the whole bounding sphere inside both the vertical and the horizontal field of view
+    const half = (this.camera.fov * Math.PI) / 360;
+    const halfWide = Math.atan(Math.tan(half) * this.camera.aspect);
+    const distance = (this.radius * 1.05) / Math.sin(Math.min(half, halfWide));
+    // a three-quarter view from that distance (the direction's length is 1)
+    this.camera.position.set(0.45, 0.38, 0.5).normalize().multiplyScalar(distance);
     this.camera.near = distance / 100;
     this.camera.far = distance * 100;
     this.camera.updateProjectionMatrix();
@@ -262,7 +343,41 @@ export class PathView {
 
   render() {
     this.renderer.render(this.scene, this.camera);
+    if (this.onRender) this.onRender();
   }
+}
+
+/** A length for people: "5 mm", "20 cm", "1.5 m". */
+export function formatLength(metres) {
+  if (metres < 0.01) return `${Number((metres * 1000).toPrecision(3))} mm`;
+  if (metres < 1) return `${Number((metres * 100).toPrecision(3))} cm`;
+  return `${Number(metres.toPrecision(3))} m`;
+}
+
+/** A round step near x: 1, 2 or 5 x 10^k. */
+export function niceStep(x) {
+  const k = Math.floor(Math.log10(x));
+  const base = 10 ** k;
+  const m = x / base;
+  return (m < 1.5 ? 1 : m < 3.5 ? 2 : m < 7.5 ? 5 : 10) * base;
+}
+
+/** A text label always facing the camera, `height` metres tall, at `position`. */
+function textSprite(text, colour, position, height) {
+  const canvas = document.createElement("canvas");
+  canvas.width = canvas.height = 64;
+  const ctx = canvas.getContext("2d");
+  ctx.font = "bold 48px system-ui, sans-serif";
+  ctx.textAlign = "center";
+  ctx.textBaseline = "middle";
+  ctx.fillStyle = `#${colour.toString(16).padStart(6, "0")}`;
+  ctx.fillText(text, 32, 34);
+  const texture = new THREE.CanvasTexture(canvas);
+  texture.colorSpace = THREE.SRGBColorSpace;
+  const sprite = new THREE.Sprite(new THREE.SpriteMaterial({ map: texture, depthTest: false }));
+  sprite.position.copy(position);
+  sprite.scale.set(height, height, 1);
+  return sprite;
 }
 
 /** sRGB colours (n, 3) in 0..1 -> the linear values three.js expects in vertex colours. */
