@@ -152,7 +152,10 @@ class RenderCache:
             if gone and job.stage in ("queued", "preparing", "rendering"):
                 job.cancelled = True
                 log.info("cancelling the render of %s: nobody waits for it", target.name)
-            if self._jobs.get(target.name) is job and job.stage not in ("preparing", "rendering"):
+            # a render cancelled before it started keeps its job: its thread, on its way,
+            # must find it cancelled (it removes it)
+            running = job.stage in ("preparing", "rendering") or job.cancelled
+            if self._jobs.get(target.name) is job and not running:
                 del self._jobs[target.name]
 
     def status(self, target: Path) -> Status:
@@ -207,6 +210,9 @@ class RenderCache:
                 self._finish(kind, target, job, "cancelled")
                 raise RenderCancelled("the render was cancelled before it started")
             if not self._slots.acquire(blocking=False):
+                with self._guard:
+                    if job.waiters == 0 and self._jobs.get(target.name) is job:
+                        del self._jobs[target.name]
                 raise Busy("too many renders are running; try again in a moment")
             try:
                 job.stage, job.done, job.total = "preparing", 0, 0

@@ -97,6 +97,32 @@ def test_the_last_waiter_leaving_cancels_the_render(tmp_path):
     assert cache.status(target).stage == "cached"
 
 
+def test_a_render_left_before_it_started_never_starts(tmp_path):
+    cache = RenderCache(tmp_path)
+    key = {"a": 5}
+    target = cache.target("v", key, ".mp4")
+    ticket = cache.join(target)
+    cache.leave(target, ticket, gone=True)  # the client left while the request was queued
+    with pytest.raises(RenderCancelled):
+        cache.get_tracked("v", key, ".mp4", lambda out, p: pytest.fail("rendered"))
+    assert cache.cancelled == {"v": 1} and cache.status(target).stage == "missing"
+    cache.get_tracked("v", key, ".mp4", slow_render(1, 0.0))  # asked again: rendered
+    assert cache.status(target).stage == "cached"
+
+
+def test_busy_leaves_no_job_behind(tmp_path):
+    from mdb.web.params import Busy
+
+    cache = RenderCache(tmp_path, max_renders=1)
+    assert cache._slots.acquire(blocking=False)
+    try:
+        with pytest.raises(Busy):
+            cache.get("f", {"a": 6}, ".png", lambda out: pytest.fail("rendered"))
+    finally:
+        cache._slots.release()
+    assert cache.status(cache.target("f", {"a": 6}, ".png")).stage == "missing"
+
+
 def test_a_render_goes_on_while_someone_still_waits(tmp_path):
     cache = RenderCache(tmp_path)
     key = {"a": 3}
