@@ -5,8 +5,9 @@ Usage (a service on the examples database, e.g. after `make demo`):
     .venv/bin/mdb --db mdb.sqlite serve --port 8765 &
     .venv/bin/python scripts/screenshots.py http://127.0.0.1:8765
 
-Writes clips.png, clip.png, similar.png and compose.png in docs/screenshots/, with Playwright
-driving Debian's chromium (never `playwright install`).
+Writes clips.png, clip.png (with the skeleton, the transport, grid and scale), skeleton.png
+(the 3-D panel of the BVH clip 131_01: joints and bones), similar.png and compose.png in
+docs/screenshots/, with Playwright driving Debian's chromium (never `playwright install`).
 """
 
 from __future__ import annotations
@@ -42,8 +43,17 @@ def main(base: str) -> None:
         time.sleep(0.3)
         pg.screenshot(path=OUT / "clips.png")
 
+        pg.goto(f"{base}/clips/131_01")
+        pg.wait_for_selector("body[data-skeleton]")
+        pg.eval_on_selector(
+            "#time-slider", SLIDE % "Number(s.min) + 0.4 * (Number(s.max) - Number(s.min))"
+        )
+        time.sleep(0.5)
+        pg.locator(".clip-layout .panel").first.screenshot(path=OUT / "skeleton.png")
+
         pg.goto(f"{base}/clips/{CLIP}")
         pg.wait_for_selector("#similar-list li")
+        pg.wait_for_selector("body[data-skeleton]")
         fig4 = "document.getElementById('fig4')"
         pg.wait_for_function(f"{fig4}.complete && {fig4}.naturalWidth > 0", timeout=300_000)
         mid = "Number(s.min) + 0.55 * (Number(s.max) - Number(s.min))"
