@@ -325,3 +325,268 @@ def test_api_errors_are_shown(page: Page, server: str) -> None:
     page.click("#compose-preview")  # one item is not a composition
     page.wait_for_selector("#error:not([hidden])")
     assert "2 to 8 items" in page.inner_text("#error")
+
+
+def test_render_progress_is_shown_and_leaving_cancels(page: Page, server: str) -> None:
+    """An uncached clip's video: the page shows frames done / total while it renders, then
+    plays it; a page left while its video renders cancels that render."""
+    frames = len(np.arange(0.0, _json(server, "/clips/131_01.json")["duration"] + 1e-9, 1 / 30))
+    page.goto(f"{server}/clips/131_01")
+    page.wait_for_function("document.body.dataset.renderProgress", timeout=120_000)
+    done, total = map(int, page.evaluate("document.body.dataset.renderProgress").split("/"))
+    assert total == frames and 0 <= done <= total
+    note = page.locator("#video-note").inner_text()
+    assert "Rendering the video:" in note or "Rendered" in note, note
+    page.wait_for_function("document.getElementById('video').readyState >= 1", timeout=120_000)
+    assert page.locator("#video-progress").is_hidden()
+    assert "Rendered by the SMM" in page.locator("#video-note").inner_text()
+    assert _json(server, "/clips/131_01/video/progress.json")["stage"] == "cached"
+
+    # another uncached clip, left while it renders: the service stops rendering it
+    page.goto(f"{server}/clips/131_03")
+    page.wait_for_function("document.body.dataset.renderProgress", timeout=120_000)
+    page.goto(f"{server}/clips")
+    deadline = time.monotonic() + 30
+    stage = None
+    while time.monotonic() < deadline:
+        stage = _json(server, "/clips/131_03/video/progress.json")["stage"]
+        if stage == "missing":
+            break
+        time.sleep(0.1)
+    assert stage == "missing", stage
+
+
+def test_skeleton_is_drawn_and_follows_the_slider(page: Page, server: str) -> None:
+    """pig_motion's markers and landmark segments are drawn from its capture file, under the
+    path, and move with the slider to the pose skeleton.json gives at that time."""
+    body = _json(server, f"/clips/{OTHER}/skeleton.json?max_frames=300")
+    page.goto(f"{server}/clips/{OTHER}")
+    page.wait_for_function("document.body.dataset.skeleton === 'capture'", timeout=60_000)
+    note = page.locator("#skeleton-note").inner_text()
+    assert note.startswith("Skeleton from the capture file: read from pig_motion.c3d"), note
+    bone = (0x7A, 0x8C, 0xA3)
+    assert _colour_pixels(page.locator("#view3d").screenshot(), bone, tol=25) > 50
+    i, j = body["edges"][0]
+    for k in (0, len(body["times"]) // 2, len(body["times"]) - 1):
+        t = body["times"][k]
+        page.evaluate(f"window.mdbView.setTime({t})")
+        drawn = page.evaluate(
+            "Array.from(window.mdbView.view.skeleton.boneLines.geometry.attributes.position.array"
+            ".slice(0, 6))"
+        )
+        want = body["frames"][k][i] + body["frames"][k][j]
+        np.testing.assert_allclose(drawn, want, atol=1e-4)
+
+
+def _open_without_video(page: Page, server: str, name: str) -> dict:
+    """Open a clip's page with its video refused; its clip JSON."""
+    clip = _json(server, f"/clips/{_key(name)}.json?max_samples=2000")
+    page.route("**/video.mp4", lambda r: r.abort())
+    page.goto(f"{server}/clips/{_key(name)}")
+    page.wait_for_function("document.body.dataset.ready === '1'", timeout=60_000)
+    page.wait_for_function("document.getElementById('video').error !== null", timeout=60_000)
+    page.locator("#view3d").click()  # focus on the page, not on a field
+    return clip
+
+
+def _transport(page: Page) -> dict:
+    return page.evaluate("window.mdbView.transport()")
+
+
+def _marker_at(page: Page, clip: dict, t: float) -> None:
+    times = np.array(clip["samples"]["times"])
+    points = np.array(clip["samples"]["points"])
+    got = np.array(page.evaluate("window.mdbView.markerPosition()"))
+    want = [np.interp(t, times, points[:, i]) for i in range(3)]
+    assert got == pytest.approx(want, abs=1e-5)
+    assert float(page.locator("#time-slider").input_value()) == pytest.approx(t, abs=1e-6)
+
+
+def test_transport_keys_move_the_marker_with_no_video(page: Page, server: str) -> None:
+    """With the video refused, the page's own transport plays, pauses, steps frames, plays
+    backward, loops and changes speed from the keyboard; the marker, the slider and the
+    overlay's cursor follow."""
+    clip = _open_without_video(page, server, OTHER)
+    start, frame = clip["samples"]["times"][0], 1 / clip["rate"]
+
+    def state() -> dict:
+        return _transport(page)
+
+    def marker_at(t: float) -> None:
+        _marker_at(page, clip, t)
+
+    page.keyboard.press("Space")
+    page.wait_for_function(f"window.mdbView.transport().t > {start + 0.3}", timeout=20_000)
+    assert state()["playing"] and page.inner_text("#play") == "Pause"
+    page.keyboard.press("k")
+    s = state()
+    assert not s["playing"] and page.inner_text("#play") == "Play"
+    marker_at(s["t"])
+    page.wait_for_timeout(300)
+    assert state()["t"] == s["t"]  # paused stays put
+
+    page.keyboard.press("ArrowRight")
+    assert state()["t"] == pytest.approx(s["t"] + frame)
+    marker_at(state()["t"])
+    page.keyboard.press("ArrowLeft")
+    page.keyboard.press("ArrowLeft")
+    assert state()["t"] == pytest.approx(s["t"] - frame)
+    marker_at(state()["t"])
+
+    # J plays backward, L forward, L again faster
+    before = state()["t"]
+    page.keyboard.press("j")
+    page.wait_for_function(f"window.mdbView.transport().t < {before - 0.1}", timeout=20_000)
+    assert state()["direction"] == -1
+    page.keyboard.press("l")
+    assert state()["direction"] == 1 and state()["speed"] == 1
+    page.keyboard.press("l")
+    assert state()["speed"] == 1.5
+    page.keyboard.press("Space")
+    assert not state()["playing"]
+    page.select_option("#speed", "0.25")
+    assert state()["speed"] == 0.25
+
+
+def test_transport_loops_stops_at_the_end_and_moves_the_cursor(page: Page, server: str) -> None:
+    clip = _open_without_video(page, server, OTHER)
+    start, end = clip["samples"]["times"][0], clip["samples"]["times"][-1]
+
+    def state() -> dict:
+        return _transport(page)
+
+    def marker_at(t: float) -> None:
+        _marker_at(page, clip, t)
+
+    # loop: played past the end, it goes on from the start
+    page.check("#loop")
+    page.evaluate(f"window.mdbView.setTime({end - 0.05})")
+    page.select_option("#speed", "2")
+    page.locator("#view3d").click()
+    page.keyboard.press("Space")
+    page.wait_for_function(f"window.mdbView.transport().t < {start + 1.0}", timeout=20_000)
+    assert state()["playing"]
+    page.keyboard.press("k")
+
+    # without loop, playing stops at the end
+    page.uncheck("#loop")
+    page.evaluate(f"window.mdbView.setTime({end - 0.1})")
+    page.locator("#view3d").click()
+    page.keyboard.press("Space")
+    page.wait_for_function("!window.mdbView.transport().playing", timeout=20_000)
+    assert state()["t"] == pytest.approx(end)
+    marker_at(end)
+
+    # the overlay's cursor follows the time once a comparison is drawn
+    page.locator("#similar-list li button.compare").first.click()
+    page.wait_for_function("document.getElementById('overlay').dataset.cursor", timeout=20_000)
+    x0 = int(page.evaluate("document.getElementById('overlay').dataset.cursor"))
+    page.evaluate(f"window.mdbView.setTime({start + 0.5})")
+    x1 = int(page.evaluate("document.getElementById('overlay').dataset.cursor"))
+    assert x1 < x0
+
+
+def _project_content(page: Page) -> list[list[float]]:
+    """The 8 corners of what the 3-D view draws, in normalised device coordinates."""
+    return page.evaluate(
+        """() => {
+          const v = window.mdbView.view;
+          v.inner.updateWorldMatrix(true, true);
+          const box = v.contentBox().applyMatrix4(v.inner.matrixWorld);
+          const out = [];
+          for (const x of [box.min.x, box.max.x])
+            for (const y of [box.min.y, box.max.y])
+              for (const z of [box.min.z, box.max.z]) {
+                const p = box.min.clone().set(x, y, z).project(v.camera);
+                out.push([p.x, p.y]);
+              }
+          return out;
+        }"""
+    )
+
+
+@pytest.mark.parametrize("width", [1280, 390])
+def test_the_view_has_a_grid_a_scale_and_fits_its_canvas(
+    browser: Browser, server: str, width: int
+) -> None:
+    """The grid's size and a scale bar are shown; the camera fits everything drawn inside
+    the canvas at a desktop and a phone width."""
+    context = browser.new_context(viewport={"width": width, "height": 800})
+    try:
+        page = context.new_page()
+        page.route("**/video.mp4", lambda r: r.abort())
+        page.goto(f"{server}/clips/{_key('tennis_serve')}")
+        page.wait_for_function("document.body.dataset.skeleton", timeout=60_000)
+        grid = page.inner_text("#grid-label")
+        assert grid.startswith("grid: ") and " squares, " in grid and grid.endswith(" across")
+        cell = float(page.get_attribute("#view3d", "data-grid-cell") or "nan")
+        assert any(np.isclose(cell, m * 10.0**k) for m in (1, 2, 5) for k in range(-3, 2))
+        label = page.inner_text("#scale-label")
+        assert label.split()[-1] in ("mm", "cm", "m")
+        bar = page.evaluate("document.getElementById('scale-bar').getBoundingClientRect().width")
+        assert 20 < bar <= 121
+        corners = np.array(_project_content(page))
+        assert np.all(np.abs(corners) <= 1.0), corners
+        assert "right wrist (this clip)" in page.inner_text("#wrist-legend")
+    finally:
+        context.close()
+
+
+@pytest.fixture(scope="module")
+def both_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
+    """pig_motion ingested with both wrists (pig_motion.R, pig_motion.L), served."""
+    import shutil
+
+    import uvicorn
+
+    from mdb.ingest import IngestOptions, ingest
+    from mdb.store import Store
+    from mdb.web.app import create_app
+
+    folder = tmp_path_factory.mktemp("both-e2e")
+    root = Path(__file__).resolve().parents[2]
+    shutil.copy(root / "examples" / "captures" / "pig_motion.c3d", folder / "pig_motion.c3d")
+    db = folder / "mdb.sqlite"
+    with Store(db) as store:
+        ingest(store, [folder], IngestOptions(workers=1, effector="both"))
+    app = create_app(db, cache_dir=folder / "cache", video_size=(320, 240))
+    port = _free_port()
+    uv = uvicorn.Server(
+        uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", lifespan="off")
+    )
+    thread = threading.Thread(target=uv.run, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 20
+    while not uv.started:
+        if time.monotonic() > deadline or not thread.is_alive():
+            raise RuntimeError("uvicorn did not start")
+        time.sleep(0.05)
+    yield f"http://127.0.0.1:{port}"
+    uv.should_exit = True
+    thread.join(timeout=10)
+
+
+def test_both_wrists_in_two_labelled_colours(browser: Browser, both_server: str) -> None:
+    context = browser.new_context(viewport={"width": 1280, "height": 800})
+    try:
+        page = context.new_page()
+        page.route("**/video.mp4", lambda r: r.abort())
+        page.goto(f"{both_server}/clips/pig_motion.R")
+        page.wait_for_function("document.body.dataset.partner === 'pig_motion.L'", timeout=60_000)
+        legend = page.inner_text("#wrist-legend")
+        assert "right wrist (this clip)" in legend
+        assert "left wrist (pig_motion.L, dashed)" in legend
+        shot = page.locator("#view3d").screenshot()
+        assert _colour_pixels(shot, (0xB3, 0x58, 0x06), tol=30) > 30  # the other wrist
+        body = _json(both_server, "/clips/pig_motion.R.json?max_samples=2000")
+        t = body["samples"]["times"][len(body["samples"]["times"]) // 2]
+        page.evaluate(f"window.mdbView.setTime({t})")
+        k = body["samples"]["times"].index(t)
+        got = page.evaluate(
+            "window.mdbView.view.inner.children.filter(c => c.isMesh)"
+            ".map(m => m.position.toArray())"
+        )
+        want = body["partner"]["points"][k]
+        assert any(np.allclose(g, want, atol=1e-5) for g in got), (got, want)
+    finally:
+        context.close()

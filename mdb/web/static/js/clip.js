@@ -1,9 +1,21 @@
 // One clip: the 3-D wrist path with its targets, a time slider that moves a marker along the
 // path and drives the playback video (and follows it while it plays), the Similar panel with
 // an A/B overlay of wrist speed, a part-query (segments.json), and the paper's figures.
-import { PathView } from "./view3d.js";
+import { SPEEDS, Transport } from "./transport.js";
+import { PathView, formatLength } from "./view3d.js";
 import { QUERY_COLOUR, RESULT_COLOUR, between, drawPlot, speed } from "./plot.js";
-import { clearError, el, getJSON, interpolate, loadMedia, plain, reportError, showError } from "./api.js";
+import {
+  abandonOnLeave,
+  clearError,
+  el,
+  getJSON,
+  interpolate,
+  loadMedia,
+  plain,
+  reportError,
+  showError,
+  watchRender,
+} from "./api.js";
 
 const $ = (id) => document.getElementById(id);
 const slider = $("time-slider");
@@ -20,9 +32,14 @@ const key = location.pathname.replace(/^\/clips\//, "").replace(/\/$/, "");
 const clipCache = new Map();
 let clip = null;
 let view = null;
-let lastSliderInput = 0;
 let mode = { kind: "similar", start: null, end: null };
 let selected = null;
+let skeleton = null;
+let transport = null;
+let partnerMarker = null;
+let partnerPoints = null; // the other wrist at the samples' times, gaps filled from before
+const PARTNER_COLOUR = 0xb35806;
+let overlayDrawn = null; // {series, qStart}: the overlay's curves, redrawn with the cursor
 
 function fetchClip(k) {
   if (!clipCache.has(k)) {
@@ -38,57 +55,148 @@ function endTime(c) {
   return times.length ? times[times.length - 1] : c.start_time + c.duration;
 }
 
-/** Move the marker to time t (s, the clip's time line); optionally drive the video. */
-function setTime(t, { driveVideo = true } = {}) {
+/** The skeleton's pose at time t: each point linearly between the two nearest frames. */
+function poseAt(t) {
+  const { times, frames } = skeleton;
+  const n = times.length;
+  if (t <= times[0]) return frames[0];
+  if (t >= times[n - 1]) return frames[n - 1];
+  let lo = 0;
+  let hi = n - 1;
+  while (hi - lo > 1) {
+    const mid = (lo + hi) >> 1;
+    if (times[mid] <= t) lo = mid;
+    else hi = mid;
+  }
+  const w = (t - times[lo]) / (times[hi] - times[lo]);
+  return frames[lo].map((a, i) => {
+    const b = frames[hi][i];
+    if (!a || !b) return a || b;
+    return [0, 1, 2].map((k) => a[k] + w * (b[k] - a[k]));
+  });
+}
+
+/** Both wrists of a two-wrist clip: the other one dashed, in its own colour, labelled. */
+function drawPartner() {
+  const legend = $("wrist-legend");
+  const side = (s) => (s === "L" ? "left" : "right");
+  const own = el("span", { class: "wrist-own" }, `${side(clip.side)} wrist (this clip)`);
+  if (!clip.partner) {
+    legend.replaceChildren(own);
+    return;
+  }
+  let last = null;
+  partnerPoints = clip.partner.points.map((p) => (p ? (last = p) : last));
+  const first = partnerPoints.find((p) => p);
+  partnerPoints = partnerPoints.map((p) => p || first);
+  view.addPath(
+    clip.partner.points.filter((p) => p),
+    { colour: PARTNER_COLOUR, dashed: true },
+  );
+  partnerMarker = view.addMarker({ colour: PARTNER_COLOUR });
+  legend.replaceChildren(
+    own,
+    el(
+      "a",
+      { class: "wrist-other", href: `/clips/${clip.partner.key}` },
+      `${side(clip.partner.side)} wrist (${clip.partner.name}, dashed)`,
+    ),
+  );
+  document.body.dataset.partner = clip.partner.key;
+}
+
+/** The scale bar (a round length at the orbit centre's distance) and the grid's size. */
+function showScale() {
+  if (!view || !view.info) return;
+  const { metres, pixels } = view.scaleBar();
+  $("scale-bar").style.width = `${pixels.toFixed(1)}px`;
+  $("scale-label").textContent = formatLength(metres);
+  $("grid-label").textContent =
+    `grid: ${formatLength(view.info.cell)} squares, ${formatLength(view.info.size)} across`;
+}
+
+/** Fetch and draw the clip's skeleton or markers (skeleton.json), and say where it is from. */
+async function loadSkeleton() {
+  const note = $("skeleton-note");
+  skeleton = await getJSON(`/clips/${clip.key}/skeleton.json?max_frames=300`);
+  view.setSkeleton(skeleton.edges, skeleton.frames);
+  view.setSkeletonPose(poseAt(transport.t));
+  const from = skeleton.source === "capture" ? "from the capture file" : "from the store";
+  note.textContent = `Skeleton ${from}: ${skeleton.note}.`;
+  document.body.dataset.skeleton = skeleton.source;
+}
+
+/** Show time t (s, the clip's time line): the marker, the skeleton, the slider, the readout
+ * and the overlay's cursor. The transport calls it; the video follows the transport. */
+function showTime(t) {
   const p = interpolate(clip.samples.times, clip.samples.points, t);
   view.setMarker(p);
-  readout.textContent = `${t.toFixed(2)} s`;
-  if (driveVideo) {
-    let v = Math.max(0, t - clip.start_time);
-    if (Number.isFinite(video.duration)) v = Math.min(v, video.duration);
-    video.currentTime = v;
-  }
-}
-
-function followVideo() {
-  if (video.paused || video.ended) return;
-  const t = clip.start_time + video.currentTime;
+  if (partnerMarker) view.moveMarker(partnerMarker, interpolate(clip.samples.times, partnerPoints, t));
+  if (skeleton) view.setSkeletonPose(poseAt(t));
   slider.value = String(t);
-  setTime(Number(slider.value), { driveVideo: false });
-  requestAnimationFrame(followVideo);
+  readout.textContent = `${t.toFixed(2)} s`;
+  if (overlayDrawn) drawOverlay();
 }
 
-function setupSlider() {
+function drawOverlay() {
+  const { series, qStart } = overlayDrawn;
+  const t = transport ? transport.t : clip.start_time;
+  drawPlot(overlay, series, {
+    xLabel: "time from the start of each span (s)",
+    yLabel: "wrist speed (m/s)",
+    cursor: t - qStart,
+  });
+}
+
+function transportState() {
+  $("play").textContent = transport.playing ? "Pause" : "Play";
+  $("play").setAttribute("aria-pressed", String(transport.playing));
+  $("speed").value = String(transport.speed);
+  $("loop").checked = transport.loop;
+  document.body.dataset.playing = transport.playing ? (transport.direction > 0 ? "forward" : "backward") : "";
+}
+
+function setupTransport() {
   slider.min = String(clip.start_time);
   slider.max = String(endTime(clip));
-  slider.step = "0.01";
+  slider.step = "any";
   slider.value = String(clip.start_time);
-  slider.addEventListener("input", () => {
-    lastSliderInput = performance.now();
-    setTime(Number(slider.value));
+  transport = new Transport({
+    start: clip.start_time,
+    end: endTime(clip),
+    frame: 1 / clip.rate,
+    onTime: showTime,
+    onState: transportState,
   });
-  video.addEventListener("play", () => requestAnimationFrame(followVideo));
-  // A seek made with the video's own controls moves the slider too.
-  video.addEventListener("seeked", () => {
-    if (performance.now() - lastSliderInput < 400) return;
-    const t = clip.start_time + video.currentTime;
-    if (Math.abs(t - Number(slider.value)) > 0.02) {
-      slider.value = String(t);
-      setTime(Number(slider.value), { driveVideo: false });
-    }
-  });
-  setTime(clip.start_time, { driveVideo: false });
+  transport.attachVideo(video, clip.start_time);
+  transport.bindKeys(document);
+  slider.addEventListener("input", () => transport.seek(Number(slider.value)));
+  $("speed").replaceChildren(...SPEEDS.map((v) => el("option", { value: String(v) }, `${v}×`)));
+  $("speed").addEventListener("change", () => transport.setSpeed(Number($("speed").value)));
+  $("loop").addEventListener("change", () => transport.setLoop($("loop").checked));
+  $("play").addEventListener("click", () => transport.toggle());
+  $("step-back").addEventListener("click", () => transport.step(-1));
+  $("step-forward").addEventListener("click", () => transport.step(1));
+  transportState();
+  showTime(clip.start_time);
 }
 
 /** The video and the figures are rendered on first request: at most two at once from here. */
 function loadMediaFiles() {
   const note = $("video-note");
+  const stopWatching = watchRender(`/clips/${clip.key}/video/progress.json`, note, $("video-progress"));
+  abandonOnLeave(video);
   const shown = loadMedia(video, `/clips/${clip.key}/video.mp4`, "loadedmetadata").then(
     // A retried load starts the video at 0 again: put it back at the slider's time.
     () => {
-      video.currentTime = Math.min(video.duration, Math.max(0, Number(slider.value) - clip.start_time));
+      stopWatching();
+      note.textContent = "Rendered by the SMM, then cached; video time 0 is the clip's first sample.";
+      // the video follows the transport from now on: put it at the transport's time
+      transport.seek(transport.t);
+      transport.followWithVideo();
     },
     (err) => {
+      stopWatching();
       note.textContent = `video: ${err.message}`;
       showError(`video: ${err.message}`);
     },
@@ -116,10 +224,15 @@ function drawClip() {
     ].map((text) => el("span", {}, text)),
   );
   view = new PathView($("view3d"), { vertical: clip.vertical });
+  view.onRender = showScale;
   view.setPath(clip.samples.points);
   view.setTargets(clip.targets_data.points);
   view.addMarker();
-  setupSlider();
+  drawPartner();
+  setupTransport();
+  loadSkeleton().catch((err) => {
+    $("skeleton-note").textContent = `skeleton: ${err.message}`;
+  });
   segStart.min = segEnd.min = String(clip.start_time);
   segStart.max = segEnd.max = String(endTime(clip));
   const span = endTime(clip) - clip.start_time;
@@ -191,6 +304,7 @@ async function loadSegments() {
 }
 
 function clearOverlay() {
+  overlayDrawn = null;
   drawPlot(overlay, [], { xLabel: "time from the start of each span (s)", yLabel: "wrist speed (m/s)" });
   legend.replaceChildren(el("span", { class: "muted" }, "Press “compare” on a result to overlay it on this clip."));
 }
@@ -201,14 +315,14 @@ async function compare(result, item) {
   const qEnd = mode.kind === "segments" ? mode.end : endTime(clip);
   const query = between(speed(clip.samples.times, clip.samples.points), qStart, qEnd);
   const match = between(speed(other.samples.times, other.samples.points), result.start, result.end);
-  drawPlot(
-    overlay,
-    [
+  overlayDrawn = {
+    series: [
       { ...query, colour: QUERY_COLOUR },
       { ...match, colour: RESULT_COLOUR },
     ],
-    { xLabel: "time from the start of each span (s)", yLabel: "wrist speed (m/s)" },
-  );
+    qStart,
+  };
+  drawOverlay();
   legend.replaceChildren(
     el("span", { class: "swatch", style: `background:${QUERY_COLOUR}` }),
     `${clip.name} ${qStart.toFixed(2)}–${qEnd.toFixed(2)} s`,
@@ -231,10 +345,16 @@ async function main() {
   drawClip();
   window.mdbView = {
     markerPosition: () => view.markerPosition(),
-    setTime: (t) => {
-      slider.value = String(t);
-      setTime(Number(slider.value));
-    },
+    skeleton: () => skeleton,
+    skeletonPose: (t) => (skeleton ? poseAt(t) : null),
+    setTime: (t) => transport.seek(t),
+    transport: () => ({
+      t: transport.t,
+      playing: transport.playing,
+      speed: transport.speed,
+      direction: transport.direction,
+      loop: transport.loop,
+    }),
     clip,
     view,
   };
