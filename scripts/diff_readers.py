@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import concurrent.futures as cf
 import datetime
+import os
 from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
@@ -35,12 +36,15 @@ from tests.capture.reference import (
 )
 
 CORPUS = ROOT.parent / "shared" / "data" / "captures"
+#: Fetched test suites, in the folder ``$MDB_EXTERNAL`` (default: ``data/`` beside the checkout);
+#: a folder that is absent is skipped with a line.
+EXTERNAL = Path(os.environ.get("MDB_EXTERNAL", ROOT.parent / "data"))
 SOURCES = {
     "corpus (BTKData, kineticstoolkit, CMU, PyMO, bvh-python)": CORPUS,
-    "pyomeca/ezc3d-testFiles @ e40a8f8e (GPL-3, not copied)": Path("/work/data/ezc3d-testFiles"),
-    "pyomeca/pyomeca tests/data @ 3594512b (Apache-2.0)": Path("/work/data/pyomeca+pyomeca"),
-    "Bandai-Namco-Research-Motiondataset @ 74ead3ba (CC BY-NC-ND, 21 files, not copied)": Path(
-        "/work/data/bandai"
+    "pyomeca/ezc3d-testFiles @ e40a8f8e (GPL-3, not copied)": EXTERNAL / "ezc3d-testFiles",
+    "pyomeca/pyomeca tests/data @ 3594512b (Apache-2.0)": EXTERNAL / "pyomeca+pyomeca",
+    "Bandai-Namco-Research-Motiondataset @ 74ead3ba (CC BY-NC-ND, 21 files, not copied)": (
+        EXTERNAL / "bandai"
     ),
 }
 SUFFIXES = (".c3d", ".bvh", ".trc", ".csv")

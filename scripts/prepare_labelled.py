@@ -5,7 +5,7 @@ here), a ``labels.csv`` (``file,label``) and a ``MANIFEST.json`` (source, commit
 how the labels were formed, markers to track). Nothing is written inside the repository.
 
     .venv/bin/python scripts/prepare_labelled.py --bandai GITDIR --dollar GITDIR \
-        [--out /work/data/retrieval]
+        [--out ../data/retrieval]
 
 ``--bandai``: a git directory of BandaiNamcoResearchInc/Bandai-Namco-Research-Motiondataset;
 ``--dollar``: one holding Wobbrock et al.'s $1 unistroke gesture logs under ``xml_logs/``
@@ -180,7 +180,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--bandai", type=Path)
     ap.add_argument("--dollar", type=Path)
-    ap.add_argument("--out", type=Path, default=Path("/work/data/retrieval"))
+    ap.add_argument(
+        "--out", type=Path, default=Path(__file__).resolve().parents[2] / "data" / "retrieval"
+    )
     a = ap.parse_args()
     if a.bandai:
         bandai(a.bandai, a.out)

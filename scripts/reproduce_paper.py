@@ -10,9 +10,8 @@ Three kinds of data:
   and 200 Hz (``mdb.datasets.ellipse``);
 - (b) real handwriting: the corpus' pen traces (``BDALab-handwriting/*.svc``) and the PaHaW
   sample of BDALab's ``handwriting-features`` repository (MIT), fetched outside the repo; pass
-  its ``examples/data`` folder as ``--handwriting`` (default
-  ``/work/data/BDALab-handwriting-features/examples/data``); the part is skipped, with a line
-  saying so, when the folder is absent;
+  its ``examples/data`` folder as ``--handwriting`` (or ``$MDB_HANDWRITING``); the part is
+  skipped, with a line saying so, when the folder is absent;
 - (c) real 3-D wrist tracks of the corpus (C3D, TRC, BVH, CSV with a wrist), in the world
   frame, and those that have one again in the body frame (the wrist relative to its
   shoulder in the torso's axes, ``mdb.capture.body``).

@@ -12,11 +12,11 @@ and reports:
   found, else a median body extent of 0.3-3 m; the 99th-percentile wrist speed under 20 m/s);
 * each refusal's one-line error and each implausible file's numbers.
 
-The collection stays outside the repository (``/work/data/labs`` by default, its manifest gives
+The collection stays outside the repository (a folder given as the argument; its manifest gives
 sources and licences). Writes the table to stdout as Markdown; ``--docs`` also replaces the
 section between the survey markers of ``docs/capture.md``.
 
-    PYTHONPATH=. python scripts/survey_labs.py [/work/data/labs] [--docs]
+    .venv/bin/python scripts/survey_labs.py FOLDER [--docs]
 """
 
 from __future__ import annotations
