@@ -17,6 +17,7 @@ import argparse
 import concurrent.futures as cf
 import datetime
 import os
+import sys
 from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
@@ -25,7 +26,11 @@ from harness import ROOT, write_section
 from mdb.capture import UNIT_SCALE, read_capture_isolated
 from mdb.capture.base import Capture
 from mdb.errors import CaptureError
-from tests.capture.reference import (
+
+# The independent readers are the tests' own (tests/capture/reference.py): the script runs the
+# same comparison on suites that cannot be committed, so it imports them from the checkout.
+sys.path.insert(0, str(ROOT))
+from tests.capture.reference import (  # noqa: E402
     Reference,
     bvh_reference,
     c3d_reference,
@@ -124,8 +129,10 @@ def compare_c3d(path: Path) -> tuple[str, str, str, str]:
             verdict += "; the c3d package differs from both (ezc3d and mdb agree)"
     elif pc_tags is not None:
         verdict = "agree (ezc3d refuses; the c3d package)" if not pc_tags else "UNEXPLAINED"
-    else:
-        verdict = "UNEXPLAINED: mdb reads what no reference reads"
+    else:  # classified like tests/capture/test_differential.py's C3D_UNREFERENCED
+        verdict = (
+            "no reference: mdb's numpy reader reads what neither ezc3d nor the c3d package reads"
+        )
     return mdb_text, ez_text, pc_text, verdict
 
 

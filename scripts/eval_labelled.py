@@ -65,7 +65,9 @@ class LabelledSet:
         return {c for c, l_ in self.labels.items() if l_ == lab and c != clip}
 
 
-def load_set(folder: Path, work: Path, fresh: bool) -> list[tuple[LabelledSet, Store]]:
+def load_set(
+    folder: Path, work: Path, fresh: bool, frame: str = "world"
+) -> list[tuple[LabelledSet, Store]]:
     """The set's databases: one, or one per ``group`` of labels.csv (e.g. per writer)."""
     manifest = json.loads((folder / "MANIFEST.json").read_text())
     with open(folder / "labels.csv") as f:
@@ -84,11 +86,13 @@ def load_set(folder: Path, work: Path, fresh: bool) -> list[tuple[LabelledSet, S
         store = Store(db)
         if not store.clips():
             t0 = time.perf_counter()
-            markers = tuple(str(m) for m in manifest.get("markers", []))
+            # the room's frame with the manifest's markers, or the body frame (the ingest's
+            # default: the wrist found by its landmarks, relative to the shoulder)
+            markers = tuple(str(m) for m in manifest.get("markers", [])) if frame == "world" else ()
             got = ingest(
                 store,
                 [folder / f for f in sorted(by_file)],
-                IngestOptions(workers=2, markers=markers),
+                IngestOptions(workers=2, markers=markers, frame=frame),
             )
             log(
                 f"{stem}: ingested {len(got.ingested)} in {time.perf_counter() - t0:.0f} s, "
@@ -314,13 +318,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--fresh", action="store_true")
     ap.add_argument("--write", action="store_true", help="replace the section in the docs")
     ap.add_argument("--section", default="eval_labelled", help="the docs' marker name")
+    ap.add_argument(
+        "--frame",
+        choices=("world", "body"),
+        default="world",
+        help="world: the manifest's markers in the room's frame; body: ingest's default",
+    )
     a = ap.parse_args(argv)
     t_start = time.perf_counter()
     table = variants()
     rows: list[list[str]] = []
     sources: list[str] = []
     for folder in a.sets:
-        parts = load_set(folder, a.work, a.fresh)
+        parts = load_set(folder, a.work, a.fresh, a.frame)
         m = parts[0][0].manifest
         n_clips = sum(len(p.labels) for p, _ in parts)
         n_labels = sum(len(set(p.labels.values())) for p, _ in parts)
