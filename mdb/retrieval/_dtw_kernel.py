@@ -34,7 +34,40 @@ def dtw_kernel(A: np.ndarray, B: np.ndarray, w: int) -> float:  # pragma: no cov
 
 
 @njit(cache=True, nogil=True)
-def window_dtw_kernel(  # noqa: C901, PLR0915 - a compiled kernel: one loop nest
+def _fit(
+    Q: np.ndarray, W: np.ndarray, n: int, a: int, b: int, rotate: bool, scale: bool
+) -> None:  # pragma: no cover
+    """In place: turn the centred window ``W (n, 3)`` about the vertical (axes ``a``, ``b``
+    horizontal) to the heading that best fits ``Q`` (least squares, ``rotate``), then divide it
+    by its RMS radius (``scale``)."""
+    if rotate:
+        sc = 0.0
+        ss = 0.0
+        for j in range(n):
+            sc += Q[j, a] * W[j, a] + Q[j, b] * W[j, b]
+            ss += Q[j, b] * W[j, a] - Q[j, a] * W[j, b]
+        norm = np.sqrt(sc * sc + ss * ss)
+        if norm > 0:
+            c = sc / norm
+            s = ss / norm
+            for j in range(n):
+                wa = W[j, a]
+                wb = W[j, b]
+                W[j, a] = c * wa - s * wb
+                W[j, b] = s * wa + c * wb
+    if scale:
+        r = 0.0
+        for j in range(n):
+            r += W[j, 0] ** 2 + W[j, 1] ** 2 + W[j, 2] ** 2
+        r = np.sqrt(r / n)
+        if r > 0:
+            for j in range(n):
+                for d in range(3):
+                    W[j, d] /= r
+
+
+@njit(cache=True, nogil=True)
+def window_dtw_kernel(  # noqa: C901 - a compiled kernel: one loop nest
     Q: np.ndarray,
     times: np.ndarray,
     X: np.ndarray,
@@ -94,30 +127,7 @@ def window_dtw_kernel(  # noqa: C901, PLR0915 - a compiled kernel: one loop nest
             W[j, 0] -= mean0
             W[j, 1] -= mean1
             W[j, 2] -= mean2
-        if rotate:
-            sc = 0.0
-            ss = 0.0
-            for j in range(n):
-                sc += Q[j, a] * W[j, a] + Q[j, b] * W[j, b]
-                ss += Q[j, b] * W[j, a] - Q[j, a] * W[j, b]
-            norm = np.sqrt(sc * sc + ss * ss)
-            if norm > 0:
-                c = sc / norm
-                s = ss / norm
-                for j in range(n):
-                    wa = W[j, a]
-                    wb = W[j, b]
-                    W[j, a] = c * wa - s * wb
-                    W[j, b] = s * wa + c * wb
-        if scale:
-            r = 0.0
-            for j in range(n):
-                r += W[j, 0] ** 2 + W[j, 1] ** 2 + W[j, 2] ** 2
-            r = np.sqrt(r / n)
-            if r > 0:
-                for j in range(n):
-                    for d in range(3):
-                        W[j, d] /= r
+        _fit(Q, W, n, a, b, rotate, scale)
         for m in range(n + 1):
             prev[m] = np.inf
         prev[0] = 0.0
@@ -197,7 +207,7 @@ def span_paths_kernel(
 
 
 @njit(cache=True, nogil=True)
-def rerank_kernel(  # noqa: C901, PLR0915 - a compiled kernel: one loop nest
+def rerank_kernel(  # noqa: C901 - a compiled kernel: one loop nest
     Q: np.ndarray,
     upper: np.ndarray,
     lower: np.ndarray,
@@ -233,30 +243,7 @@ def rerank_kernel(  # noqa: C901, PLR0915 - a compiled kernel: one loop nest
         for j in range(n):
             for d in range(3):
                 W[j, d] = paths[i, j, d]
-        if rotate:
-            sc = 0.0
-            ss = 0.0
-            for j in range(n):
-                sc += Q[j, a] * W[j, a] + Q[j, b] * W[j, b]
-                ss += Q[j, b] * W[j, a] - Q[j, a] * W[j, b]
-            norm = np.sqrt(sc * sc + ss * ss)
-            if norm > 0:
-                c = sc / norm
-                s = ss / norm
-                for j in range(n):
-                    wa = W[j, a]
-                    wb = W[j, b]
-                    W[j, a] = c * wa - s * wb
-                    W[j, b] = s * wa + c * wb
-        if scale:
-            r = 0.0
-            for j in range(n):
-                r += W[j, 0] ** 2 + W[j, 1] ** 2 + W[j, 2] ** 2
-            r = np.sqrt(r / n)
-            if r > 0:
-                for j in range(n):
-                    for d in range(3):
-                        W[j, d] /= r
+        _fit(Q, W, n, a, b, rotate, scale)
         cutoff = best[-1] - extra[i]
         lb = 0.0
         for j in range(n):
