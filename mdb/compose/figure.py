@@ -60,13 +60,19 @@ def plot_composition(path: Path, comp: Composition, *, title: str = "") -> None:
 
 
 def arm_tracks(comp: Composition) -> list[ArmTrack]:
-    """What :func:`mdb.smm.play_tracks` plays: each side on its arm (``R`` on the right)."""
+    """What :func:`mdb.smm.play_tracks` plays: each side on its arm (``R`` on the right). A
+    composition of body-frame pieces is shoulder-relative already: it plays about the arm's
+    shoulder at the arm-length ratio, as its clips do (the room's: centred in the workspace)."""
+    import numpy as np
+
     from mdb.smm import ArmTrack
 
+    body = comp.placement == "body"
     tracks = []
     for side in comp.sides:
         times, samples, frames = on_grid(comp, side=side.side)
-        tracks.append(ArmTrack(side.side.lower(), times, samples, frames))
+        shoulder = np.zeros_like(samples) if body else None
+        tracks.append(ArmTrack(side.side.lower(), times, samples, frames, shoulder))
     return tracks
 
 

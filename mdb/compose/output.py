@@ -212,6 +212,8 @@ def save(store: Store, comp: Composition, name: str) -> Clip:
                 sse=0.0,
                 solver="compose",
                 descriptors=track_descriptors(times[frames], samples[frames], options),
+                frame="body" if comp.placement == "body" else "world",
+                frame_note="composed of body-frame pieces" if comp.placement == "body" else "",
             )
         )
     info = CaptureInfo(

@@ -56,3 +56,14 @@ def test_body_frame_pieces_join_as_postures(body_db: Path) -> None:
     assert join.gap_before == pytest.approx(float(np.linalg.norm(start - end)), abs=1e-9)
     assert join.gap_before < 1.0  # about an arm's length at most, not metres across a room
     assert join.velocity_jump_after < join.clip_dv_p99
+
+
+def test_a_body_frame_composition_plays_at_real_size(body_db: Path, cache_dir: Path) -> None:
+    from mdb.compose.figure import play_composition
+
+    with Store(body_db) as store:
+        comp = compose_items(store, ["pig_motion", "pig_motion"])
+    assert comp.placement == "body"
+    (arm,) = play_composition(comp, cache_dir=cache_dir).arms
+    assert arm.retargeting.kind == "shoulder" and 0.7 <= arm.retargeting.scale <= 1.4
+    assert arm.unreachable_fraction == 0.0
