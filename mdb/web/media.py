@@ -13,7 +13,7 @@ import dataclasses
 import threading
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -22,6 +22,9 @@ from mdb.store import Clip, Store
 from mdb.web.params import RenderTooLong
 from mdb.web.render_cache import Progress, RenderCache
 from mdb.web.views import content_hash
+
+if TYPE_CHECKING:
+    from mdb.smm.player import PlayResult
 
 #: pyplot keeps global state: one figure is drawn at a time in this process.
 _PLOT_LOCK = threading.Lock()
@@ -50,6 +53,19 @@ class VideoSettings:
             "profile": self.profile,
             "mdb": __version__,
         }
+
+    def render(self, result: PlayResult, out: Path, progress: Progress) -> None:
+        """Encode a played result to the MP4 ``out`` at these settings."""
+        from mdb.smm.render import render
+
+        render(
+            result,
+            out,
+            fps=self.fps,
+            width=self.width,
+            height=self.height,
+            progress=progress,
+        )
 
 
 def fingerprint(value: Any) -> str:
@@ -150,20 +166,12 @@ def clip_video_job(store: Store, clip: Clip, settings: VideoSettings) -> VideoJo
 
     def draw(out: Path, progress: Progress) -> None:
         from mdb.smm import play_tracks
-        from mdb.smm.render import render
 
         progress.stage("preparing")
         result = play_tracks(
             tracks, controller=settings.controller, profile=settings.profile, up=up
         )
-        render(
-            result,
-            out,
-            fps=settings.fps,
-            width=settings.width,
-            height=settings.height,
-            progress=progress,
-        )
+        settings.render(result, out, progress)
 
     return VideoJob("video", key, draw)
 
@@ -179,18 +187,10 @@ def composition_video_job(store: Store, comp: Any, settings: VideoSettings) -> V
 
     def draw(out: Path, progress: Progress) -> None:
         from mdb.compose.figure import play_composition
-        from mdb.smm.render import render
 
         progress.stage("preparing")
         result = play_composition(comp, controller=settings.controller, profile=settings.profile)
-        render(
-            result,
-            out,
-            fps=settings.fps,
-            width=settings.width,
-            height=settings.height,
-            progress=progress,
-        )
+        settings.render(result, out, progress)
 
     return VideoJob("compose-video", key, draw)
 

@@ -86,14 +86,13 @@ export function debounce(fn, ms) {
 }
 
 /**
- * Linear interpolation of a sampled path at time t.
- * times: (n,) seconds, increasing; points: (n, 3) metres. Clamped at both ends.
+ * The two samples around time t and the weight of the later one: {lo, hi, w}.
+ * times: (n,) seconds, increasing, n >= 1. Clamped at both ends (lo === hi there).
  */
-export function interpolate(times, points, t) {
+export function bracket(times, t) {
   const n = times.length;
-  if (n === 0) return [0, 0, 0];
-  if (t <= times[0]) return points[0].slice(0, 3);
-  if (t >= times[n - 1]) return points[n - 1].slice(0, 3);
+  if (t <= times[0]) return { lo: 0, hi: 0, w: 0 };
+  if (t >= times[n - 1]) return { lo: n - 1, hi: n - 1, w: 0 };
   let lo = 0;
   let hi = n - 1;
   while (hi - lo > 1) {
@@ -102,7 +101,16 @@ export function interpolate(times, points, t) {
     else hi = mid;
   }
   const span = times[hi] - times[lo];
-  const w = span > 0 ? (t - times[lo]) / span : 0;
+  return { lo, hi, w: span > 0 ? (t - times[lo]) / span : 0 };
+}
+
+/**
+ * Linear interpolation of a sampled path at time t.
+ * times: (n,) seconds, increasing; points: (n, 3) metres. Clamped at both ends.
+ */
+export function interpolate(times, points, t) {
+  if (times.length === 0) return [0, 0, 0];
+  const { lo, hi, w } = bracket(times, t);
   const a = points[lo];
   const b = points[hi];
   return [0, 1, 2].map((i) => a[i] + w * (b[i] - a[i]));

@@ -6,6 +6,7 @@ import { PathView, formatLength } from "./view3d.js";
 import { QUERY_COLOUR, RESULT_COLOUR, between, drawPlot, speed } from "./plot.js";
 import {
   abandonOnLeave,
+  bracket,
   clearError,
   el,
   getJSON,
@@ -58,17 +59,8 @@ function endTime(c) {
 /** The skeleton's pose at time t: each point linearly between the two nearest frames. */
 function poseAt(t) {
   const { times, frames } = skeleton;
-  const n = times.length;
-  if (t <= times[0]) return frames[0];
-  if (t >= times[n - 1]) return frames[n - 1];
-  let lo = 0;
-  let hi = n - 1;
-  while (hi - lo > 1) {
-    const mid = (lo + hi) >> 1;
-    if (times[mid] <= t) lo = mid;
-    else hi = mid;
-  }
-  const w = (t - times[lo]) / (times[hi] - times[lo]);
+  const { lo, hi, w } = bracket(times, t);
+  if (lo === hi) return frames[lo];
   return frames[lo].map((a, i) => {
     const b = frames[hi][i];
     if (!a || !b) return a || b;
