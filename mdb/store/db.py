@@ -220,14 +220,23 @@ class Store:
             self.conn = sqlite3.connect(
                 where, timeout=timeout, isolation_level=None, check_same_thread=False
             )
+        except sqlite3.Error as exc:
+            raise StoreError(f"{where}: cannot open the database ({exc})") from None
+        try:
             self.conn.row_factory = sqlite3.Row
             self.conn.execute("PRAGMA foreign_keys = ON")
             if where != ":memory:":
                 self.conn.execute("PRAGMA journal_mode = WAL")
             self.conn.execute("PRAGMA synchronous = NORMAL")
             migrate(self.conn, where)
-        except sqlite3.DatabaseError as exc:
+        except sqlite3.Error as exc:
+            self.conn.close()
+            if isinstance(exc, sqlite3.OperationalError):  # a full disk, no permission, a lock
+                raise StoreError(f"{where}: cannot open the database ({exc})") from None
             raise StoreError(f"{where}: not a usable mdb database ({exc})") from None
+        except BaseException:
+            self.conn.close()
+            raise
 
     def close(self) -> None:
         self.conn.close()

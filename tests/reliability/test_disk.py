@@ -151,6 +151,30 @@ def test_full_disk(folder: Path, tiny_tmpfs: Path, runner, clean) -> None:
     assert_whole(db)
 
 
+def test_check_on_a_full_disk(folder: Path, tiny_tmpfs: Path, runner) -> None:
+    """Opening needs a few bytes (the WAL): a full disk is said as such, not as corruption."""
+    db = tiny_tmpfs / "db.sqlite"
+    with Store(db) as s:
+        ingest(s, [sorted(folder.iterdir())[0]], IngestOptions(workers=1))
+    before = db.read_bytes()
+    filler = tiny_tmpfs / "filler"
+    with pytest.raises(OSError), filler.open("wb", buffering=0) as f:
+        while True:
+            f.write(b"\0" * 4096)
+    result = runner.invoke(main, ["--db", str(db), "check"])
+    assert result.exit_code == 1, result.output
+    one_line(result.output)
+    assert f"{db}: cannot open the database" in result.output
+    assert db.read_bytes() == before
+    filler.unlink()
+    assert_whole(db)
+
+
+def test_a_database_in_a_missing_folder(tmp_path: Path) -> None:
+    with pytest.raises(StoreError, match="cannot open the database"):
+        Store(tmp_path / "no such folder" / "db.sqlite")
+
+
 @pytest.fixture
 def read_only_db(
     tmp_path: Path, folder: Path
