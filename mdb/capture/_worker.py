@@ -46,17 +46,7 @@ def serve(request: dict[str, Any]) -> dict[str, Any]:
         return {"error": str(exc)}
     except MemoryError:
         return {"error": f"{request['path']}: reading it needs more than {MEMORY_LIMIT >> 30} GiB"}
-    return {
-        "name": capture.name,
-        "format": capture.format,
-        "rate": capture.rate,
-        "labels": list(capture.labels),
-        "units": capture.units,
-        "notes": list(capture.notes),
-        "positions": capture.positions,
-        "gaps": capture.gaps,
-        "times": capture.times,
-    }
+    return {"capture": capture}
 
 
 def _read(fd: int, n: int) -> bytes | None:

@@ -24,7 +24,7 @@ import struct
 import subprocess
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -294,15 +294,4 @@ def _run_spawned(request: dict[str, Any], display: str, kind: str, timeout: floa
 def _capture(reply: dict[str, Any], display: str) -> Capture:
     if "error" in reply:
         raise CaptureError(reply["error"])
-    return Capture(
-        name=reply["name"],
-        path=Path(display),
-        format=reply["format"],
-        rate=float(reply["rate"]),
-        times=reply["times"],
-        labels=tuple(reply["labels"]),
-        positions=reply["positions"],
-        gaps=reply["gaps"],
-        units=reply["units"],
-        notes=tuple(reply["notes"]),
-    )
+    return replace(reply["capture"], path=Path(display))

@@ -57,6 +57,26 @@ def test_same_as_in_process_through_the_child(corpus: Path) -> None:
     np.testing.assert_array_equal(a.gaps, b.gaps)
 
 
+@pytest.mark.parametrize("method", ["fork", "spawn"])
+def test_every_field_comes_back(method: str) -> None:
+    """The child sends the whole Capture: a skeleton's ``parents`` and its times too."""
+    path = Path(__file__).parents[1] / "data" / "asf" / "02_01.amc"
+    a = read_capture_isolated(path, method=method)
+    b = read_capture(path)
+    assert b.parents is not None
+    assert (a.name, a.format, a.labels, a.parents, a.units, a.notes, a.path) == (
+        b.name,
+        b.format,
+        b.labels,
+        b.parents,
+        b.units,
+        b.notes,
+        b.path,
+    )
+    np.testing.assert_array_equal(a.times, b.times)
+    np.testing.assert_array_equal(a.positions, b.positions)
+
+
 def test_bad_parameter_section(corpus: Path) -> None:
     with pytest.raises(CaptureError, match="corrupt parameter section"):
         read_capture_isolated(corpus / SEGFAULT, lenient=True)
