@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from mdb.errors import InvalidInputError
 from mdb.items import ClipRef, Part, clip_of, item_text
 from mdb.retrieval import index as mindex
-from mdb.retrieval.descriptors import describe, stored_options, trim_still
+from mdb.retrieval.descriptors import DescriptorOptions, describe, stored_options, trim_still
 from mdb.store import Store
 from mdb.targets import TargetPath, excerpt
 
@@ -169,10 +169,10 @@ def search_targets(
                 clips.append(m.name)
         found = [m for m in found[:REFINE_CANDIDATES] if m.name in clips]
         if SUB_CLIPS:
-            found += _sub_probes(store, loaded, times, coords, found, exclude)
-        found = _localise(store, times, coords, found, k)
+            found += _sub_probes(store, loaded, options, times, coords, found, exclude)
+        found = _localise(store, options, times, coords, found, k)
     if rerank == "dtw" and not part:  # parts are already ranked by DTW
-        found = _rerank_clips(store, times, coords, found, k)
+        found = _rerank_clips(store, options, times, coords, found, k)
     found = _group_copies(store, found[: 2 * k + 1], part=part)
     results = [
         Match(r + 1, m.name, m.distance, m.start, m.end, m.copies) for r, m in enumerate(found[:k])
@@ -202,6 +202,7 @@ LOCALISE_CLIPS = 10
 def _sub_probes(
     store: Store,
     loaded: mindex.LoadedIndex,
+    options: DescriptorOptions,
     times: NDArray[np.float64],
     coords: NDArray[np.float64],
     found: list[Match],
@@ -211,7 +212,6 @@ def _sub_probes(
     query in the clips that the most sub-windows find, nearest sub-window first."""
     from mdb.retrieval.descriptors import SEGMENT_DURATIONS
 
-    options = stored_options(store)
     t0, length = float(times[0]), float(times[-1] - times[0])
     offsets: list[float] = []
     vectors = []
@@ -250,6 +250,7 @@ def _sub_probes(
 
 def _localise(
     store: Store,
+    options: DescriptorOptions,
     times: NDArray[np.float64],
     coords: NDArray[np.float64],
     candidates: list[Match],
@@ -264,7 +265,7 @@ def _localise(
         coords,
         [(m.name, m.start, m.end) for m in candidates],
         store.targets_of,
-        stored_options(store),
+        options,
         clips=max(LOCALISE_CLIPS, k) + SUB_CLIPS,
         polish=max(10, k),
     )
@@ -292,6 +293,7 @@ def _group_copies(store: Store, found: list[Match], *, part: bool) -> list[Match
 
 def _rerank_clips(
     store: Store,
+    options: DescriptorOptions,
     times: NDArray[np.float64],
     coords: NDArray[np.float64],
     candidates: list[Match],
@@ -307,9 +309,9 @@ def _rerank_clips(
         coords,
         [(m.name, m.start, m.end) for m in candidates],
         store.targets_many,
-        stored_options(store),
+        options,
         keep=2 * k + 1,
-        key=(store.identity(), store.generation(), stored_options(store)),
+        key=(store.identity(), store.generation(), options),
         descriptor=[m.distance for m in candidates],
     )
     order = sorted(range(len(candidates)), key=lambda j: (not np.isfinite(d[j]), d[j], j))

@@ -26,7 +26,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mdb.retrieval.descriptors import DescriptorOptions
-from mdb.targets import AXES, path_at
+from mdb.retrieval.localise import query_path
+from mdb.targets import AXES
 
 #: Points each path is resampled to.
 POINTS = 32
@@ -41,20 +42,6 @@ DESCRIPTOR_WEIGHT = 0.0
 PENALTY = 0.05
 
 Targets = tuple[NDArray[np.float64], NDArray[np.float64]]
-
-
-def query_path(
-    times: NDArray[np.float64], coords: NDArray[np.float64], options: DescriptorOptions
-) -> NDArray[np.float64]:
-    """The query's path ``(POINTS, 3)``: uniform in time, centred, scaled with ``scale``."""
-    t = np.linspace(float(times[0]), float(times[-1]), POINTS)
-    P = path_at(times, np.asarray(coords, dtype=np.float64)[:, :3], t)
-    P = P - P.mean(axis=0)
-    if options.scale:
-        r = math.sqrt(float(np.mean(np.sum(P**2, axis=1))))
-        if r > 0:
-            P = P / r
-    return np.ascontiguousarray(P)
 
 
 def envelope(Q: NDArray[np.float64], w: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -157,7 +144,7 @@ def rerank_distances(
 
     if not candidates:
         return np.zeros(0)
-    Q = query_path(times, coords, options)
+    Q = query_path(times, coords, options, POINTS)
     w = max(1, int(math.ceil(BAND * POINTS)))
     upper, lower = envelope(Q, w)
     penalty = PENALTY * float(np.mean(np.sum(Q**2, axis=1)))
