@@ -19,13 +19,6 @@ from mdb.errors import InvalidInputError
 AXES: dict[str, int] = {"x": 0, "y": 1, "z": 2}
 
 
-def axis_index(name: str) -> int:
-    """The column of axis ``name`` (``"x"``, ``"y"`` or ``"z"``)."""
-    if name not in AXES:
-        raise InvalidInputError(f"unknown axis {name!r}; choose: {', '.join(AXES)}")
-    return AXES[name]
-
-
 def target_times(start_time: float, indices: NDArray[np.int64], rate: float) -> NDArray[np.float64]:
     """The times (s) of targets at sample ``indices`` of a track starting at ``start_time`` (s)
     sampled at ``rate`` (Hz): how the store keeps them and how every stage reads them."""
@@ -64,17 +57,9 @@ class TargetPath(NamedTuple):
         """Seconds from the first target to the last."""
         return float(self.times[-1] - self.times[0])
 
-    def at(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Positions ``(len(t), p)`` at times ``t`` (s): see :func:`path_at`."""
-        return path_at(self.times, self.coords, t)
-
     def excerpt(self, start: float, end: float) -> TargetPath:
         """The path over ``[start, end]`` seconds: see :func:`excerpt`."""
         return excerpt(self.times, self.coords, start, end)
-
-    def shifted(self, dt: float) -> TargetPath:
-        """The same path ``dt`` seconds later."""
-        return TargetPath(self.times + dt, self.coords)
 
 
 def excerpt(

@@ -260,19 +260,6 @@ def read_lines(path: Path, display: str) -> list[str]:
     return decode(read_bytes(path, display)).splitlines()
 
 
-# Line breaks of str.splitlines() other than LF and CRLF (a Latin-1 0x85 is one too).
-_OTHER_BREAKS = (
-    b"\x0b",
-    b"\x0c",
-    b"\x1c",
-    b"\x1d",
-    b"\x1e",
-    b"\x85",
-    b"\xe2\x80\xa8",
-    b"\xe2\x80\xa9",
-)
-
-
 @dataclass(frozen=True)
 class TextTable:
     """The numbers of delimited text lines, as :func:`parse_table` reads them.

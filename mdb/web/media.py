@@ -193,19 +193,3 @@ def composition_video_job(store: Store, comp: Any, settings: VideoSettings) -> V
         settings.render(result, out, progress)
 
     return VideoJob("compose-video", key, draw)
-
-
-def clip_video(store: Store, cache: RenderCache, clip: Clip, settings: VideoSettings) -> Path:
-    """The cached MP4 of ``clip`` played on the arm (rendered now when missing).
-
-    Raises:
-        RenderTooLong: the clip lasts longer than ``settings.max_seconds``.
-    """
-    job = clip_video_job(store, clip, settings)
-    return cache.get_tracked(job.kind, job.key, ".mp4", job.draw)
-
-
-def composition_video(store: Store, cache: RenderCache, comp: Any, settings: VideoSettings) -> Path:
-    """The cached MP4 of a composition (:class:`mdb.compose.Composition`) on the arm."""
-    job = composition_video_job(store, comp, settings)
-    return cache.get_tracked(job.kind, job.key, ".mp4", job.draw)
