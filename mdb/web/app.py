@@ -14,6 +14,7 @@ import html
 import logging
 import os
 import threading
+from collections import OrderedDict
 from collections.abc import Awaitable, Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -58,6 +59,8 @@ MAX_FRAMES = 2_000
 MIN_ITEMS, MAX_ITEMS = 2, 8
 #: The render cache's default size bound (``mdb serve --cache-limit``), bytes.
 DEFAULT_CACHE_LIMIT = 2 * 2**30
+#: Render jobs the service keeps made (see :meth:`Service.video_job`).
+VIDEO_JOBS = 32
 
 
 class JsonResponse(JSONResponse):
@@ -88,6 +91,8 @@ class Service:
         self._local = threading.local()
         self._catalogue: tuple[tuple[Any, ...], Catalogue] | None = None
         self._catalogue_lock = threading.Lock()
+        self._jobs: OrderedDict[tuple[Any, ...], media.VideoJob] = OrderedDict()
+        self._jobs_lock = threading.Lock()
 
     def store(self) -> Store:
         """This thread's read-only store (opened on first use)."""
@@ -131,6 +136,26 @@ class Service:
                 cat = Catalogue.of(store)
             self._catalogue = (state, cat)
             return cat
+
+    def video_job(
+        self, what: tuple[Any, ...], make: Callable[[Store], media.VideoJob]
+    ) -> media.VideoJob:
+        """The render job of ``what`` (a clip, a composition), made once per database state:
+        the page polls a render's progress every 400 ms, and making the job reads the clip's
+        tracks or composes (queries included) before it can name the video."""
+        store = self.store()
+        key = (self.state(store), what)
+        with self._jobs_lock:
+            job = self._jobs.get(key)
+            if job is not None:
+                self._jobs.move_to_end(key)
+                return job
+        job = make(store)
+        with self._jobs_lock:
+            self._jobs[key] = job
+            while len(self._jobs) > VIDEO_JOBS:
+                self._jobs.popitem(last=False)
+        return job
 
 
 # -------------------------------------------------------------------------- helpers
@@ -275,8 +300,11 @@ async def clip_routes(request: Request) -> Response:
         return file_response(await _blocking(draw), range_header, "image/png")
 
     def job() -> media.VideoJob:
-        store = service.checked(name)
-        return media.clip_video_job(store, store.clip(name), service.video)
+        def make(store: Store) -> media.VideoJob:
+            views.check_clip(store, name)
+            return media.clip_video_job(store, store.clip(name), service.video)
+
+        return service.video_job(("clip", name), make)
 
     if route == "progress":
         return await _progress(service, job)
@@ -410,8 +438,11 @@ async def compose_json(request: Request) -> Response:
 
 def _composition_job(service: Service, items: list[Item]) -> Callable[[], media.VideoJob]:
     def job() -> media.VideoJob:
-        store, comp = _compose(service, items)
-        return media.composition_video_job(store, comp, service.video)
+        def make(_: Store) -> media.VideoJob:
+            store, comp = _compose(service, items)
+            return media.composition_video_job(store, comp, service.video)
+
+        return service.video_job(("composition", *items), make)
 
     return job
 

@@ -323,6 +323,25 @@ def test_progress_route_and_a_cancel_by_leaving(fresh_server, schemas):
         assert cache.renders["video"] == 1
 
 
+def test_progress_polls_do_not_compose_again(client, monkeypatch):
+    """The page polls every 400 ms: the job (composing, queries included) is made once per
+    database state, and the answer is the same."""
+    import mdb.compose
+
+    calls = []
+    real = mdb.compose.compose
+
+    def counting(*args, **kwargs):
+        calls.append(args)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(mdb.compose, "compose", counting)
+    url = "/compose/video/progress.json?item=gait&item=pig_motion"
+    answers = [client.get(url).json() for _ in range(3)]
+    assert len(calls) == 1
+    assert answers[0] == answers[1] == answers[2]
+
+
 def test_composition_progress_route(client, schemas):
     r = client.get("/compose/video/progress.json?item=gait&item=pig_motion")
     assert r.status_code == 200 and r.headers["cache-control"] == "no-store"
