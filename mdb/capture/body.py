@@ -21,6 +21,7 @@ takes its format's convention (:func:`mdb.capture.vertical.vertical_axis`), and 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -65,6 +66,11 @@ class Up:
     def text(self) -> str:
         """``"+z"``, ``"-y"``..."""
         return ("+" if self.sign > 0 else "-") + self.letter
+
+    @classmethod
+    def parse(cls, text: str) -> Up:
+        """The vertical as a track stores it (:attr:`text`: ``"+z"``, ``"-y"``...)."""
+        return cls(AXES[text[-1]], -1.0 if text[0] == "-" else 1.0, text)
 
 
 def _mean_point(capture: Capture, mark: Landmark) -> NDArray[np.float64] | None:
@@ -121,7 +127,12 @@ class BodyFrame:
 
     def axes(self) -> NDArray[np.float64]:
         """``(n, 3, 3)``: per frame the rows x (forward), y (left), z (up) as room unit
-        vectors; NaN where a shoulder is missing or the shoulders are too close horizontally."""
+        vectors; NaN where a shoulder is missing or the shoulders are too close horizontally.
+        Read-only: computed once per frame object (each track's points are turned by it)."""
+        return self._axes
+
+    @cached_property
+    def _axes(self) -> NDArray[np.float64]:
         z = self.up.vector
         s = self.left - self.right
         y = s - np.outer(s @ z, z)
@@ -131,6 +142,7 @@ class BodyFrame:
         x = np.cross(y, z)
         out = np.stack([x, y, np.broadcast_to(z, x.shape)], axis=1)
         out[bad] = np.nan
+        out.flags.writeable = False
         return out
 
     def shoulder(self, side: str) -> NDArray[np.float64]:
@@ -173,3 +185,17 @@ def body_frame(capture: Capture, marks: Landmarks) -> BodyFrame | str:
             f"{100 * covered:.0f} % of the frames"
         )
     return frame
+
+
+def other_shoulder_in_body(
+    kept: dict[str, NDArray[np.float64]], side: str, up: str
+) -> NDArray[np.float64] | None:
+    """The other shoulder ``(n, 3)`` metres relative to the shoulder of ``side``, in the
+    torso's axes, from what a body-frame track keeps beside it (``Store.track_points``: the
+    room's ``shoulder`` and ``other_shoulder``) and its vertical ``up`` (``"+z"``...); None
+    when they are not kept."""
+    if "shoulder" not in kept or "other_shoulder" not in kept or not up:
+        return None
+    own, far = kept["shoulder"], kept["other_shoulder"]
+    right, left = (own, far) if side == "R" else (far, own)
+    return BodyFrame(Up.parse(up), right, left, "").to_body(far, side)

@@ -214,7 +214,7 @@ def _marker_segments(
 
 
 def _from_store(store: Store, clip: Clip, *, max_frames: int, why: str) -> Skeleton:
-    from mdb.capture.body import BodyFrame, Up
+    from mdb.capture.body import other_shoulder_in_body
 
     data = store.clip_data(clip.name)
     kept = store.track_points(clip.name)
@@ -223,14 +223,9 @@ def _from_store(store: Store, clip: Clip, *, max_frames: int, why: str) -> Skele
     series: dict[str, NDArray[np.float64]] = {}
     if clip.frame == "body":
         series["shoulder"] = np.zeros_like(wrist)
-        if "shoulder" in kept and "other_shoulder" in kept and clip.up:
-            axis = "xyz".index(clip.up[-1])
-            up = Up(axis, -1.0 if clip.up[0] == "-" else 1.0, clip.up)
-            pair = (kept["shoulder"], kept["other_shoulder"])
-            right, left = pair if side == "R" else pair[::-1]
-            series["other_shoulder"] = BodyFrame(up, right, left, "").to_body(
-                kept["other_shoulder"], side
-            )
+        other = other_shoulder_in_body(kept, side, clip.up)
+        if other is not None:
+            series["other_shoulder"] = other
     else:
         for name in ("shoulder", "other_shoulder"):
             if name in kept:

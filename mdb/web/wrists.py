@@ -28,7 +28,7 @@ from mdb.web.names import display, key_of
 def partner_json(store: Store, clip: Clip, idx: NDArray[np.int64]) -> dict[str, Any] | None:
     """``{"key", "name", "side", "points"}``: the other wrist at this clip's sample indices
     ``idx`` (``(m, 3)`` metres in this clip's frame), or ``None`` (see the module)."""
-    from mdb.capture.body import BodyFrame, Up
+    from mdb.capture.body import other_shoulder_in_body
 
     side, other = wrist_side(clip.name)
     if other is None or not has_clip(store, other):
@@ -40,13 +40,9 @@ def partner_json(store: Store, clip: Clip, idx: NDArray[np.int64]) -> dict[str, 
         return None
     points = store.clip_data(other).samples[:, :3]
     if clip.frame == "body":
-        kept = store.track_points(clip.name)
-        if "shoulder" not in kept or "other_shoulder" not in kept or not clip.up:
+        offset = other_shoulder_in_body(store.track_points(clip.name), side, clip.up)
+        if offset is None:
             return None
-        up = Up("xyz".index(clip.up[-1]), -1.0 if clip.up[0] == "-" else 1.0, clip.up)
-        own, far = kept["shoulder"], kept["other_shoulder"]
-        right, left = (own, far) if side == "R" else (far, own)
-        offset = BodyFrame(up, right, left, "").to_body(far, side)
         points = points + offset
     rows = [None if not np.all(np.isfinite(p)) else [float(v) for v in p] for p in points[idx]]
     return {

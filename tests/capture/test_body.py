@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from mdb.capture import Capture, extract_tracks, find_landmarks, read_capture
-from mdb.capture.body import body_frame, find_up
+from mdb.capture.body import Up, body_frame, find_up, other_shoulder_in_body
+from mdb.targets import AXES
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples" / "captures"
@@ -177,3 +178,25 @@ def test_vertical_from_the_data_and_the_fallback() -> None:
     up = find_up(lone, find_landmarks(lone, "R"))
     assert up.text == "+z" and "convention" in up.how
     assert isinstance(body_frame(lone, find_landmarks(lone, "R")), str)
+
+
+def test_a_stored_vertical_reads_back() -> None:
+    for text in ("+x", "-y", "+z", "-z"):
+        up = Up.parse(text)
+        assert up.text == text
+        assert up.vector[AXES[text[-1]]] == (1.0 if text[0] == "+" else -1.0)
+
+
+def test_the_other_shoulder_in_the_body_frame() -> None:
+    n = 4
+    right = np.tile([0.0, 0.0, 1.4], (n, 1))
+    left = np.tile([0.0, 0.36, 1.4], (n, 1))  # room y points left; z up: the body's axes
+    kept = {"shoulder": right, "other_shoulder": left}
+    got = other_shoulder_in_body(kept, "R", "+z")
+    assert got is not None
+    np.testing.assert_allclose(got, np.tile([0.0, 0.36, 0.0], (n, 1)))
+    kept = {"shoulder": left, "other_shoulder": right}
+    got = other_shoulder_in_body(kept, "L", "+z")
+    assert got is not None
+    np.testing.assert_allclose(got, np.tile([0.0, -0.36, 0.0], (n, 1)))
+    assert other_shoulder_in_body({"shoulder": right}, "R", "+z") is None
