@@ -6,8 +6,6 @@ import click
 
 from mdb.cli._common import Settings, reports_errors
 
-LOOPBACK = ("127.0.0.1", "::1", "localhost")
-
 
 @click.command()
 @click.option("--host", default="127.0.0.1", show_default=True, help="Address to bind.")
@@ -51,6 +49,7 @@ def serve(
     import socket
 
     from mdb.web.app import create_app
+    from mdb.web.hosts import LOOPBACK_NAMES
 
     app = create_app(
         settings.db,
@@ -58,7 +57,7 @@ def serve(
         allowed_hosts=(host, *allow_host),
         cache_limit=cache_limit,
     )
-    if host not in LOOPBACK:
+    if host not in LOOPBACK_NAMES:
         click.echo(
             f"warning: serving on {host}, not loopback: anyone who can reach this address "
             "can read the whole database (there is no authentication); requests must name "

@@ -26,6 +26,7 @@ from mdb.store import (
     wrist_names,
     wrist_side,
 )
+from mdb.targets import target_times
 from mdb.web.listing import Catalogue, ClipFilter, folder_of
 from mdb.web.names import display, key_of
 from mdb.web.params import BadParameter
@@ -114,7 +115,7 @@ def clip_detail(store: Store, data: ClipData, *, max_samples: int) -> dict[str, 
             "start_time": c.start_time,
             "vertical": c.vertical,
             "targets_data": {
-                "times": (c.start_time + data.target_frames / c.rate).tolist(),
+                "times": target_times(c.start_time, data.target_frames, c.rate).tolist(),
                 "points": data.targets[:, :3].tolist(),
             },
             "samples": {

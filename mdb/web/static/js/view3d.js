@@ -143,7 +143,7 @@ export class PathView {
     const colours = [0xc0392b, 0x2e8b57, 0x2a6fdb];
     for (let i = 0; i < 3; i++) {
       const end = corner.clone();
-      end.setComponent(i, corner.getComponent(i) + (i === up ? 2 * cell : 2 * cell));
+      end.setComponent(i, corner.getComponent(i) + 2 * cell);
       const g = new THREE.BufferGeometry().setFromPoints([corner, end]);
       axes.add(new THREE.Line(g, new THREE.LineBasicMaterial({ color: colours[i] })));
       const labelAt = corner.clone();
