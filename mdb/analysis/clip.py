@@ -349,14 +349,15 @@ def analyze_clip(
     """
     if frame not in ("body", "world"):
         raise InvalidInputError(f"frame must be 'body' or 'world', not {frame!r}")
-    data = store.clip_data(name)
-    samples = data.samples
-    if frame == "world" and data.clip.frame == "body":
+    clip = store.clip(name)
+    if frame == "world" and clip.frame == "body":
         samples = store.track_points(name)["world"]
+    else:
+        samples = store.clip_data(name).samples
     return analyze_track(
         samples,
-        data.clip.rate,
-        name=data.clip.name,
+        clip.rate,
+        name=clip.name,
         rates=rates,
         settings=settings,
         uncertainty=uncertainty,

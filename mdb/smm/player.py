@@ -297,7 +297,7 @@ def play_tracks(
             arms' space instead of fitting them to the tracks (to replay part of a motion
             exactly where the whole was played). The path may then leave what the arm
             reaches: the arm tracks the nearest reachable point (the shell of
-            :func:`mdb.smm.reach.arm_reach`, for ``knn`` also the babbled region) and each
+            :func:`mdb.smm.reach.arm_reach`, which ``knn`` babbles over too) and each
             :class:`ArmResult` reports how much was out of reach (``unreachable``,
             ``unreachable_fraction``, ``unreachable_max``, ``reach_error``).
 

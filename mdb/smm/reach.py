@@ -7,9 +7,8 @@ radius is kept :data:`OUTER_MARGIN` (a fraction of the arm's length) inside it: 
 humanoid 5.7 mm, which keeps the elbow bent by at least 0.28 rad, where the damped inverse
 still moves the wrist radially. A desired path is projected onto the shell point by point
 (radially: the nearest point of the shell), and the arm tracks the projection; the distance
-from a desired point to its projection is what the arm cannot reach. A learned inverse
-(``knn``) knows only the babbled region (the workspace ball grown by the babbling margin):
-its reach is that ball too, the projection alternating between the two. Directions the
+from a desired point to its projection is what the arm cannot reach. The learned inverse
+(``knn``) babbles over the whole joint ranges, so its region is the same shell. Directions the
 shoulder's joint limits exclude are not part of the shell: there the kinematic loop's
 joint-limit clipping stops the arm at the closest posture it finds
 (:mod:`mdb.smm.controllers`).
@@ -34,8 +33,6 @@ OUTER_MARGIN = 0.01
 INNER_MARGIN = 0.005
 #: Seeded random postures the radii are measured on.
 POSTURES = 2000
-#: Alternating projections onto the shell and the learned ball.
-ALTERNATIONS = 6
 
 
 def _clamp(
@@ -51,43 +48,30 @@ def _clamp(
 
 @dataclass(frozen=True, eq=False)
 class Reach:
-    """The shell ``inner <= |x - centre| <= outer`` (metres) the wrist reaches, and for a
-    learned inverse the ball it learned in.
+    """The shell ``inner <= |x - centre| <= outer`` (metres) the wrist reaches.
 
     Attributes:
         centre: ``(3,)`` the shoulder, metres (world frame).
         inner, outer: radii, metres.
-        learned_centre: ``(3,)`` metres, the centre of the babbled region, or None (any).
-        learned_radius: its radius, metres.
     """
 
     centre: NDArray[np.float64]
     inner: float
     outer: float
-    learned_centre: NDArray[np.float64] | None = None
-    learned_radius: float = np.inf
 
     def project(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
         """The nearest reachable point of each of ``points`` ``(n, 3)`` metres: ``(n, 3)``
         (reachable points are returned unchanged)."""
-        p = _clamp(points, self.centre, self.inner, self.outer)
-        if self.learned_centre is None:
-            return p
-        for _ in range(ALTERNATIONS):  # onto the learned ball and the shell in turn
-            p = _clamp(p, self.learned_centre, 0.0, self.learned_radius)
-            p = _clamp(p, self.centre, self.inner, self.outer)
-        return p
+        return _clamp(points, self.centre, self.inner, self.outer)
 
     def outside(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
         """``(n,)`` metres: how far each of ``points`` ``(n, 3)`` lies beyond reach."""
         return np.asarray(np.linalg.norm(points - self.project(points), axis=-1), dtype=np.float64)
 
 
-def arm_reach(model: mujoco.MjModel, arm: Arm, *, learned: float | None = None) -> Reach:
+def arm_reach(model: mujoco.MjModel, arm: Arm) -> Reach:
     """The reach of ``arm``: the shell between the extreme shoulder-wrist distances over
-    seeded random postures of its position joints (and the straight arm), less the margins,
-    and with ``learned`` (metres) the ball of that radius about the workspace centre (where a
-    learned inverse babbled).
+    seeded random postures of its position joints (and the straight arm), less the margins.
 
     For the humanoid (a ball shoulder, so the distance depends on the elbow only) the radii are
     0.182 m and 0.570 m before the margins."""
@@ -106,10 +90,4 @@ def arm_reach(model: mujoco.MjModel, arm: Arm, *, learned: float | None = None) 
         distances.append(float(np.linalg.norm(data.site_xpos[arm.site] - arm.shoulder)))
     far = max(arm.length, max(distances))
     near = min(distances)
-    return Reach(
-        arm.shoulder.copy(),
-        near + INNER_MARGIN,
-        far * (1.0 - OUTER_MARGIN),
-        None if learned is None else arm.centre.copy(),
-        np.inf if learned is None else learned,
-    )
+    return Reach(arm.shoulder.copy(), near + INNER_MARGIN, far * (1.0 - OUTER_MARGIN))
