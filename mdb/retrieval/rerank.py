@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from mdb.retrieval.descriptors import DescriptorOptions
 from mdb.retrieval.localise import query_path
-from mdb.targets import AXES
+from mdb.targets import AXES, TargetPath
 
 #: Points each path is resampled to.
 POINTS = 32
@@ -40,8 +40,6 @@ DESCRIPTOR_WEIGHT = 0.0
 #: Cost of one non-diagonal warping step, times the query's mean squared radius
 #: (chosen on the development sets, docs/retrieval.md "Labelled motions").
 PENALTY = 0.05
-
-Targets = tuple[NDArray[np.float64], NDArray[np.float64]]
 
 
 def envelope(Q: NDArray[np.float64], w: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -74,7 +72,7 @@ class PathCache:
         self,
         key: tuple[object, ...],
         spans: Sequence[tuple[str, float, float]],
-        read: Callable[[Sequence[str]], dict[str, Targets]],
+        read: Callable[[Sequence[str]], dict[str, TargetPath]],
     ) -> NDArray[np.float64]:
         """``(len(spans), POINTS, 3)``: the paths of ``spans``, the missing ones read in one
         call of ``read`` (a clip it does not return gets a still path)."""
@@ -116,7 +114,7 @@ def rerank_distances(
     times: NDArray[np.float64],
     coords: NDArray[np.float64],
     candidates: Sequence[tuple[str, float, float]],
-    read: Callable[[Sequence[str]], dict[str, Targets]],
+    read: Callable[[Sequence[str]], dict[str, TargetPath]],
     options: DescriptorOptions,
     *,
     keep: int,

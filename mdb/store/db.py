@@ -210,6 +210,15 @@ def _clip(row: sqlite3.Row) -> Clip:
     return Clip(*values)
 
 
+def _target_path(rows: Sequence[Sequence[Any]], dims: int) -> TargetPath:
+    """Targets from their rows ``(time, coords blob)`` in order: one copy of the blobs, not
+    one array per target."""
+    times = np.array([r[0] for r in rows], dtype=np.float64)
+    blob = b"".join([r[1] for r in rows])
+    coords = np.frombuffer(blob, dtype="<f8").astype(np.float64).reshape(len(rows), dims)
+    return TargetPath(times, coords)
+
+
 class Store:
     """An open mdb database. Use :func:`open_store` (or ``Store(path)``) as a context manager."""
 
@@ -559,14 +568,9 @@ class Store:
             "SELECT time, coords FROM targets WHERE track_id = ? ORDER BY ord",
             (clip.track_id,),
         ).fetchall()
-        times = np.array([r[0] for r in rows], dtype=np.float64)
-        blob = b"".join(r[1] for r in rows)  # one copy, not one array per target
-        coords = np.frombuffer(blob, dtype="<f8").astype(np.float64).reshape(len(rows), clip.dims)
-        return TargetPath(times, coords)
+        return _target_path(rows, clip.dims)
 
-    def targets_many(
-        self, names: Sequence[str]
-    ) -> dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]]:
+    def targets_many(self, names: Sequence[str]) -> dict[str, TargetPath]:
         """:meth:`targets_of` for several clips in one read (unknown names are left out)."""
         tracks = {c.track_id: c for c in clips_named(self, names)}
         rows: dict[int, list[tuple[float, bytes]]] = {t: [] for t in tracks}
@@ -577,14 +581,7 @@ class Store:
             list(tracks),
         ):
             rows[r[0]].append((r[1], r[2]))
-        out = {}
-        for tid, got in rows.items():
-            clip = tracks[tid]
-            times = np.array([g[0] for g in got], dtype=np.float64)
-            blob = b"".join([g[1] for g in got])
-            coords = np.frombuffer(blob, dtype="<f8").reshape(len(got), clip.dims)
-            out[clip.name] = (times, coords.astype(np.float64))
-        return out
+        return {tracks[t].name: _target_path(got, tracks[t].dims) for t, got in rows.items()}
 
     def replace_descriptors(
         self, settings: dict[str, Any], by_track: Mapping[int, Sequence[Descriptor]]
