@@ -269,7 +269,7 @@ def test_localise_finds_the_right_cycle_translation_invariant():
 
     def run(coords):
         # the index's candidate: a wrong cycle; the clip is short, so it is searched whole
-        return localise(qt, coords, [("c", 0.0, 1.0)], lambda name: (t, X), options)
+        return localise(qt, coords, [("c", 0.0, 1.0)], lambda names: {"c": (t, X)}, options)
 
     best = run(qc)[0]
     assert best.name == "c"
@@ -294,11 +294,12 @@ def test_localise_in_a_long_clip_searches_around_the_candidates():
     qt, qc = warped_excerpt(t, X, 97.0, 98.0, tempo=0.9, seed=1)
     options = DescriptorOptions()
     # the index's segments (2 s windows) overlapping the part, and one far away
-    got = localise(qt, qc, [("c", 10.0, 12.0), ("c", 96.5, 98.5)], lambda name: (t, X), options)
+    spans = [("c", 10.0, 12.0), ("c", 96.5, 98.5)]
+    got = localise(qt, qc, spans, lambda names: {"c": (t, X)}, options)
     assert got[0].start == pytest.approx(97.0, abs=0.05)
     assert got[0].end == pytest.approx(98.0, abs=0.05)
     # the far candidate alone: the part is not found there (only a cycle of similar size)
-    far = localise(qt, qc, [("c", 10.0, 12.0)], lambda name: (t, X), options)
+    far = localise(qt, qc, [("c", 10.0, 12.0)], lambda names: {"c": (t, X)}, options)
     assert not 96.5 < far[0].start < 97.5
     assert far[0].distance > got[0].distance
 
@@ -312,8 +313,8 @@ def test_localise_respects_the_rotation_option(rotation):
     qt, qc = warped_excerpt(t, X, 1.0, 2.0, seed=2)
     turned = (qc - qc.mean(axis=0)) @ rot_z(1.9).T + qc.mean(axis=0)
     options = DescriptorOptions(rotation=rotation, vertical="z")
-    straight = localise(qt, qc, [("c", 0.0, 1.0)], lambda name: (t, X), options)[0]
-    best = localise(qt, turned, [("c", 0.0, 1.0)], lambda name: (t, X), options)[0]
+    straight = localise(qt, qc, [("c", 0.0, 1.0)], lambda names: {"c": (t, X)}, options)[0]
+    best = localise(qt, turned, [("c", 0.0, 1.0)], lambda names: {"c": (t, X)}, options)[0]
     if rotation:
         assert best.start == pytest.approx(1.0, abs=0.05)
         assert best.end == pytest.approx(2.0, abs=0.05)

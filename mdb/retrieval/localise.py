@@ -19,7 +19,7 @@ Distances are RMS metres: ``sqrt(DTW / points)`` between the normalised paths (u
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -227,11 +227,26 @@ def _polish(
     return out
 
 
+def _spans_by_clip(
+    candidates: Sequence[tuple[str, float, float]], clips: int
+) -> dict[str, list[tuple[float, float]]]:
+    """The candidates' ``(start, end)`` spans of the first ``clips`` distinct clips, by clip
+    in the candidates' order."""
+    spans: dict[str, list[tuple[float, float]]] = {}
+    for name, s, e in candidates:
+        if name not in spans:
+            if len(spans) == clips:
+                continue
+            spans[name] = []
+        spans[name].append((s, e))
+    return spans
+
+
 def localise(
     times: NDArray[np.float64],
     coords: NDArray[np.float64],
     candidates: Sequence[tuple[str, float, float]],
-    targets_of: Callable[[str], TargetPath],
+    read: Callable[[Sequence[str]], Mapping[str, TargetPath]],
     options: DescriptorOptions,
     *,
     clips: int = 10,
@@ -243,7 +258,8 @@ def localise(
         times: ``(K,)`` the query's target times, seconds.
         coords: ``(K, p)`` its target positions, metres.
         candidates: ``(clip, start, end)`` segment spans from the index, nearest first.
-        targets_of: a clip's target times ``(K,)`` and positions ``(K, p)``.
+        read: the targets of several clips in one read (``Store.targets_many``): by name,
+            times ``(K,)`` and positions ``(K, p)``; a name it leaves out is skipped.
         options: the store's descriptor options (rotation, scale, vertical).
         clips: how many distinct clips (in the candidates' order) are searched.
         polish: how many of the best places are refined on a finer grid.
@@ -257,17 +273,13 @@ def localise(
     n = points_for(length)
     Q = query_path(t, coords, options, n)
     Qc = query_path(t, coords, options, n // 2)
-    spans: dict[str, list[tuple[float, float]]] = {}
-    for name, s, e in candidates:
-        if name not in spans:
-            if len(spans) == clips:
-                continue
-            spans[name] = []
-        spans[name].append((s, e))
-    loaded: dict[str, TargetPath] = {}
+    spans = _spans_by_clip(candidates, clips)
+    loaded = dict(read(list(spans)))
     places: list[Place] = []
     for name, cand in spans.items():
-        ct, cc = loaded[name] = targets_of(name)
+        if name not in loaded:
+            continue
+        ct, cc = loaded[name]
         if ct[-1] - ct[0] < TEMPI[0] * length:
             continue  # too short for the query at any tempo in range
         first, last = float(ct[0]), float(ct[-1])

@@ -264,7 +264,7 @@ def _localise(
         times,
         coords,
         [(m.name, m.start, m.end) for m in candidates],
-        store.targets_of,
+        store.targets_many,
         options,
         clips=max(LOCALISE_CLIPS, k) + SUB_CLIPS,
         polish=max(10, k),
