@@ -160,6 +160,7 @@ def build_capture(
     units: str,
     notes: Sequence[str],
     times: NDArray[np.float64] | None = None,
+    parents: Sequence[int] | None = None,
 ) -> Capture:
     """Scale raw positions to metres, put NaN at the gaps and wrap everything in a Capture.
 
@@ -169,6 +170,7 @@ def build_capture(
             added to it here.
         scale: metres per file unit.
         times: ``(n_frames,)`` seconds from the first frame; default ``arange(n) / rate``.
+        parents: skeleton formats: each point's parent point index, -1 for a root.
     """
     gaps = gaps | ~all_xyz(np.isfinite(raw))
     if gaps.all():
@@ -188,6 +190,7 @@ def build_capture(
         gaps=gaps,
         units=units,
         notes=tuple(notes),
+        parents=None if parents is None else tuple(parents),
     )
 
 
@@ -233,6 +236,15 @@ def file_size(path: Path, display: str) -> int:
     if size == 0:
         raise fail(display, "the file is empty")
     return size
+
+
+def is_number(text: str) -> bool:
+    """Whether ``text`` reads as a float (a header line from a data line)."""
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def read_bytes(path: Path, display: str) -> bytes:

@@ -322,9 +322,7 @@ def read_amc(  # noqa: C901, PLR0915 - checks, then frames, then FK: one reader
         notes.append(f"an AMC states no frame rate: {AMC_RATE:g} Hz assumed (CMU's); pass rate=")
     else:
         frame_rate = check_rate(display, rate)
-    from dataclasses import replace
-
-    capture = build_capture(
+    return build_capture(
         path=path,
         fmt="asf",
         rate=frame_rate,
@@ -334,8 +332,8 @@ def read_amc(  # noqa: C901, PLR0915 - checks, then frames, then FK: one reader
         scale=scale,
         units=unit,
         notes=notes,
+        parents=parents,
     )
-    return replace(capture, parents=tuple(parents))
 
 
 register(FunctionReader("asf", (".amc",), read_amc))

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -406,12 +406,12 @@ def read_bvh(  # noqa: C901, PLR0915 - the reader's steps, each a call; the chec
         notes.append(note)
     else:
         unit = checked_unit(display, units)
-    jump = _rest_first_frame(raw * UNIT_SCALE[unit], _hands(list(labels)))
+    jump = _rest_first_frame(raw[:3] * UNIT_SCALE[unit], _hands(list(labels)))
     if jump is not None:
         raw = raw[1:]
         notes.append(f"frame 0 dropped: a rest pose (the hands jump {jump:.2f} m to frame 1)")
     gaps = np.zeros(raw.shape[:2], dtype=bool)
-    capture = build_capture(
+    return build_capture(
         path=path,
         fmt="bvh",
         rate=frame_rate,
@@ -421,8 +421,8 @@ def read_bvh(  # noqa: C901, PLR0915 - the reader's steps, each a call; the chec
         scale=UNIT_SCALE[unit],
         units=unit,
         notes=notes,
+        parents=[j.parent for j in joints],
     )
-    return replace(capture, parents=tuple(j.parent for j in joints))
 
 
 register(FunctionReader("bvh", (".bvh",), read_bvh))

@@ -34,10 +34,6 @@ _MAX_LISTED = 12
 _SIDE_WORD = {"R": "right", "L": "left"}
 
 
-def _bare(label: str) -> str:
-    return label.rsplit(":", 1)[-1].strip().lower()
-
-
 def _label_list(capture: Capture) -> str:
     shown = list(capture.labels[:_MAX_LISTED])
     more = len(capture.labels) - len(shown)
@@ -53,9 +49,9 @@ def _find(capture: Capture, name: str) -> int | None:
     for i, lab in enumerate(labels):
         if lab.lower() == low:
             return i
-    bare = _bare(name)
+    bare = vocab.bare(name).lower()
     for i, lab in enumerate(labels):
-        if _bare(lab) == bare:
+        if vocab.bare(lab).lower() == bare:
             return i
     return None
 

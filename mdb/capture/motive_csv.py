@@ -27,7 +27,6 @@ from mdb.capture._common import (
     check_frame_count,
     check_rate,
     fail,
-    file_size,
     read_lines,
     resolve_units,
     unique_labels,
@@ -57,7 +56,6 @@ def read_motive_csv(
     Returns:
         A Capture with ``positions`` ``(n_frames, n_points, 3)`` metres, NaN at gaps.
     """
-    file_size(path, display)
     lines = read_lines(path, display)
     rows = list(csv.reader(lines))
     meta_cells = rows[0] if rows else []

@@ -126,9 +126,7 @@ def read_mvnx(  # noqa: C901, PLR0915 - the XML is walked once, element by eleme
         frame_rate = guessed
     unit = checked_unit(display, units) if units is not None else "m"
     good = np.isfinite(t).all() and (len(t) < 2 or (np.diff(t) > 0).all())
-    from dataclasses import replace
-
-    capture = build_capture(
+    return build_capture(
         path=path,
         fmt="mvnx",
         rate=frame_rate,
@@ -139,8 +137,8 @@ def read_mvnx(  # noqa: C901, PLR0915 - the XML is walked once, element by eleme
         units=unit,
         notes=notes,
         times=(t - t[0]) if good else None,
+        parents=parents,
     )
-    return replace(capture, parents=tuple(parents))
 
 
 register(FunctionReader("mvnx", (".mvnx",), read_mvnx))

@@ -24,6 +24,7 @@ from mdb.capture._common import (
     checked_unit,
     fail,
     file_size,
+    is_number,
     read_lines,
     unique_labels,
 )
@@ -63,7 +64,7 @@ def read_qualisys(
     if not names:
         raise fail(display, "Qualisys TSV MARKER_NAMES is empty")
     columns = None
-    if at < len(lines) and not _is_number(lines[at].split("\t")[0]):
+    if at < len(lines) and not is_number(lines[at].split("\t")[0]):
         columns = [c.strip() for c in lines[at].split("\t")]
         at += 1
     body = [ln.split("\t") for ln in lines[at:] if ln.strip()]
@@ -108,14 +109,6 @@ def read_qualisys(
         units=unit,
         notes=[*notes, *label_notes],
     )
-
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
 
 
 def _int(values: list[str] | None) -> int | None:

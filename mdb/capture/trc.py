@@ -36,6 +36,7 @@ from mdb.capture._common import (
     check_frame_count,
     check_rate,
     fail,
+    is_number,
     resolve_units,
 )
 from mdb.capture.base import Capture
@@ -86,21 +87,13 @@ def _parse_rows(
             values = fields[2 : 2 + width]
             coords[i, : len(values)] = [float(v) if v.strip() else np.nan for v in values]
         except ValueError:
-            bad = next(v for v in fields if v.strip() and not _is_number(v))
+            bad = next(v for v in fields if v.strip() and not is_number(v))
             raise fail(
                 display, f"line {line_numbers[i]}: {bad.strip()!r} is not a number"
             ) from None
         if any(v.strip() for v in fields[2 + width :]):
             extra += 1
     return frames, coords, extra
-
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
 
 
 def read_trc(  # noqa: C901, PLR0915 - the header's fields, then the rows: one format
@@ -215,7 +208,7 @@ def read_trc(  # noqa: C901, PLR0915 - the header's fields, then the rows: one f
 
 def _is_data(line: str, delim: str) -> bool:
     first = line.split(delim, 1)[0].strip()
-    return bool(first) and _is_number(first)
+    return bool(first) and is_number(first)
 
 
 def _is_row(line: str, delim: str) -> bool:

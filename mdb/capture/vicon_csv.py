@@ -24,7 +24,6 @@ from mdb.capture._common import (
     check_frame_count,
     check_rate,
     fail,
-    file_size,
     read_lines,
     resolve_units,
     unique_labels,
@@ -62,7 +61,6 @@ def read_vicon_csv(
     Returns:
         A Capture with ``positions`` ``(n_frames, n_markers, 3)`` metres, NaN at gaps.
     """
-    file_size(path, display)
     lines = read_lines(path, display)
     found = [i for i, ln in enumerate(lines) if _first_word(ln) in SECTIONS]
     start = next((i for i in found if _first_word(lines[i]) == "trajectories"), None)
