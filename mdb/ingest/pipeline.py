@@ -17,13 +17,19 @@ from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol, TypeAlias
+from typing import TYPE_CHECKING, Any, Protocol, TypeAlias
 
 from mdb.dppla.solve import BandArg
 from mdb.errors import MdbError, StoreError, one_line
 from mdb.retrieval.descriptors import DescriptorOptions, keep_options
 from mdb.store import CaptureInfo, Store, TrackRecord, assign_names
 from mdb.targets import TargetPath, target_times
+
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
+
+    from mdb.dppla import Approximation
 
 log = logging.getLogger(__name__)
 
@@ -76,6 +82,15 @@ class IngestOptions:
             "frame": self.frame,
         }
         return json.dumps(shaping, sort_keys=True, separators=(",", ":"))
+
+    def approximate(self, samples: NDArray[np.float64]) -> Approximation:
+        """DPPLA of ``samples`` ``(n, p)`` with these options: within ``tolerance`` when given,
+        else at compression ``rate``."""
+        from mdb.dppla import approximate
+
+        if self.tolerance is not None:
+            return approximate(samples, tolerance=self.tolerance, band=self.band)
+        return approximate(samples, rate=self.rate, band=self.band)
 
 
 #: one file to process: its path as given (absolute), SHA-256 hex digest, size in bytes
@@ -249,7 +264,6 @@ def process_file(
 ) -> tuple[CaptureInfo, list[TrackRecord]]:
     """Read one capture, pick its tracks, compress and describe each: runs in a worker."""
     from mdb.capture import extract_tracks, read_capture, read_capture_isolated, vertical_axis
-    from mdb.dppla import approximate
     from mdb.retrieval.descriptors import track_descriptors
 
     p = Path(path)
@@ -265,10 +279,7 @@ def process_file(
     )
     records = []
     for tr in tracks:
-        if options.tolerance is not None:
-            a = approximate(tr.samples, tolerance=options.tolerance, band=options.band)
-        else:
-            a = approximate(tr.samples, rate=options.rate, band=options.band)
+        a = options.approximate(tr.samples)
         times = target_times(float(tr.times[0]), a.indices, tr.rate)
         records.append(
             TrackRecord(
@@ -537,16 +548,12 @@ def _warm_up(options: IngestOptions, describe: DescriptorOptions) -> None:
     import numpy as np
 
     import mdb.capture  # noqa: F401  (the readers)
-    from mdb.dppla import approximate
     from mdb.retrieval.descriptors import track_descriptors
 
     t = np.linspace(0.0, 1.0, 64)
     path = np.column_stack([np.sin(6 * t), np.cos(5 * t), t])
     try:
-        if options.tolerance is not None:
-            a = approximate(path, tolerance=options.tolerance, band=options.band)
-        else:
-            a = approximate(path, rate=options.rate, band=options.band)
+        a = options.approximate(path)
         track_descriptors(t[a.indices], a.points, describe)
     except MdbError as exc:  # options this path cannot satisfy: the workers load on demand
         log.debug("warm-up skipped: %s", exc)
