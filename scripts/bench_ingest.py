@@ -39,7 +39,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from harness import BENCHMARKS, ROOT, cpu_model, write_section
+from harness import BENCHMARKS, ROOT, cpu_model, load_average, write_section
 from mdb.capture import extract_tracks, read_capture, read_capture_isolated
 from mdb.capture.c3d_points import Unsupported, read_points
 from mdb.dppla import approximate
@@ -51,11 +51,6 @@ from mdb.store import Store
 #: a file the numpy reader hands to ezc3d, so that it goes through the reader child
 CHILD_FILE = "BTKData/C3DSamples/c3d.org/sample28/type1.C3D"
 CMU_FRAMES, AMASS_FRAMES = 4_500_000, 17_000_000
-
-
-def load() -> str:
-    one, five, fifteen = os.getloadavg()
-    return f"{one:.2f} / {five:.2f} / {fifteen:.2f}"
 
 
 def mdb_command(*args: str) -> list[str]:
@@ -284,7 +279,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
-    load_start = load()
+    load_start = load_average()
     started = datetime.datetime.now(datetime.UTC)
 
     originals = wrist_files(args.corpus)
@@ -303,7 +298,7 @@ def main() -> None:
     isolation = isolation_cost(args.corpus)
     fork_ready, fork_first, spawn_ready, spawn_first = worker_start(originals[0])
     one = one_file(originals[0], args.repeats)
-    load_end = load()
+    load_end = load_average()
 
     cpu = cpu_model()
     n_files = len(files)

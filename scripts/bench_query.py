@@ -45,7 +45,7 @@ import faiss
 import numpy as np
 from numpy.typing import NDArray
 
-from harness import BENCHMARKS, cpu_model, write_section
+from harness import BENCHMARKS, cpu_model, load_average, write_section
 from mdb.datasets import gesture, smooth_3d
 from mdb.datasets.trajectories import GESTURES
 from mdb.dppla import approximate
@@ -361,11 +361,6 @@ def measure(
     )
     print("| " + " | ".join(row.cells()) + " |", flush=True)
     return row
-
-
-def load_average() -> str:
-    """The 1, 5 and 15 minute load averages."""
-    return ", ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
 # ------------------------------------------------------------------------------- main
