@@ -52,6 +52,7 @@ from mdb.capture._common import (
 )
 from mdb.capture.base import Capture
 from mdb.capture.registry import FunctionReader, register
+from mdb.capture.tables import snap_rate
 from mdb.errors import CaptureError
 
 _HUMAN_HEIGHT_M = 1.7
@@ -326,12 +327,6 @@ def _motion_values(buf: NDArray[np.uint8], display: str) -> NDArray[np.float64]:
     return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
-def _rate_from_frame_time(frame_time: float) -> float:
-    rate = 1.0 / frame_time
-    # ".0083333" means 120 Hz: snap to a whole rate within 0.01 %.
-    return float(round(rate)) if abs(rate - round(rate)) < 1e-4 * rate else rate
-
-
 def read_bvh(  # noqa: C901, PLR0915 - the reader's steps, each a call; the checks between them
     path: Path,
     *,
@@ -395,7 +390,7 @@ def read_bvh(  # noqa: C901, PLR0915 - the reader's steps, each a call; the chec
     if rate is None:
         if not frame_time > 0.0:
             raise fail(display, f"BVH 'Frame Time: {frame_time}' is not positive; pass rate=")
-        frame_rate = _rate_from_frame_time(frame_time)
+        frame_rate = snap_rate(1.0 / frame_time)
     else:
         frame_rate = check_rate(display, rate)
 

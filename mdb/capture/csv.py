@@ -37,6 +37,7 @@ from mdb.capture._common import (
 )
 from mdb.capture.base import Capture
 from mdb.capture.registry import FunctionReader, register
+from mdb.capture.tables import snap_rate
 
 TIME_COLUMNS = ("time", "time_s", "t", "time (s)", "time(s)")
 _AXIS_PATTERNS = (
@@ -176,10 +177,7 @@ def read_csv(  # noqa: C901, PLR0915 - the column styles, tried in order
             raise fail(display, f"column {header[time_col]!r} is not increasing")
         if len(t) < 2:
             raise fail(display, "one frame and no rate: pass rate=")
-        step = float(np.median(steps))
-        frame_rate = 1.0 / step
-        if abs(frame_rate - round(frame_rate)) < 1e-4 * frame_rate:
-            frame_rate = float(round(frame_rate))
+        frame_rate = snap_rate(1.0 / float(np.median(steps)))
         times = t - t[0]
     else:
         raise fail(display, f"no time column ({', '.join(TIME_COLUMNS[:3])}) and no rate= given")

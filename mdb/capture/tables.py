@@ -51,5 +51,10 @@ def rate_from_times(times: NDArray[np.float64]) -> float | None:
     steps = np.diff(t)
     if not (steps > 0).all():
         return None
-    rate = 1.0 / float(np.median(steps))
+    return snap_rate(1.0 / float(np.median(steps)))
+
+
+def snap_rate(rate: float) -> float:
+    """A rate (Hz) from a period a file rounded (``.0083333`` s: 120 Hz): the whole number
+    within 0.01 %, else as is."""
     return float(round(rate)) if abs(rate - round(rate)) < 1e-4 * rate else rate
