@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from mdb.store.db import (
     CaptureInfo,
+    CatalogueRow,
     Clip,
     ClipData,
     Descriptor,
@@ -25,6 +26,7 @@ from mdb.store.names import assign_names, wrist_names, wrist_side
 __all__ = [
     "SCHEMA_VERSION",
     "CaptureInfo",
+    "CatalogueRow",
     "Clip",
     "ClipData",
     "Descriptor",

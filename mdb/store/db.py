@@ -15,7 +15,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path, PurePath
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -720,14 +720,38 @@ def sort_key(name: str) -> tuple[int, bytes]:
     return (1, value) if isinstance(value, bytes) else (0, value.encode("utf-8"))
 
 
-def catalogue(store: Store) -> list[tuple[str, str, float, str]]:
-    """Name, capture format, rate (Hz) and capture path of every clip, in name order."""
+class CatalogueRow(NamedTuple):
+    """One clip in :func:`catalogue`: what the web page lists, filters and sorts by."""
+
+    name: str
+    format: str
+    rate: float  # Hz
+    path: str  # the capture file
+    duration: float  # s, first frame to last
+    targets: int
+    rms: float  # m
+
+
+def catalogue(store: Store) -> list[CatalogueRow]:
+    """Name, capture format, rate, capture path, duration, targets and RMS error of every
+    clip, in name order."""
     rows = store.conn.execute(
-        "SELECT t.name, c.format, t.rate, c.path FROM tracks t "
+        "SELECT t.name, c.format, t.rate, c.path, t.frames, t.n_targets, t.rms FROM tracks t "
         "JOIN captures c ON c.id = t.capture_id"
     ).fetchall()
-    out = [(from_db(r[0]), str(r[1]), float(r[2]), from_db(r[3])) for r in rows]
-    out.sort(key=lambda r: sort_key(r[0]))
+    out = [
+        CatalogueRow(
+            from_db(r[0]),
+            str(r[1]),
+            float(r[2]),
+            from_db(r[3]),
+            (int(r[4]) - 1) / float(r[2]),
+            int(r[5]),
+            float(r[6]),
+        )
+        for r in rows
+    ]
+    out.sort(key=lambda r: sort_key(r.name))
     return out
 
 

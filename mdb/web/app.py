@@ -11,6 +11,7 @@ names a file: clip names are looked up in the store, media files are named by ha
 from __future__ import annotations
 
 import html
+import json
 import logging
 import os
 import threading
@@ -37,10 +38,11 @@ from starlette.staticfiles import StaticFiles
 
 from mdb.errors import InvalidInputError, MdbError, UnknownClipError
 from mdb.items import Item, parse_item
+from mdb.retrieval.sketch import PLANES
 from mdb.store import Store, open_read_only, ready_for_reading
-from mdb.web import media, views
+from mdb.web import downloads, media, views
 from mdb.web.hosts import HostCheck, allowed_names
-from mdb.web.listing import Catalogue, ClipFilter
+from mdb.web.listing import SORTS, Catalogue, ClipFilter
 from mdb.web.names import name_of
 from mdb.web.params import BadParameter, Busy, Params, RenderTooLong, parse_query
 from mdb.web.ranges import file_response
@@ -161,6 +163,25 @@ class Service:
 # -------------------------------------------------------------------------- helpers
 
 
+def disposition(filename: str) -> str:
+    """A ``Content-Disposition: attachment`` value for any file name (RFC 6266: an ASCII
+    fallback and the UTF-8 name)."""
+    from urllib.parse import quote
+
+    fallback = "".join(c if 32 <= ord(c) < 127 and c not in '"\\' else "_" for c in filename)
+    encoded = quote(filename.encode("utf-8", "surrogateescape"), safe="")
+    return f"attachment; filename=\"{fallback}\"; filename*=UTF-8''{encoded}"
+
+
+def attachment(download: downloads.Download) -> Response:
+    """A download as a response the browser saves under its file name."""
+    return Response(
+        download.body,
+        media_type=download.media_type,
+        headers={"Content-Disposition": disposition(download.filename)},
+    )
+
+
 def _params(request: Request) -> Params:
     return Params(parse_query(request.scope.get("query_string", b"")))
 
@@ -199,6 +220,54 @@ async def clips_page(request: Request) -> Response:
     return _shell(request.app.state.service, "clips.html")
 
 
+#: Largest body a ``POST /sketch.json`` may send, bytes.
+MAX_SKETCH_BYTES = 1 << 20
+
+
+async def sketch_json(request: Request) -> Response:
+    service: Service = request.app.state.service
+    if request.headers.get("content-type", "").split(";")[0].strip() != "application/json":
+        return error(415, "send the drawing as application/json")
+    declared = request.headers.get("content-length")
+    if declared is not None and (not declared.isdigit() or int(declared) > MAX_SKETCH_BYTES):
+        return error(413, f"a drawing is at most {MAX_SKETCH_BYTES} bytes")
+    raw = b""
+    async for chunk in request.stream():
+        raw += chunk
+        if len(raw) > MAX_SKETCH_BYTES:
+            return error(413, f"a drawing is at most {MAX_SKETCH_BYTES} bytes")
+    try:
+        body = json.loads(raw)
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise BadParameter(f"the drawing is not JSON ({exc})") from None
+    if not isinstance(body, dict):
+        raise BadParameter("the drawing must be a JSON object")
+    fields = Params([(str(key), str(v)) for key, v in body.items() if key in SKETCH_OPTIONS])
+    plane = fields.choice("plane", tuple(PLANES)) or "xz"
+    size = fields.number("size", low=0.01, high=10.0)
+    k = fields.integer("k", default=10, low=1, high=MAX_K)
+    parts = body.get("parts", False)
+    if not isinstance(parts, bool):
+        raise BadParameter("parts must be true or false")
+
+    def work() -> dict[str, Any]:
+        return views.sketch(
+            service.store(),
+            body.get("points"),
+            body.get("times"),
+            plane=plane,
+            size=0.5 if size is None else size,
+            parts=parts,
+            k=k,
+        )
+
+    return JsonResponse(await _blocking(work))
+
+
+#: The options of a drawing (besides its points, times and ``parts``).
+SKETCH_OPTIONS = ("plane", "size", "k")
+
+
 async def compose_page(request: Request) -> Response:
     return _shell(request.app.state.service, "compose.html")
 
@@ -215,11 +284,15 @@ async def clips_json(request: Request) -> Response:
     )
     cursor = p.text("after", max_length=4096)
     after = None if cursor is None else name_of(cursor.encode("utf-8", "surrogateescape"))
+    sort = p.choice("sort", SORTS) or "name"
+    descending = p.choice("order", ("asc", "desc")) == "desc"
 
     def work() -> dict[str, Any]:
         store = service.store()
         cat = service.catalogue(store)
-        return views.listing(store, cat, filters, after=after, limit=limit)
+        return views.listing(
+            store, cat, filters, after=after, limit=limit, sort=sort, descending=descending
+        )
 
     return JsonResponse(await _blocking(work))
 
@@ -233,6 +306,8 @@ _CLIP_ROUTES: dict[bytes, str] = {
     b"/video.mp4": "video",
     b"/video/progress.json": "progress",
     b"/skeleton.json": "skeleton",
+    b"/capture": "capture",
+    **{b"/" + name.encode(): name for name in downloads.CLIP_FILES},
 }
 
 
@@ -290,6 +365,8 @@ async def clip_routes(request: Request) -> Response:
             return views.segments(store, store.clip(name), start=start, end=end, k=k, rerank=rerank)
 
         return JsonResponse(await _blocking(segments))
+    if route in downloads.CLIP_FILES or route == "capture":
+        return await _clip_download(service, name, route)
     if route in ("fig2", "fig4"):
         range_header = request.headers.get("range")
 
@@ -309,6 +386,29 @@ async def clip_routes(request: Request) -> Response:
     if route == "progress":
         return await _progress(service, job)
     return await _video(request, service, job)
+
+
+async def _clip_download(service: Service, name: str, route: str) -> Response:
+    """A clip's capture file, samples or targets (``downloads.CLIP_FILES``) as a download."""
+    if route == "capture":
+
+        def capture() -> Path:
+            store = service.checked(name)
+            return downloads.capture_file(store, store.clip(name))
+
+        path = await _blocking(capture)
+        return FileResponse(
+            path,
+            media_type="application/octet-stream",
+            headers={"Content-Disposition": disposition(path.name)},
+        )
+    what, fmt = downloads.CLIP_FILES[route]
+
+    def clip_file() -> downloads.Download:
+        store = service.checked(name)
+        return downloads.clip_file(store.clip_data(name), what, fmt)
+
+    return attachment(await _blocking(clip_file))
 
 
 def _progress_json(service: Service, job: media.VideoJob) -> dict[str, Any]:
@@ -447,6 +547,28 @@ def _composition_job(service: Service, items: list[Item]) -> Callable[[], media.
     return job
 
 
+async def compose_check(request: Request) -> Response:
+    service: Service = request.app.state.service
+    p = _params(request)
+    text = p.text("item", max_length=1024)
+    if text is None:
+        raise BadParameter("give the item to check: ?item=NAME, NAME:S-E or like:NAME")
+    return JsonResponse(await _blocking(lambda: views.item_check(service.store(), text)))
+
+
+async def compose_file(request: Request) -> Response:
+    service: Service = request.app.state.service
+    fmt = request.path_params["fmt"]
+    if fmt not in downloads.COMPOSITION_FORMATS:
+        raise HTTPException(404)
+    items = _items(_params(request))
+
+    def work() -> downloads.Download:
+        return downloads.composition_file(_compose(service, items)[1], fmt)
+
+    return attachment(await _blocking(work))
+
+
 async def compose_video(request: Request) -> Response:
     service: Service = request.app.state.service
     return await _video(request, service, _composition_job(service, _items(_params(request))))
@@ -561,8 +683,11 @@ def create_app(
         Route("/clips", clips_page),
         Route("/clips.json", clips_json),
         Route("/clips/{rest:path}", clip_routes),
+        Route("/sketch.json", sketch_json, methods=["POST"]),
         Route("/compose", compose_page),
         Route("/compose.json", compose_json),
+        Route("/compose.{fmt}", compose_file),
+        Route("/compose/check.json", compose_check),
         Route("/compose/video.mp4", compose_video),
         Route("/compose/video/progress.json", compose_progress),
         Mount("/static", StaticFiles(directory=service.static, check_dir=False), name="static"),

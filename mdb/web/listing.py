@@ -5,7 +5,8 @@ the folder computed from the capture path; docs/web.md). Instead, the names, for
 and folders of all clips are read once (~0.8 s at 100 000) into arrays, and kept while the
 database is unchanged; a filter is then a boolean mask (kept per filter), facets are
 ``bincount`` of its codes, and a page is the next ``limit`` set bits after the cursor's
-place in name order. The page's clips are then read from the store by name.
+place in the listing's order (name, or a column sorted with name as the tie-break). The
+page's clips are then read from the store by name.
 """
 
 from __future__ import annotations
@@ -17,8 +18,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mdb.store import Store, catalogue, sort_key
+from mdb.store import CatalogueRow, Store, catalogue, sort_key
 from mdb.web.names import display
+from mdb.web.params import BadParameter
+
+#: The columns a listing can be sorted by (``sort=``); ties are in name order.
+SORTS = ("name", "format", "rate", "duration", "targets", "rms", "folder")
 
 
 @dataclass(frozen=True)
@@ -55,16 +60,22 @@ class Catalogue:
 
     FACETS = ("format", "rate", "folder")
 
-    def __init__(self, rows: list[tuple[str, str, float, str]]) -> None:
-        self.names = [r[0] for r in rows]
+    def __init__(self, rows: list[CatalogueRow]) -> None:
+        self.names = [r.name for r in rows]
         self.keys = [sort_key(n) for n in self.names]
         self._lower = [n.lower() for n in self.names]
         self.values: dict[str, list[Any]] = {}
         self.codes: dict[str, NDArray[np.int64]] = {}
-        for facet, column in (("format", [r[1] for r in rows]), ("rate", [r[2] for r in rows])):
-            self.values[facet], self.codes[facet] = _codes(column)
-        self.values["folder"], self.codes["folder"] = _codes([folder_of(r[3]) for r in rows])
+        self.values["format"], self.codes["format"] = _codes([r.format for r in rows])
+        self.values["rate"], self.codes["rate"] = _codes([r.rate for r in rows])
+        self.values["folder"], self.codes["folder"] = _codes([folder_of(r.path) for r in rows])
+        self._columns: dict[str, NDArray[Any]] = {
+            "duration": np.array([r.duration for r in rows], np.float64),
+            "targets": np.array([r.targets for r in rows], np.int64),
+            "rms": np.array([r.rms for r in rows], np.float64),
+        }
         self._masks: dict[ClipFilter, tuple[NDArray[np.bool_], int, dict[str, Any]]] = {}
+        self._orders: dict[tuple[str, bool], tuple[NDArray[np.int64], NDArray[np.int64]]] = {}
 
     @classmethod
     def of(cls, store: Store) -> Catalogue:
@@ -115,9 +126,56 @@ class Catalogue:
         _, total, facets = self._mask(f)
         return total, facets
 
-    def page(self, f: ClipFilter, *, after: str | None, limit: int) -> list[int]:
-        """Indices of up to ``limit`` matching clips after the name ``after``, in order."""
+    def _order(self, sort: str, descending: bool) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """The clips' indices in the listing's order, and each clip's place in it."""
+        held = self._orders.get((sort, descending))
+        if held is not None:
+            return held
+        n = len(self.names)
+        by_name = np.arange(n, dtype=np.int64)  # the rows are in name order
+        if sort == "name":
+            column: NDArray[Any] = by_name
+        elif sort in self.codes:  # codes follow the values' sorted order
+            column = self.codes[sort]
+        else:
+            column = self._columns[sort]
+        # stable sorts keep name order among equal values, in both directions
+        perm = np.argsort(-column if descending else column, kind="stable")
+        perm = by_name[perm]
+        rank = np.empty(n, np.int64)
+        rank[perm] = np.arange(n, dtype=np.int64)
+        self._orders[(sort, descending)] = (perm, rank)
+        return perm, rank
+
+    def page(
+        self,
+        f: ClipFilter,
+        *,
+        after: str | None,
+        limit: int,
+        sort: str = "name",
+        descending: bool = False,
+    ) -> list[int]:
+        """Indices of up to ``limit`` matching clips after the clip named ``after``, in the
+        order of ``sort`` (one of :data:`SORTS`; ties by name).
+
+        Raises:
+            BadParameter: an unknown ``sort``, or (sorted by a column) ``after`` names a clip
+                that is no longer stored.
+        """
+        if sort not in SORTS:
+            raise BadParameter(f"sort must be one of {', '.join(SORTS)}, not {sort!r}")
         mask = self._mask(f)[0]
-        start = 0 if after is None else bisect.bisect_right(self.keys, sort_key(after))
-        hits = np.flatnonzero(mask[start:])[:limit] + start
-        return [int(i) for i in hits]
+        if sort == "name" and not descending:
+            start = 0 if after is None else bisect.bisect_right(self.keys, sort_key(after))
+            hits = np.flatnonzero(mask[start:])[:limit] + start
+            return [int(i) for i in hits]
+        perm, rank = self._order(sort, descending)
+        start = 0
+        if after is not None:
+            at = bisect.bisect_left(self.keys, sort_key(after))
+            if at >= len(self.names) or self.names[at] != after:
+                raise BadParameter("the page cursor names a clip no longer stored: reload the list")
+            start = int(rank[at]) + 1
+        rest = perm[start:]
+        return [int(i) for i in rest[mask[rest]][:limit]]

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mdb.errors import UnknownClipError
+from mdb.errors import InvalidInputError, UnknownClipError
 from mdb.items import Item, Part, clip_of
 from mdb.store import (
     Clip,
@@ -36,19 +36,64 @@ from mdb.web.params import BadParameter
 FULL_SUGGESTIONS = 5000
 
 
+def close_names(store: Store, name: str, n: int = 3) -> list[str]:
+    """Up to ``n`` stored clip names close to ``name`` (difflib), closest first."""
+    count = store.conn.execute("SELECT COUNT(*) FROM tracks").fetchone()[0]
+    if not count:
+        return []
+    pool = store.names() if count <= FULL_SUGGESTIONS else neighbour_names(store, name, 25)
+    return difflib.get_close_matches(name, pool, n=n, cutoff=0.5)
+
+
 def check_clip(store: Store, name: str) -> None:
     """Raise :class:`UnknownClipError` (suggesting close names) unless ``name`` is stored;
     cheap in a large store, unlike the suggestions of :meth:`Store.clip`."""
     if has_clip(store, name):
         return
     shown = repr(name) if display(name) == name else f"'{display(name)}'"
-    count = store.conn.execute("SELECT COUNT(*) FROM tracks").fetchone()[0]
-    if not count:
+    if not store.conn.execute("SELECT 1 FROM tracks LIMIT 1").fetchone():
         raise UnknownClipError(f"no clip {shown}: the database is empty")
-    pool = store.names() if count <= FULL_SUGGESTIONS else neighbour_names(store, name, 25)
-    close = difflib.get_close_matches(name, pool, n=3, cutoff=0.5)
+    close = close_names(store, name)
     hint = f"; did you mean {', '.join(display(c) for c in close)}?" if close else "; see /clips"
     raise UnknownClipError(f"no clip {shown}{hint}")
+
+
+def item_check(store: Store, text: str) -> dict[str, Any]:
+    """``/compose/check.json``: whether a composition item (``NAME``, ``NAME:S-E``,
+    ``like:NAME``) names stored clips, before it is added: ``{"item", "ok", "message",
+    "suggestions": [the item with a close clip name instead, ...]}``."""
+    from mdb.items import LIKE, Like, item_text, parse_item
+
+    try:
+        item = parse_item(text)
+    except InvalidInputError as exc:
+        return {"item": text, "ok": False, "message": str(exc), "suggestions": []}
+    name = clip_of(item)
+    known = [n for n in (name, *wrist_names(name)) if has_clip(store, n)]
+    if not known:
+        close = close_names(store, name)
+        prefix = LIKE if isinstance(item, Like) else ""
+        span = text[len(prefix) + len(name) :] if text.startswith(prefix + name) else ""
+        hint = f"; did you mean {', '.join(display(c) for c in close)}?" if close else ""
+        return {
+            "item": text,
+            "ok": False,
+            "message": f"no clip {display(name)!r}{hint}",
+            "suggestions": [display(prefix + c + span) for c in close],
+        }
+    part = item.of if isinstance(item, Like) else item
+    if isinstance(part, Part):
+        clip = store.clip(known[0])
+        first, last = clip.start_time, clip.start_time + clip.duration
+        if part.start < first - 1e-9 or part.end > last + 1e-9:
+            return {
+                "item": text,
+                "ok": False,
+                "message": f"{display(item_text(item))}: the part is outside the clip "
+                f"({first:g}-{last:g} s)",
+                "suggestions": [],
+            }
+    return {"item": text, "ok": True, "message": "", "suggestions": []}
 
 
 def check_item(store: Store, item: Item) -> None:
@@ -78,11 +123,19 @@ def clip_json(clip: Clip, folder: str) -> dict[str, Any]:
 
 
 def listing(
-    store: Store, cat: Catalogue, filters: ClipFilter, *, after: str | None, limit: int
+    store: Store,
+    cat: Catalogue,
+    filters: ClipFilter,
+    *,
+    after: str | None,
+    limit: int,
+    sort: str = "name",
+    descending: bool = False,
 ) -> dict[str, Any]:
-    """``/clips.json``: a page of clips by name, the cursor of the next, totals and facets."""
+    """``/clips.json``: a page of clips (by name, or by the column ``sort``), the cursor of
+    the next, totals and facets."""
     total, counts = cat.counts(filters)
-    hits = cat.page(filters, after=after, limit=limit + 1)
+    hits = cat.page(filters, after=after, limit=limit + 1, sort=sort, descending=descending)
     more = len(hits) > limit
     hits = hits[:limit]
     clips = clips_named(store, [cat.names[i] for i in hits])
@@ -169,6 +222,29 @@ def segments(
         store, Part(clip.name, start, end), k=k, rerank="dtw" if rerank == "dtw" else None
     )
     return query_json(result)
+
+
+def sketch(
+    store: Store,
+    points: Any,
+    times: Any,
+    *,
+    plane: str,
+    size: float,
+    parts: bool,
+    k: int,
+) -> dict[str, Any]:
+    """``POST /sketch.json``: the clips (or, with ``parts``, the spans of clips) that move
+    like a drawn stroke (:mod:`mdb.retrieval.sketch`), as ``mdb query --json`` answers, with
+    the drawing's targets (``"drawn"``: times s from 0, points m)."""
+    from mdb.retrieval.query import QueryResult, search_targets
+    from mdb.retrieval.sketch import sketch_targets
+
+    path = sketch_targets(store, points, times, plane=plane, size=size)
+    matches, rebuilt = search_targets(store, path.times, path.coords, part=parts, k=k)
+    out = query_json(QueryResult("(drawing)", matches, rebuilt))
+    out["drawn"] = {"times": path.times.tolist(), "points": path.coords.tolist()}
+    return out
 
 
 def composition_json(comp: Any) -> dict[str, Any]:
