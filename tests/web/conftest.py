@@ -14,6 +14,11 @@ Session-scoped, built once:
 * ``client``: a Starlette ``TestClient`` of ``web_app``.
 * ``web_server``: the same app in a real uvicorn on a free loopback port (a thread); the
   value is its base URL, e.g. ``"http://127.0.0.1:40123"``.
+* ``server``, ``browser``, ``page`` (per module, per module, per test): the browser tests'
+  app on ``web_db`` in a real uvicorn with its own cache and 320x240 videos (its base URL),
+  Debian's chromium through Playwright, and a fresh 1280x800 page that refuses (and fails
+  the test on) any request beyond the service and any JavaScript error
+  (``tests/web/browser.py``).
 * ``schemas``: ``name -> JSON Schema`` of ``schemas/web-*.schema.json`` (``"clips"``,
   ``"clip"``, ``"query"``, ``"compose"``, ``"error"``); ``validate(data, schema)``
   (a plain function, imported from here) checks a response against one.
@@ -137,3 +142,53 @@ def schemas() -> dict[str, dict[str, Any]]:
         jsonschema.Draft202012Validator.check_schema(schema)
         out[path.name[len("web-") : -len(".schema.json")]] = schema
     return out
+
+
+@pytest.fixture(scope="module")
+def server(web_db: Path, tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
+    """The real app on ``web_db`` for the browser tests, with its own cache folder."""
+    from mdb.web.app import create_app
+    from tests.web.browser import serving
+
+    # Small videos render faster; the page scales them to its layout.
+    app = create_app(web_db, cache_dir=tmp_path_factory.mktemp("web-cache"), video_size=VIDEO_SIZE)
+    with serving(app) as url:
+        yield url
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    from playwright.sync_api import sync_playwright
+
+    from tests.web.browser import ARGS, CHROMIUM, require_chromium
+
+    require_chromium()
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def page(browser: Any, server: str) -> Iterator[Any]:
+    """A fresh browser context; any request beyond the service is refused and recorded (the
+    page must work with no network: three.js is vendored, nothing comes from a CDN)."""
+    context = browser.new_context(viewport={"width": 1280, "height": 800})
+    outside: list[str] = []
+
+    def route(r: Any) -> None:
+        url = r.request.url
+        if url.startswith(server + "/") or url.startswith("data:"):
+            r.continue_()
+        else:
+            outside.append(url)
+            r.abort()
+
+    context.route("**/*", route)
+    pg = context.new_page()
+    errors: list[str] = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    yield pg
+    context.close()
+    assert errors == [], f"JavaScript errors on the page: {errors}"
+    assert outside == [], f"the page asked for files outside the service: {outside}"

@@ -2,143 +2,47 @@
 
 Playwright for Python drives Debian's ``chromium`` (never ``playwright install``) against the
 real app (``mdb.web.app.create_app``) served by uvicorn on a free loopback port, on the
-examples database. Videos are rendered on demand by the backend, so the tests open the short
-clips (``gait``, ``pig_motion``). Without ``/usr/bin/chromium`` the module skips, except in CI
-(``CI`` set), where ``.ci/run`` installs it and its absence is a failure.
+examples database (the ``server``, ``browser`` and ``page`` fixtures of ``conftest.py``,
+built on ``tests/web/browser.py``). Videos are rendered on demand by the backend, so the
+tests open the short clips (``gait``, ``pig_motion``). Without ``/usr/bin/chromium`` the
+module skips, except in CI (``CI`` set), where ``.ci/run`` installs it and its absence is a
+failure.
 """
 
 from __future__ import annotations
 
-import io
 import json
-import os
-import socket
-import threading
 import time
-import urllib.parse
-import urllib.request
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
 
-CHROMIUM = Path("/usr/bin/chromium")
-ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-    "--disable-quic",
-]
-QUERY_RGB = (0x1F, 0x77, 0xB4)
-RESULT_RGB = (0xFF, 0x7F, 0x0E)
-SHORT = "gait"  # 1.93 s: its video renders in a few seconds
-OTHER = "pig_motion"  # 2.54 s
+from tests.web.browser import (
+    OTHER,
+    SHORT,
+    colour_pixels,
+    json_at,
+    key_of,
+    require_chromium,
+    serving,
+)
 
-if not CHROMIUM.exists():
-    if os.environ.get("CI"):
-        pytest.fail(
-            f"{CHROMIUM} is missing in CI: .ci/run installs it (apt-get install chromium)",
-            pytrace=False,
-        )
-    pytest.skip(
-        f"no browser at {CHROMIUM}: install Debian's chromium (apt-get install chromium)",
-        allow_module_level=True,
-    )
+QUERY_RGB = (0x1F, 0x4E, 0x8C)  # theme.js LIGHT.query
+RESULT_RGB = (0x9A, 0x3C, 0x00)  # theme.js LIGHT.compare
 
-from playwright.sync_api import Browser, Page, Route, sync_playwright  # noqa: E402
+require_chromium()
 
+from playwright.sync_api import Browser, Page  # noqa: E402
 
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        port: int = s.getsockname()[1]
-        return port
-
-
-@pytest.fixture(scope="module")
-def server(web_db: Path, tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
-    """The real app on ``web_db`` (tests/web/conftest.py) on a free loopback port, in a
-    background thread, with its own cache folder; yields its base URL."""
-    import uvicorn
-
-    from mdb.web.app import create_app
-
-    # Small videos render faster; the page scales them to its layout.
-    app = create_app(web_db, cache_dir=tmp_path_factory.mktemp("web-cache"), video_size=(320, 240))
-    port = _free_port()
-    config = uvicorn.Config(
-        app, host="127.0.0.1", port=port, log_level="warning", lifespan="off", ws="none"
-    )
-    uv = uvicorn.Server(config)
-    thread = threading.Thread(target=uv.run, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 20
-    while not uv.started:
-        if time.monotonic() > deadline or not thread.is_alive():
-            raise RuntimeError("uvicorn did not start")
-        time.sleep(0.05)
-    yield f"http://127.0.0.1:{port}"
-    uv.should_exit = True
-    thread.join(timeout=10)
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Browser]:
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=ARGS)
-        yield b
-        b.close()
-
-
-@pytest.fixture
-def page(browser: Browser, server: str) -> Iterator[Page]:
-    """A fresh browser context; any request beyond the service is refused and recorded (the
-    page must work with no network: three.js is vendored, nothing comes from a CDN)."""
-    context = browser.new_context(viewport={"width": 1280, "height": 800})
-    outside: list[str] = []
-
-    def route(r: Route) -> None:
-        url = r.request.url
-        if url.startswith(server + "/") or url.startswith("data:"):
-            r.continue_()
-        else:
-            outside.append(url)
-            r.abort()
-
-    context.route("**/*", route)
-    pg = context.new_page()
-    errors: list[str] = []
-    pg.on("pageerror", lambda e: errors.append(str(e)))
-    yield pg
-    context.close()
-    assert errors == [], f"JavaScript errors on the page: {errors}"
-    assert outside == [], f"the page asked for files outside the service: {outside}"
-
-
-def _json(server: str, path: str) -> Any:
-    with urllib.request.urlopen(server + path, timeout=30) as r:
-        return json.load(r)
-
-
-def _key(name: str) -> str:
-    return urllib.parse.quote(os.fsencode(name), safe="")
+_json = json_at
+_key = key_of
+_colour_pixels = colour_pixels
 
 
 def _names(page: Page) -> list[str]:
     return page.locator("#clip-list li > a").all_inner_texts()
-
-
-def _colour_pixels(png: bytes, rgb: tuple[int, int, int], tol: int = 40) -> int:
-    """Pixels within ``tol`` (per channel) of ``rgb`` in a PNG screenshot."""
-    from PIL import Image
-
-    a = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=np.int16)
-    return int(np.all(np.abs(a - np.array(rgb, dtype=np.int16)) <= tol, axis=-1).sum())
 
 
 def _slide(page: Page, t: float) -> None:
@@ -293,7 +197,8 @@ def test_compose_two_clips_and_play(page: Page, server: str) -> None:
     page.goto(f"{server}/compose")
     for name in (SHORT, OTHER):
         page.fill("#compose-input", name)
-        page.click("#compose-add")
+        page.click("#compose-add")  # checked by /compose/check.json, then added
+        page.wait_for_selector(f'#compose-items li[data-item="{name}"]')
     assert page.locator("#compose-items li").evaluate_all(
         "els => els.map(e => e.dataset.item)"
     ) == [SHORT, OTHER]
@@ -364,7 +269,7 @@ def test_skeleton_is_drawn_and_follows_the_slider(page: Page, server: str) -> No
     page.wait_for_function("document.body.dataset.skeleton === 'capture'", timeout=60_000)
     note = page.locator("#skeleton-note").inner_text()
     assert note.startswith("Skeleton from the capture file: read from pig_motion.c3d"), note
-    bone = (0x7A, 0x8C, 0xA3)
+    bone = (110, 124, 141)  # theme.js LIGHT.bone at opacity 0.85 over the background
     assert _colour_pixels(page.locator("#view3d").screenshot(), bone, tol=25) > 50
     i, j = body["edges"][0]
     for k in (0, len(body["times"]) // 2, len(body["times"]) - 1):
@@ -537,8 +442,6 @@ def both_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     """pig_motion ingested with both wrists (pig_motion.R, pig_motion.L), served."""
     import shutil
 
-    import uvicorn
-
     from mdb.ingest import IngestOptions, ingest
     from mdb.store import Store
     from mdb.web.app import create_app
@@ -550,20 +453,8 @@ def both_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     with Store(db) as store:
         ingest(store, [folder], IngestOptions(workers=1, effector="both"))
     app = create_app(db, cache_dir=folder / "cache", video_size=(320, 240))
-    port = _free_port()
-    uv = uvicorn.Server(
-        uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", lifespan="off")
-    )
-    thread = threading.Thread(target=uv.run, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 20
-    while not uv.started:
-        if time.monotonic() > deadline or not thread.is_alive():
-            raise RuntimeError("uvicorn did not start")
-        time.sleep(0.05)
-    yield f"http://127.0.0.1:{port}"
-    uv.should_exit = True
-    thread.join(timeout=10)
+    with serving(app) as url:
+        yield url
 
 
 def test_both_wrists_in_two_labelled_colours(browser: Browser, both_server: str) -> None:
@@ -577,7 +468,7 @@ def test_both_wrists_in_two_labelled_colours(browser: Browser, both_server: str)
         assert "right wrist (this clip)" in legend
         assert "left wrist (pig_motion.L, dashed)" in legend
         shot = page.locator("#view3d").screenshot()
-        assert _colour_pixels(shot, (0xB3, 0x58, 0x06), tol=30) > 30  # the other wrist
+        assert _colour_pixels(shot, (0x9A, 0x3C, 0x00), tol=30) > 30  # theme.js partner
         body = _json(both_server, "/clips/pig_motion.R.json?max_samples=2000")
         t = body["samples"]["times"][len(body["samples"]["times"]) // 2]
         page.evaluate(f"window.mdbView.setTime({t})")

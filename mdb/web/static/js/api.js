@@ -25,6 +25,16 @@ export async function getJSON(url, { signal } = {}) {
   return body;
 }
 
+/** Links to a result: the clip page at the matched span (t, and the part for parts). */
+export function resultHref(result, { part = false } = {}) {
+  const params = new URLSearchParams({ t: Number(result.start).toFixed(3) });
+  if (part) {
+    params.set("start", Number(result.start).toFixed(3));
+    params.set("end", Number(result.end).toFixed(3));
+  }
+  return `/clips/${result.key}?${params}`;
+}
+
 /** Show a message in the page's #error element (and keep it until cleared). */
 export function showError(message) {
   const box = document.getElementById("error");

@@ -1,6 +1,8 @@
 // The clip list: search (debounced, q=), facets (format, rate, folder) that filter when clicked,
-// and keyset paging with #more (the `next` cursor of /clips.json). State lives in the URL.
+// sortable columns (sort=, order=), keyset paging with #more (the `next` cursor of
+// /clips.json), and the query by drawing (sketch.js). State lives in the URL.
 import { clearError, debounce, el, getJSON, plain, reportError } from "./api.js";
+import { setupSketch } from "./sketch.js";
 
 const FACETS = [
   ["format", "Format", (v) => v],
@@ -18,6 +20,7 @@ const more = document.getElementById("more");
 const total = document.getElementById("total");
 const empty = document.getElementById("empty");
 const filtersBox = document.getElementById("filters");
+const head = document.querySelector(".clip-head");
 
 const state = readState();
 let next = null;
@@ -25,7 +28,7 @@ let controller = null;
 
 function readState() {
   const params = new URLSearchParams(location.search);
-  const s = { q: params.get("q") || "" };
+  const s = { q: params.get("q") || "", sort: params.get("sort"), order: params.get("order") };
   for (const [name] of FACETS) s[name] = params.get(name);
   return s;
 }
@@ -34,6 +37,8 @@ function query(extra = {}) {
   const params = new URLSearchParams();
   if (state.q) params.set("q", state.q);
   for (const [name] of FACETS) if (state[name] !== null) params.set(name, state[name]);
+  if (state.sort && state.sort !== "name") params.set("sort", state.sort);
+  if (state.order === "desc") params.set("order", "desc");
   if (LIMIT !== null) params.set("limit", PAGE);
   for (const [name, value] of Object.entries(extra)) params.set(name, value);
   return params;
@@ -51,6 +56,30 @@ function row(clip) {
     el("span", {}, `${Number(clip.rms_mm).toFixed(2)} mm`),
     el("span", { class: "muted", title: clip.folder }, clip.folder),
   );
+}
+
+/** The column headers: the sorted one says its direction (aria-sort), the others none. */
+function drawSort() {
+  const sort = state.sort || "name";
+  for (const button of head.querySelectorAll("[data-sort]")) {
+    const on = button.dataset.sort === sort;
+    button.setAttribute("aria-sort", on ? (state.order === "desc" ? "descending" : "ascending") : "none");
+    button.title = on ? "sorted by this column: click to reverse" : `sort by ${button.dataset.sort}`;
+  }
+}
+
+/** A click on a header sorts by its column; on the sorted one, reverses the order. */
+function sortBy(event) {
+  const button = event.target.closest("[data-sort]");
+  if (!button) return;
+  const column = button.dataset.sort;
+  if ((state.sort || "name") === column) state.order = state.order === "desc" ? null : "desc";
+  else {
+    state.sort = column;
+    state.order = null;
+  }
+  drawSort();
+  update();
 }
 
 function drawFacets(facets) {
@@ -124,6 +153,9 @@ function toggle(event) {
 }
 
 search.value = state.q;
+drawSort();
+head.addEventListener("click", sortBy);
+setupSketch();
 search.addEventListener(
   "input",
   debounce(() => {

@@ -81,6 +81,63 @@ function changed() {
   const params = itemQuery();
   history.replaceState(null, "", params.toString() ? `/compose?${params}` : "/compose");
   drawItems();
+  drawDownloads();
+}
+
+/** The composition's files (the same items as the preview): CSV, C3D, JSON. */
+function drawDownloads() {
+  const box = $("compose-downloads");
+  box.hidden = items.length < 2;
+  if (box.hidden) return;
+  const query = itemQuery();
+  $("dl-compose-csv").href = `/compose.csv?${query}`;
+  $("dl-compose-c3d").href = `/compose.c3d?${query}`;
+  $("dl-compose-json").href = `/compose.json?${query}`;
+}
+
+/** Refuse an item naming no stored clip at entry, offering the close names as buttons. */
+function refuse(check) {
+  const box = $("compose-entry-error");
+  box.replaceChildren(check.message || `cannot add ${check.item}`);
+  for (const suggestion of check.suggestions || []) {
+    box.append(
+      el(
+        "button",
+        {
+          type: "button",
+          class: "small-button",
+          title: "add this one instead",
+          onclick: () => {
+            input.value = suggestion;
+            add().catch(reportError);
+          },
+        },
+        suggestion,
+      ),
+    );
+  }
+  box.hidden = false;
+  document.body.dataset.refused = check.item;
+}
+
+/** Add the input's item once the service knows its clip (and, for a part, its span). */
+async function add() {
+  const item = input.value.trim();
+  if (!item) return;
+  if (items.length >= 8) {
+    showError("a composition has at most 8 items");
+    return;
+  }
+  const check = await getJSON(`/compose/check.json?${new URLSearchParams({ item })}`);
+  if (!check.ok) {
+    refuse(check);
+    return;
+  }
+  $("compose-entry-error").hidden = true;
+  items.push(item);
+  input.value = "";
+  changed();
+  input.focus();
 }
 
 const suggest = debounce(async () => {
@@ -190,20 +247,12 @@ function render() {
 
 $("compose-form").addEventListener("submit", (event) => {
   event.preventDefault();
-  const item = input.value.trim();
-  if (!item) return;
-  if (items.length >= 8) {
-    showError("a composition has at most 8 items");
-    return;
-  }
-  items.push(item);
-  input.value = "";
-  changed();
-  input.focus();
+  add().catch(reportError);
 });
 input.addEventListener("input", suggest);
 $("compose-preview").addEventListener("click", () => preview().catch(reportError));
 $("compose-render").addEventListener("click", render);
 drawItems();
+drawDownloads();
 suggest();
 if (items.length >= 2) preview().catch(reportError);

@@ -1,8 +1,6 @@
 // A 2-D line plot on a <canvas>: labelled axes with units, ticks, and several series on one
-// time axis. Used for the A/B overlay of a clip and a similar clip. No dependencies.
-
-export const QUERY_COLOUR = "#1f77b4";
-export const RESULT_COLOUR = "#ff7f0e";
+// time axis. Used for the A/B overlay of a clip and a similar clip. Colours from theme.js.
+import { theme } from "./theme.js";
 
 /** Wrist speed (m/s) of a sampled path: times (n,) s, points (n, 3) m -> {times, values}. */
 export function speed(times, points, { smooth = 5 } = {}) {
@@ -68,7 +66,8 @@ function label(v) {
 }
 
 /**
- * Draw series on the canvas. series: [{times, values, colour}]; xLabel/yLabel include units.
+ * Draw series on the canvas. series: [{times, values, role, dashed}] (role: a theme.js colour
+ * name, e.g. "query", "compare"); xLabel/yLabel include units.
  * The canvas keeps its CSS size and is drawn at the device pixel ratio. cursor: an x value
  * (s) drawn as a vertical line (the transport's time), or null; its pixel column is kept in
  * canvas.dataset.cursor.
@@ -82,7 +81,8 @@ export function drawPlot(canvas, series, { xLabel, yLabel, cursor = null }) {
   const ctx = canvas.getContext("2d");
   ctx.setTransform(ratio, 0, 0, ratio, 0, 0);
   ctx.clearRect(0, 0, width, height);
-  ctx.fillStyle = "#ffffff";
+  const colours = theme();
+  ctx.fillStyle = colours.plotBackground;
   ctx.fillRect(0, 0, width, height);
 
   const margin = { left: 62, right: 16, top: 14, bottom: 44 };
@@ -101,8 +101,8 @@ export function drawPlot(canvas, series, { xLabel, yLabel, cursor = null }) {
   const y = (v) => margin.top + plotH - (v / yMax) * plotH;
 
   ctx.font = "12px system-ui, sans-serif";
-  ctx.strokeStyle = "#e6e6e6";
-  ctx.fillStyle = "#444";
+  ctx.strokeStyle = colours.plotGrid;
+  ctx.fillStyle = colours.muted;
   ctx.lineWidth = 1;
   const xt = ticks(0, xMax, 8);
   ctx.textAlign = "center";
@@ -124,10 +124,10 @@ export function drawPlot(canvas, series, { xLabel, yLabel, cursor = null }) {
     ctx.stroke();
     ctx.fillText(label(v), margin.left - 6, y(v));
   }
-  ctx.strokeStyle = "#888";
+  ctx.strokeStyle = colours.muted;
   ctx.strokeRect(margin.left, margin.top, plotW, plotH);
 
-  ctx.fillStyle = "#222";
+  ctx.fillStyle = colours.ink;
   ctx.textAlign = "center";
   ctx.textBaseline = "bottom";
   ctx.fillText(xLabel, margin.left + plotW / 2, height - 4);
@@ -145,7 +145,8 @@ export function drawPlot(canvas, series, { xLabel, yLabel, cursor = null }) {
   ctx.lineWidth = 2.5;
   ctx.lineJoin = "round";
   for (const s of all) {
-    ctx.strokeStyle = s.colour;
+    ctx.strokeStyle = colours[s.role] || colours.ink;
+    ctx.setLineDash(s.dashed ? [7, 4] : []);
     ctx.beginPath();
     s.times.forEach((t, i) => {
       if (i === 0) ctx.moveTo(x(t), y(s.values[i]));
@@ -155,7 +156,7 @@ export function drawPlot(canvas, series, { xLabel, yLabel, cursor = null }) {
   }
   delete canvas.dataset.cursor;
   if (cursor !== null && all.length && cursor >= 0 && cursor <= xMax) {
-    ctx.strokeStyle = "#222";
+    ctx.strokeStyle = colours.ink;
     ctx.lineWidth = 1.5;
     ctx.setLineDash([4, 3]);
     ctx.beginPath();

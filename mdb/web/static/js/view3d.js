@@ -1,34 +1,34 @@
 // A small three.js scene for a 3-D path in data coordinates (metres): the path as a line, the
 // targets as points joined by their polyline, an optional marker sphere, a floor grid and orbit
 // controls. The store's vertical axis ("z" or "y") is shown up. Renders on demand, not in a loop.
+// Colours come from theme.js by role ("path", "target", "compare", ...) and follow the
+// system's light or dark scheme.
 import * as THREE from "three";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
+import { hex, onThemeChange, theme } from "./theme.js";
 
-const PATH_COLOUR = 0x3b4a5a;
-const TARGET_COLOUR = 0xd62728;
-const MARKER_COLOUR = 0x2ca02c;
-const SPAN_COLOUR = 0x9467bd;
-const BONE_COLOUR = 0x7a8ca3;
-const JOINT_COLOUR = 0x55657a;
+/** Tag an object with the theme role its material's colour comes from. */
+function themed(object, role) {
+  object.userData.role = role;
+  return object;
+}
 
-/** A path as a line: (n, 3) metres, optional (n, 3) sRGB colours in 0..1 per vertex. */
-function pathLine(points, colours, colour = null, dashed = false) {
+/**
+ * A path as a line: (n, 3) metres, optional (n, 3) sRGB colours in 0..1 per vertex, else the
+ * theme's colour of `role`; dashed lines for a second path (the other wrist, the compared clip).
+ */
+function pathLine(points, colours, role = "path", dashed = false) {
   const geometry = lineGeometry(points);
+  const colour = hex(theme()[role]);
   if (dashed) {
     geometry.computeBoundingBox();
     const dash = Math.max(geometry.boundingBox.getSize(new THREE.Vector3()).length() / 120, 1e-3);
-    const material = new THREE.LineDashedMaterial({
-      color: colour ?? PATH_COLOUR,
-      dashSize: dash,
-      gapSize: dash * 0.6,
-    });
+    const material = new THREE.LineDashedMaterial({ color: colour, dashSize: dash, gapSize: dash * 0.6 });
     const line = new THREE.Line(geometry, material);
     line.computeLineDistances();
-    return line;
+    return themed(line, role);
   }
-  if (!colours) {
-    return new THREE.Line(geometry, new THREE.LineBasicMaterial({ color: colour ?? PATH_COLOUR }));
-  }
+  if (!colours) return themed(new THREE.Line(geometry, new THREE.LineBasicMaterial({ color: colour })), role);
   geometry.setAttribute("color", new THREE.Float32BufferAttribute(linear(colours), 3));
   return new THREE.Line(geometry, new THREE.LineBasicMaterial({ vertexColors: true }));
 }
@@ -43,7 +43,7 @@ export class PathView {
     this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
     this.renderer.setPixelRatio(window.devicePixelRatio || 1);
     this.scene = new THREE.Scene();
-    this.scene.background = new THREE.Color(0xfbfbf8);
+    this.scene.background = new THREE.Color(theme().background);
     // outer turns data coordinates into three.js's y-up frame; inner centres the data.
     this.outer = new THREE.Group();
     if (vertical === "z") this.outer.rotation.x = -Math.PI / 2;
@@ -64,8 +64,22 @@ export class PathView {
     });
     this.vertical = vertical;
     this.info = null; // {cell, size}: the grid's cell and extent (m), for the page's caption
+    this.comparison = null; // {line, marker}: the compared clip's path and time
+    this.skeletons = []; // skeletons besides this clip's (the compared clip's)
     this.resize();
     new ResizeObserver(() => this.resize()).observe(canvas);
+    onThemeChange(() => this.applyTheme());
+  }
+
+  /** Recolour everything drawn from the theme now in force (light or dark). */
+  applyTheme() {
+    const t = theme();
+    this.scene.background = new THREE.Color(t.background);
+    this.inner.traverse((o) => {
+      const role = o.userData.role;
+      if (role && o.material && o.material.color) o.material.color.set(t[role]);
+    });
+    this.refit();
   }
 
   resize() {
@@ -88,6 +102,8 @@ export class PathView {
     this.span = null;
     this.skeleton = null;
     this.floor = null;
+    this.comparison = null;
+    this.skeletons = [];
   }
 
   /** The box of what is drawn (paths, targets, skeleton poses), data coordinates. */
@@ -99,7 +115,7 @@ export class PathView {
         box.union(child.geometry.boundingBox);
       }
     }
-    if (this.skeleton) box.union(this.skeleton.box);
+    for (const skeleton of [this.skeleton, ...this.skeletons]) if (skeleton) box.union(skeleton.box);
     return box;
   }
 
@@ -130,7 +146,7 @@ export class PathView {
     const cells = Math.max(2, Math.ceil(span / cell / 2) * 2);
     const extent = cells * cell;
     const floor = new THREE.Group();
-    const grid = new THREE.GridHelper(extent, cells, 0xb8b8b0, 0xe0e0da);
+    const grid = new THREE.GridHelper(extent, cells, hex(theme().gridMajor), hex(theme().gridMinor));
     // GridHelper lies in three.js's XZ plane: in data coordinates (outer's rotation undone)
     // that is the plane normal to the vertical axis.
     if (up === 2) grid.rotation.x = Math.PI / 2;
@@ -178,21 +194,24 @@ export class PathView {
   /**
    * A skeleton or marker set under the path: n points joined by edges ([i, j] index pairs).
    * frames: every pose the skeleton will take ((n) of [x, y, z] metres or null each), used to
-   * frame the view on everything it reaches. Pose it with setSkeletonPose.
+   * frame the view on everything it reaches. role: its theme colour ("bone"; "compare" for the
+   * compared clip's). Returns it; pose it with setSkeletonPose. The first one made is this
+   * clip's (this.skeleton).
    */
-  setSkeleton(edges, frames) {
+  setSkeleton(edges, frames, { role = "bone" } = {}) {
     const n = frames.length ? frames[0].length : 0;
     const bones = new THREE.BufferGeometry();
     bones.setAttribute("position", new THREE.BufferAttribute(new Float32Array(edges.length * 6), 3));
     const joints = new THREE.BufferGeometry();
     joints.setAttribute("position", new THREE.BufferAttribute(new Float32Array(n * 3), 3));
-    const boneLines = new THREE.LineSegments(
-      bones,
-      new THREE.LineBasicMaterial({ color: BONE_COLOUR, transparent: true, opacity: 0.85 }),
+    const colour = hex(theme()[role]);
+    const boneLines = themed(
+      new THREE.LineSegments(bones, new THREE.LineBasicMaterial({ color: colour, transparent: true, opacity: 0.85 })),
+      role,
     );
-    const jointPoints = new THREE.Points(
-      joints,
-      new THREE.PointsMaterial({ color: JOINT_COLOUR, size: 4, sizeAttenuation: false }),
+    const jointPoints = themed(
+      new THREE.Points(joints, new THREE.PointsMaterial({ color: colour, size: 4, sizeAttenuation: false })),
+      role,
     );
     boneLines.userData.pose = jointPoints.userData.pose = true;
     this.inner.add(boneLines, jointPoints);
@@ -201,15 +220,30 @@ export class PathView {
     for (const pose of frames) {
       for (const p of pose) if (p) box.expandByPoint(v.set(p[0], p[1], p[2]));
     }
-    this.skeleton = { edges, boneLines, jointPoints, n, box };
+    const skeleton = { edges, boneLines, jointPoints, n, box };
+    if (!this.skeleton) this.skeleton = skeleton;
+    else this.skeletons.push(skeleton);
     this.refit();
-    if (frames.length) this.setSkeletonPose(frames[0]);
+    if (frames.length) this.setSkeletonPose(frames[0], skeleton);
+    return skeleton;
   }
 
-  /** Move the skeleton to a pose: (n) of [x, y, z] metres or null (a missing point). */
-  setSkeletonPose(pose) {
-    if (!this.skeleton) return;
-    const { edges, boneLines, jointPoints } = this.skeleton;
+  /** Remove a skeleton made by setSkeleton (not this clip's own). */
+  removeSkeleton(skeleton) {
+    if (!skeleton) return;
+    for (const o of [skeleton.boneLines, skeleton.jointPoints]) {
+      this.inner.remove(o);
+      o.geometry.dispose();
+      o.material.dispose();
+    }
+    this.skeletons = this.skeletons.filter((s) => s !== skeleton);
+    this.refit();
+  }
+
+  /** Move a skeleton (default: this clip's) to a pose: (n) of [x, y, z] metres or null. */
+  setSkeletonPose(pose, skeleton = this.skeleton) {
+    if (!skeleton) return;
+    const { edges, boneLines, jointPoints } = skeleton;
     // A missing point is put on a present one: its segments shrink to nothing, unseen.
     const anchor = pose.find((p) => p) || [0, 0, 0];
     const at = (p) => p || anchor;
@@ -246,9 +280,9 @@ export class PathView {
    * Another path over the first (e.g. the other wrist), same colouring rules as setPath; the
    * view is framed again on everything drawn.
    */
-  addPath(points, { colours = null, colour = null, dashed = false } = {}) {
+  addPath(points, { colours = null, role = "path", dashed = false } = {}) {
     if (!points.length) return null;
-    const line = pathLine(points, colours, colour, dashed);
+    const line = pathLine(points, colours, role, dashed);
     this.inner.add(line);
     this.refit();
     return line;
@@ -261,30 +295,28 @@ export class PathView {
   setTargets(points, { colours = null, line = true } = {}) {
     if (!points.length) return;
     if (line) {
-      this.inner.add(
-        new THREE.Line(
-          lineGeometry(points),
-          new THREE.LineBasicMaterial({ color: TARGET_COLOUR, transparent: true, opacity: 0.45 }),
-        ),
-      );
+      const material = new THREE.LineBasicMaterial({ color: hex(theme().target), transparent: true, opacity: 0.45 });
+      this.inner.add(themed(new THREE.Line(lineGeometry(points), material), "target"));
     }
     const geometry = lineGeometry(points);
     const material = new THREE.PointsMaterial({ size: 6, sizeAttenuation: false });
     if (colours) {
       geometry.setAttribute("color", new THREE.Float32BufferAttribute(linear(colours), 3));
       material.vertexColors = true;
+      this.inner.add(new THREE.Points(geometry, material));
     } else {
-      material.color = new THREE.Color(TARGET_COLOUR);
+      material.color = new THREE.Color(theme().target);
+      this.inner.add(themed(new THREE.Points(geometry, material), "target"));
     }
-    this.inner.add(new THREE.Points(geometry, material));
     this.render();
   }
 
   /** A marker sphere; returns it. Its position is in data coordinates. The first one made is
    * the one setMarker moves; pass others to moveMarker. */
-  addMarker({ colour = MARKER_COLOUR } = {}) {
-    const geometry = new THREE.SphereGeometry(this.radius * 0.035, 20, 14);
-    const marker = new THREE.Mesh(geometry, new THREE.MeshBasicMaterial({ color: colour }));
+  addMarker({ role = "marker", shape = "sphere" } = {}) {
+    const r = this.radius * 0.035;
+    const geometry = shape === "cube" ? new THREE.BoxGeometry(1.6 * r, 1.6 * r, 1.6 * r) : new THREE.SphereGeometry(r, 20, 14);
+    const marker = themed(new THREE.Mesh(geometry, new THREE.MeshBasicMaterial({ color: hex(theme()[role]) })), role);
     if (!this.marker) this.marker = marker;
     this.inner.add(marker);
     this.render();
@@ -318,11 +350,45 @@ export class PathView {
       // A tube, not a line: WebGL draws lines 1 px wide, lost among the targets.
       const curve = new THREE.CatmullRomCurve3(points.map((p) => new THREE.Vector3(p[0], p[1], p[2])));
       const geometry = new THREE.TubeGeometry(curve, Math.min(4 * points.length, 1000), this.radius * 0.012, 8);
-      const material = new THREE.MeshBasicMaterial({ color: SPAN_COLOUR, transparent: true, opacity: 0.8 });
-      this.span = new THREE.Mesh(geometry, material);
+      const material = new THREE.MeshBasicMaterial({ color: hex(theme().span), transparent: true, opacity: 0.8 });
+      this.span = themed(new THREE.Mesh(geometry, material), "span");
       this.inner.add(this.span);
     }
     this.render();
+  }
+
+  /**
+   * B of an A/B comparison: another clip's path (m, 3) metres, dashed in the theme's
+   * "compare" colour, with a square marker (moveComparison); null removes it.
+   */
+  setComparison(points) {
+    if (this.comparison) {
+      for (const o of [this.comparison.line, this.comparison.marker]) {
+        this.inner.remove(o);
+        o.geometry.dispose();
+        o.material.dispose();
+      }
+      this.comparison = null;
+    }
+    if (points && points.length > 1) {
+      const line = pathLine(points, null, "compare", true);
+      this.inner.add(line);
+      this.refit();
+      const marker = this.addMarker({ role: "compare", shape: "cube" });
+      marker.position.set(points[0][0], points[0][1], points[0][2]);
+      this.comparison = { line, marker };
+    } else {
+      this.refit();
+    }
+    this.render();
+  }
+
+  moveComparison(p) {
+    if (this.comparison) this.moveMarker(this.comparison.marker, p);
+  }
+
+  comparisonPosition() {
+    return this.comparison ? this.comparison.marker.position.toArray() : null;
   }
 
   /** Put the camera at a three-quarter view that shows the whole path. */
