@@ -74,6 +74,9 @@ def still_serving(client) -> None:
         "/clips/{e}/segments.json?start=0&end=1",
         "/clips/{e}/fig2.png",
         "/clips/{e}/video.mp4",
+        "/clips/{e}/capture",
+        "/clips/{e}/samples.csv",
+        "/clips/{e}/targets.json",
         "/clips/gait/{e}",
         "/static/{e}",
         "/static/vendor/{e}",
@@ -103,6 +106,10 @@ def test_traversal_in_the_path(web_server, template, evil):
         "/compose.json?item=gait&item={e}",
         "/compose.json?item={e}&item=like:{e}",
         "/compose/video.mp4?item=gait&item={e}",
+        "/compose.csv?item=gait&item={e}",
+        "/compose/check.json?item={e}",
+        "/clips.json?sort={e}",
+        "/clips.json?sort=rms&after={e}",
     ],
 )
 def test_traversal_in_the_query(client, schemas, template, evil):
@@ -471,11 +478,32 @@ def test_every_route_checks_the_host(client):
         "/clips/gait/fig2.png",
         "/static/app.css",
         "/compose.json?item=gait&item=pig_motion",
+        "/clips/gait/capture",
+        "/clips/gait/samples.csv",
+        "/compose.c3d?item=gait&item=pig_motion",
+        "/compose/check.json?item=gait",
         "/nope",
     ):
         r = client.get(url, headers={"host": "evil.example:8765"})
         assert r.status_code == 421, url
         assert r.headers["content-type"] == "application/json"
+    drawing = {"points": [[0, 0], [1, 1], [2, 0], [3, 1], [4, 0]], "times": [0, 1, 2, 3, 4]}
+    r = client.post("/sketch.json", json=drawing, headers={"host": "evil.example"})
+    assert r.status_code == 421
+
+
+@pytest.mark.parametrize("evil", TRAVERSALS)
+def test_traversal_in_a_drawing(client, schemas, evil):
+    """Strings where a drawing has numbers or options: one line, no file opened."""
+    for body in (
+        {"points": evil, "times": [0, 1]},
+        {"points": [[0, 0], [1, 1]] * 5, "times": list(range(10)), "plane": evil},
+        {"points": [[0, 0], [1, 1]] * 5, "times": list(range(10)), "size": evil},
+        {evil: 1},
+    ):
+        r = client.post("/sketch.json", json=body)
+        assert r.status_code in (200, 400), r.text
+        clean(r.content)
 
 
 def test_named_hosts_are_added_to_loopback(web_db, web_static, tmp_path):
