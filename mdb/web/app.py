@@ -63,6 +63,8 @@ MIN_ITEMS, MAX_ITEMS = 2, 8
 DEFAULT_CACHE_LIMIT = 2 * 2**30
 #: Render jobs the service keeps made (see :meth:`Service.video_job`).
 VIDEO_JOBS = 32
+#: Skeleton answers kept (``Service.skeleton_json``): a few clips' worth, ~1-5 MB each.
+SKELETONS = 16
 
 
 class JsonResponse(JSONResponse):
@@ -95,6 +97,7 @@ class Service:
         self._catalogue_lock = threading.Lock()
         self._jobs: OrderedDict[tuple[Any, ...], media.VideoJob] = OrderedDict()
         self._jobs_lock = threading.Lock()
+        self._skeletons: OrderedDict[tuple[Any, ...], dict[str, Any]] = OrderedDict()
 
     def store(self) -> Store:
         """This thread's read-only store (opened on first use)."""
@@ -138,6 +141,32 @@ class Service:
                 cat = Catalogue.of(store)
             self._catalogue = (state, cat)
             return cat
+
+    def skeleton_json(self, name: str, max_frames: int) -> dict[str, Any]:
+        """``/clips/{key}/skeleton.json``, kept for the last SKELETONS clips per database
+        state and capture file state: from the capture file it is a whole read of the file
+        (a C3D in a child process), and the page asks again for each comparison."""
+        from mdb.web.skeleton import clip_skeleton
+
+        store = self.checked(name)
+        clip = store.clip(name)
+        try:  # a capture file changed, removed or put back since is read again
+            st = os.stat(clip.path)
+            file: tuple[int, int] | None = (st.st_mtime_ns, st.st_size)
+        except OSError:
+            file = None
+        key = (self.state(store), name, max_frames, file)
+        with self._jobs_lock:
+            held = self._skeletons.get(key)
+            if held is not None:
+                self._skeletons.move_to_end(key)
+                return held
+        answer = clip_skeleton(store, clip, max_frames=max_frames).to_json()
+        with self._jobs_lock:
+            self._skeletons[key] = answer
+            while len(self._skeletons) > SKELETONS:
+                self._skeletons.popitem(last=False)
+        return answer
 
     def video_job(
         self, what: tuple[Any, ...], make: Callable[[Store], media.VideoJob]
@@ -338,14 +367,7 @@ async def clip_routes(request: Request) -> Response:
         return JsonResponse(await _blocking(_clip_json, service, name, max_samples))
     if route == "skeleton":
         max_frames = p.integer("max_frames", default=300, low=2, high=MAX_FRAMES)
-
-        def skeleton() -> dict[str, Any]:
-            from mdb.web.skeleton import clip_skeleton
-
-            store = service.checked(name)
-            return clip_skeleton(store, store.clip(name), max_frames=max_frames).to_json()
-
-        return JsonResponse(await _blocking(skeleton))
+        return JsonResponse(await _blocking(service.skeleton_json, name, max_frames))
     if route == "similar":
         k = p.integer("k", default=10, low=1, high=MAX_K)
         rerank = _rerank(p)

@@ -74,6 +74,21 @@ def test_a_shared_link_restores_time_part_and_comparison(page: Page, server: str
     moved = float(np.linalg.norm(b_later - b_pos))
     assert moved > 1e-3, "B's marker must move with the transport"
     assert times[0] <= 1.5 + 0.3 <= times[-1]
+    # one time step is one WebGL drawing, however many objects it moves (A, B, skeletons)
+    page.wait_for_function("document.body.dataset.comparedSkeleton")
+    steps = page.evaluate(
+        """async () => {
+            const canvas = document.getElementById('view3d');
+            const frame = () => new Promise((r) => requestAnimationFrame(() => r()));
+            await frame(); await frame();
+            const before = Number(canvas.dataset.renders);
+            window.mdbView.setTime(1.4);
+            await frame(); await frame();
+            return Number(canvas.dataset.renders) - before;
+        }"""
+    )
+    assert steps == 1
+    page.evaluate("window.mdbView.setTime(1.5)")
     # a new time is written back into the link once it rests
     page.wait_for_function("new URLSearchParams(location.search).get('t') === '1.500'")
     assert page.evaluate("window.mdbView.shareURL()").endswith("cend=2.600")

@@ -171,3 +171,29 @@ def test_a_changed_file_falls_back_to_the_store(moved_client):
     assert body["note"].startswith("the capture file no longer matches the clip ("), body["note"]
     assert body["frame"] == "world"
     assert body["labels"] == ["elbow", "wrist"]
+
+
+def test_a_skeleton_is_kept_until_its_capture_file_changes(tmp_path):
+    """The second answer comes from the service's memory; a capture file changed since is
+    read again (here: removed, so the store's points are drawn)."""
+    import shutil
+
+    from starlette.testclient import TestClient
+
+    from mdb.ingest import IngestOptions, ingest
+    from mdb.store import Store
+    from mdb.web.app import create_app
+    from tests.web.conftest import ROOT
+
+    shutil.copy(ROOT / "examples" / "captures" / "pig_motion.c3d", tmp_path / "pig.c3d")
+    db = tmp_path / "mdb.sqlite"
+    with Store(db) as store:
+        ingest(store, [tmp_path / "pig.c3d"], IngestOptions(workers=1))
+    app = create_app(db, cache_dir=tmp_path / "cache")
+    with TestClient(app, base_url="http://127.0.0.1") as c:
+        first = c.get("/clips/pig/skeleton.json").json()
+        assert first["source"] == "capture"
+        assert c.get("/clips/pig/skeleton.json").json() == first
+        assert len(app.state.service._skeletons) == 1
+        (tmp_path / "pig.c3d").unlink()
+        assert c.get("/clips/pig/skeleton.json").json()["source"] == "store"

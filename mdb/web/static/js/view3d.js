@@ -66,6 +66,7 @@ export class PathView {
     this.info = null; // {cell, size}: the grid's cell and extent (m), for the page's caption
     this.comparison = null; // {line, marker}: the compared clip's path and time
     this.skeletons = []; // skeletons besides this clip's (the compared clip's)
+    this.pending = null; // the animation frame a render waits for
     this.resize();
     new ResizeObserver(() => this.resize()).observe(canvas);
     onThemeChange(() => this.applyTheme());
@@ -407,9 +408,20 @@ export class PathView {
     this.render();
   }
 
+  /** Draw on the next animation frame: the marker, the skeletons and the comparison move
+   * together on each time step, so one step is one drawing, not one per moved object. */
   render() {
+    if (this.pending) return;
+    this.pending = requestAnimationFrame(() => {
+      this.pending = null;
+      this.renderNow();
+    });
+  }
+
+  renderNow() {
     this.renderer.render(this.scene, this.camera);
     if (this.onRender) this.onRender();
+    this.canvas.dataset.renders = String(Number(this.canvas.dataset.renders || 0) + 1);
   }
 }
 
