@@ -2,16 +2,24 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mdb import InvalidInputError
+from mdb.datasets import pause_and_noise, smooth_3d
+from mdb.dppla import approximate
 from mdb.retrieval.descriptors import (
     SEGMENT_DURATIONS,
     DescriptorOptions,
+    Resample,
     describe,
+    describe_clip,
+    describe_windows,
     segments,
     track_descriptors,
 )
@@ -159,3 +167,183 @@ def test_trimmed_descriptors_ignore_the_length_of_still_ends():
     assert ea - sa == pytest.approx(eb - sb, abs=0.02)
     untrimmed = DescriptorOptions()
     assert np.linalg.norm(describe_clip(*a, untrimmed)[0] - describe_clip(*b, untrimmed)[0]) > 0.05
+
+
+# -- describe_windows: the batched segment descriptors against describe, window by window --
+
+RESAMPLES: list[Resample] = ["time", "arc", "both"]
+#: every combination of the options that change what a window computes (trim only changes
+#: the clip's), and sizes at the edges
+OPTION_VARIANTS = [
+    DescriptorOptions(
+        resample=resample,
+        scale=scale,
+        rotation=rotation,
+        vertical=vertical,
+        duration_weight=duration_weight,
+        size_weight=size_weight,
+        trim=trim,
+    )
+    for resample, scale, rotation, vertical, duration_weight, size_weight, trim in (
+        itertools.product(
+            RESAMPLES,
+            [False, True],
+            [False, True],
+            ["z", "y"],
+            [0.0, 0.01],
+            [0.0, 0.1],
+            [False, True],
+        )
+    )
+] + [
+    DescriptorOptions(points=1, speed_points=1),
+    DescriptorOptions(points=1, speed_points=1, resample="arc", scale=True, rotation=True),
+    DescriptorOptions(points=2, speed_points=2, resample="both", rotation=True),
+    DescriptorOptions(points=3, speed_points=5, resample="both", scale=True, size_weight=0.5),
+    DescriptorOptions(points=40, speed_points=32, speed_weight=0.0),
+]
+
+
+def reference_windows(times, coords, first, last, options=None):
+    """Each window through describe, one call each (what track_descriptors did)."""
+    rows = [
+        describe(times[i : j + 1], coords[i : j + 1], options)
+        for i, j in zip(first, last, strict=True)
+    ]
+    return np.stack(rows) if rows else np.zeros((0, (options or DescriptorOptions()).dim))
+
+
+def reference_track(times, coords, options):
+    """track_descriptors as a per-window loop over describe."""
+    vec, start, end = describe_clip(times, coords, options)
+    out = [("clip", None, start, end, vec)]
+    for s in segments(times):
+        sl = slice(s.first, s.last + 1)
+        out.append(
+            ("segment", s.duration_class, s.start, s.end, describe(times[sl], coords[sl], options))
+        )
+    return out
+
+
+def assert_same_track(times, coords, options):
+    got = track_descriptors(times, coords, options)
+    want = reference_track(times, coords, options)
+    assert len(got) == len(want)
+    for d, (kind, duration, start, end, vec) in zip(got, want, strict=True):
+        assert (d.kind, d.duration, d.start, d.end) == (kind, duration, start, end)
+        assert d.vector.dtype == np.float32 and d.vector.shape == vec.shape
+        np.testing.assert_array_equal(d.vector, vec)  # bit for bit
+
+
+def random_track(seed, n=160):
+    """Targets with uneven steps, gaps in time, still stretches and repeated positions."""
+    rng = np.random.default_rng(seed)
+    dt = rng.uniform(0.02, 0.12, n - 1)
+    dt[rng.random(n - 1) < 0.05] = rng.uniform(0.5, 2.5)  # gaps
+    t = 3.0 + np.concatenate([[0.0], np.cumsum(dt)])
+    X = np.cumsum(rng.normal(scale=0.02, size=(n, 3)), axis=0)
+    X[40:55] = X[40]  # a still stretch longer than a 1 s window
+    X[90:93] = X[90]  # a few repeated positions
+    return t, X
+
+
+def dppla_track(X, rate=100.0, targets=None):
+    a = approximate(X, n_targets=targets or max(4, len(X) // 6))
+    return a.indices / rate, a.points
+
+
+@pytest.mark.parametrize("options", OPTION_VARIANTS, ids=repr)
+def test_segment_descriptors_equal_describe_for_every_option(options):
+    for seed in range(3):
+        assert_same_track(*random_track(seed), options)
+    assert_same_track(*dppla_track(smooth_3d(900, seed=3)), options)
+    assert_same_track(*dppla_track(pause_and_noise(1200, seed=4)), options)
+
+
+@pytest.mark.parametrize("options", [DescriptorOptions(), *OPTION_VARIANTS[::7]], ids=repr)
+def test_describe_windows_edge_cases_equal_describe(options):
+    rng = np.random.default_rng(7)
+    t = np.cumsum(rng.uniform(0.05, 0.3, 30))
+    X = rng.normal(scale=0.1, size=(30, 5))  # more columns than the point's 3
+    windows = [
+        (0, 1),  # two targets
+        (3, 4),
+        (0, 29),  # the whole track
+        (5, 7),  # three targets
+        (10, 20),
+        (10, 20),  # the same window twice
+        (28, 29),
+    ]
+    first, last = (np.array(v) for v in zip(*windows, strict=True))
+    np.testing.assert_array_equal(
+        describe_windows(t, X, first, last, options), reference_windows(t, X, first, last, options)
+    )
+    still = np.repeat(X[:1], 30, axis=0)  # no arc length in any window
+    np.testing.assert_array_equal(
+        describe_windows(t, still, first, last, options),
+        reference_windows(t, still, first, last, options),
+    )
+    half = X.copy()
+    half[:15] = X[0]  # windows still at the start, moving at the end, and across
+    np.testing.assert_array_equal(
+        describe_windows(t, half, first, last, options),
+        reference_windows(t, half, first, last, options),
+    )
+    tiny = X[:2] + [[0, 0, 0, 0, 0], [1e-300, 0, 0, 0, 0]]  # an arc length of 1e-300 m
+    np.testing.assert_array_equal(
+        describe_windows(t[:2], tiny, [0], [1], options),
+        reference_windows(t[:2], tiny, [0], [1], options),
+    )
+    same_time = t.copy()
+    same_time[[5, 13, 20]] = same_time[[4, 12, 19]]  # repeated times, inside and at the ends
+    np.testing.assert_array_equal(
+        describe_windows(same_time, X, first, last, options),
+        reference_windows(same_time, X, first, last, options),
+    )
+    assert describe_windows(t, X, [], [], options).shape == (0, options.dim)
+
+
+def test_describe_windows_falls_back_to_describe_on_input_it_does_not_batch():
+    t, X = random_track(11, n=100)
+    first, last = np.array([0, 5, 20]), np.array([10, 15, 99])
+    nan = X.copy()
+    nan[7] = np.nan
+    np.testing.assert_array_equal(
+        describe_windows(t, nan, first, last), reference_windows(t, nan, first, last)
+    )
+    with pytest.raises(InvalidInputError, match="at least 2 targets"):
+        describe_windows(t, X, [3], [3])  # one target
+    flat = t.copy()
+    flat[5:9] = flat[5]
+    with pytest.raises(InvalidInputError, match="positive time"):
+        describe_windows(flat, X, [5], [8])
+    with pytest.raises(InvalidInputError, match="3-D"):
+        describe_windows(t, X[:, :2], first, last)
+
+
+def test_short_tracks_equal_describe():
+    for n, duration in [(2, 1.0), (3, 1.0), (4, 2.5), (6, 4.0), (12, 4.2)]:
+        t = np.linspace(0.0, duration, n)
+        X = smooth_3d(n, seed=n)
+        for options in (DescriptorOptions(), DescriptorOptions(rotation=True, scale=True)):
+            assert_same_track(t, X, options)
+    assert not track_descriptors(np.array([0.0, 0.5]), np.zeros((2, 3)))[1:]  # no window
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(2, 150),
+    gap=st.floats(0.0, 3.0),
+    still=st.floats(0.0, 1.0),
+    options=st.sampled_from(OPTION_VARIANTS),
+)
+def test_track_descriptors_equal_the_per_window_loop(seed, n, gap, still, options):
+    rng = np.random.default_rng(seed)
+    dt = rng.uniform(0.01, 0.2, n - 1)
+    if n > 2:
+        dt[rng.integers(n - 1)] += gap
+    t = np.concatenate([[0.0], np.cumsum(dt)]) + rng.uniform(-10, 10)
+    X = np.cumsum(rng.normal(scale=rng.uniform(1e-4, 0.1), size=(n, 3)), axis=0)
+    X[rng.random(n) < still] = X[0]
+    assert_same_track(t, X, options)

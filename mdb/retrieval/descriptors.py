@@ -326,17 +326,241 @@ def track_descriptors(
         times: ``(K,)`` target times, seconds.
         coords: ``(K, p)`` target positions, metres.
     """
-    vec, start, end = describe_clip(times, coords, options)
-    out = [Descriptor("clip", None, start, end, vec)]
-    for s in segments(times):
-        sl = slice(s.first, s.last + 1)
-        out.append(
-            Descriptor(
-                "segment",
-                s.duration_class,
-                s.start,
-                s.end,
-                describe(times[sl], coords[sl], options),
-            )
+    opt = options or DescriptorOptions()
+    t, c = trim_still(times, coords, opt)  # describe_clip's span
+    # nothing trimmed: the clip is one more window of the batch (else described apart,
+    # first, so that input describe refuses fails as it always did)
+    whole = t is times and c is coords and len(times) >= 2
+    clip = None if whole else describe(t, c, opt)
+    segs = segments(times)
+    first = [s.first for s in segs] + ([0] if whole else [])
+    last = [s.last for s in segs] + ([len(times) - 1] if whole else [])
+    vectors = describe_windows(times, coords, np.array(first), np.array(last), opt)
+    vec = vectors[-1] if clip is None else clip
+    out = [Descriptor("clip", None, float(t[0]), float(t[-1]), vec)]
+    for s, v in zip(segs, vectors, strict=False):
+        out.append(Descriptor("segment", s.duration_class, s.start, s.end, v))
+    return out
+
+
+#: :func:`describe_windows` works on this many (window, target) cells at a time.
+WINDOW_CELLS = 1 << 16
+
+
+def describe_windows(
+    times: NDArray[np.float64],
+    coords: NDArray[np.float64],
+    first: NDArray[np.int64],
+    last: NDArray[np.int64],
+    options: DescriptorOptions | None = None,
+) -> NDArray[np.float32]:
+    """The descriptors of many windows of one target sequence at once: row ``w`` is
+    ``describe(times[first[w]:last[w] + 1], coords[first[w]:last[w] + 1], options)``, bit
+    for bit, computed with numpy over the stacked windows (padded to the longest) instead
+    of one call per window.
+
+    Every step is the same floating-point operation on the same numbers as in
+    :func:`describe`: ``np.linspace``'s arithmetic row by row, ``np.interp``'s (the
+    interval starts at the window's last target at or before the query time), each
+    window's own cumulative arc length, and the same numpy reductions and BLAS/LAPACK calls
+    on the stacked windows; with ``rotation``, a window whose heading sign is within
+    rounding of 0 is turned by :func:`_canonical_heading` itself
+    (``tests/test_descriptors.py`` checks all of it against :func:`describe`). Input
+    :func:`describe` would refuse, times that decrease, and values that are not finite go
+    window by window through :func:`describe`.
+
+    Args:
+        times: ``(K,)`` target times, seconds, increasing.
+        coords: ``(K, p)`` target positions, metres; the first point (3 columns) is used.
+        first, last: ``(W,)`` each window's first and last target index (inclusive).
+
+    Returns:
+        ``(W, options.dim)`` float32.
+    """
+    opt = options or DescriptorOptions()
+    times = np.asarray(times, dtype=np.float64)
+    coords = np.asarray(coords, dtype=np.float64)
+    first = np.asarray(first, dtype=np.int64)
+    last = np.asarray(last, dtype=np.int64)
+    W = len(first)
+    if W == 0:
+        return np.zeros((0, opt.dim), dtype=np.float32)
+    if not (
+        times.ndim == 1
+        and coords.ndim == 2
+        and coords.shape[1] >= 3
+        and len(times) == len(coords)
+        and first.shape == last.shape == (W,)
+        and np.all(first >= 0)
+        and np.all(last < len(times))
+        and np.all(last > first)
+        and np.all(times[last] - times[first] > 0)
+        and np.all(np.isfinite(times))
+        and np.all(times[1:] >= times[:-1])
+        and np.all(np.isfinite(coords[:, :3]))
+    ):
+        return np.stack(
+            [
+                describe(times[i : j + 1], coords[i : j + 1], opt)
+                for i, j in zip(first, last, strict=True)
+            ]
         )
+    X = coords[:, :3]
+    out = np.empty((W, opt.dim), dtype=np.float32)
+    lengths = last - first + 1
+    w = 0
+    while w < W:  # chunks of consecutive windows, so that the padded arrays stay small
+        n = max(1, WINDOW_CELLS // int(lengths[w]))
+        end = w + n
+        while end > w + 1 and int(lengths[w:end].max()) * (end - w) > WINDOW_CELLS:
+            end = w + max(1, (end - w) // 2)
+        out[w:end] = _describe_chunk(times, X, first[w:end], last[w:end], opt)
+        w = end
+    return out
+
+
+def _describe_chunk(
+    times: NDArray[np.float64],
+    X: NDArray[np.float64],
+    first: NDArray[np.int64],
+    last: NDArray[np.int64],
+    opt: DescriptorOptions,
+) -> NDArray[np.float32]:
+    """:func:`describe_windows` on valid input, all windows at once."""
+    W = len(first)
+    lengths = last - first + 1
+    t0, t1 = times[first], times[last]
+    n_time, n_arc = {
+        "time": (opt.points, 0),
+        "arc": (0, opt.points),
+        "both": (opt.points - opt.points // 2, opt.points // 2),
+    }[opt.resample]
+    # the time samples of the shape and the speed profile's edges: one interpolation, on
+    # the track's own arrays (the last target at or before each time, within its window)
+    edges = _linspace_rows(t0, t1, opt.speed_points + 1)
+    q = np.concatenate([_linspace_rows(t0, t1, n_time), edges], axis=1) if n_time else edges
+    at = np.minimum(np.searchsorted(times, q, side="right") - 1, last[:, None]) - first[:, None]
+    by_time = _interp_rows(times, X, first, lengths, q, at)
+    shape = [by_time[:, :n_time]] if n_time else []
+    if n_arc:
+        # each window's arc length from its own first target (describe's cumsum), padded
+        width = int(lengths.max())
+        k = np.arange(width)
+        inside = k[None, :] < lengths[:, None]
+        seg = np.linalg.norm(np.diff(X, axis=0), axis=1)
+        ks = np.minimum(first[:, None] + k[None, :-1], len(seg) - 1)
+        seg_w = np.where(inside[:, 1:], seg[ks], 0.0)
+        arc = np.concatenate([np.zeros((W, 1)), np.cumsum(seg_w, axis=1)], axis=1)
+        total = arc[np.arange(W), lengths - 1]
+        keep = np.concatenate([np.ones((W, 1), dtype=bool), seg_w > 0], axis=1) & inside
+        # the kept targets (arc[keep], X[keep] in describe) moved to the front of each row
+        rows, cols = np.nonzero(keep)
+        slot = np.cumsum(keep, axis=1)[rows, cols] - 1
+        A = np.full((W, width), np.inf)
+        A[rows, slot] = arc[rows, cols]
+        PA = np.zeros((W, width, 3))
+        PA[rows, slot] = X[first[rows] + cols]
+        qa = _linspace_rows(np.zeros(W), total, n_arc)
+        at = np.sum(A[:, None, :] <= qa[:, :, None], axis=2) - 1
+        base = np.arange(W) * width
+        by_arc = _interp_rows(A.ravel(), PA.reshape(-1, 3), base, keep.sum(axis=1), qa, at)
+        still = ~(total > 0)
+        by_arc[still] = X[first[still]][:, None, :]
+        shape.append(by_arc)
+    P, radius = _normalise_rows(np.concatenate(shape, axis=1), opt)
+    speed = np.linalg.norm(np.diff(by_time[:, n_time:], axis=1), axis=2) / radius[:, None]
+    parts = [P.reshape(W, -1), opt.speed_weight * speed]
+    if opt.duration_weight:
+        logs = [math.log(d) for d in (t1 - t0).tolist()]
+        parts.append(opt.duration_weight * np.array(logs)[:, None])
+    if opt.scale and opt.size_weight:
+        logs = [math.log(max(r, 1e-6)) for r in radius.tolist()]
+        parts.append(opt.size_weight * np.array(logs)[:, None])
+    return np.concatenate(parts, axis=1).astype(np.float32)
+
+
+def _linspace_rows(
+    start: NDArray[np.float64], stop: NDArray[np.float64], num: int
+) -> NDArray[np.float64]:
+    """``np.linspace(start[w], stop[w], num)`` for every row ``w``: ``(W, num)``, with the
+    arithmetic numpy uses for each (its denormal step rule row by row)."""
+    y = np.arange(num, dtype=np.float64)[None, :]
+    delta = (stop - start)[:, None]
+    div = num - 1
+    if div > 0:
+        step = delta / div
+        y = np.where(step == 0, (y / div) * delta, y * step)
+    else:
+        y = y * delta
+    y = y + start[:, None]
+    if num > 1:
+        y[:, -1] = stop
+    return y
+
+
+def _interp_rows(
+    xp: NDArray[np.float64],
+    fp: NDArray[np.float64],
+    base: NDArray[np.int64],
+    n: NDArray[np.int64],
+    x: NDArray[np.float64],
+    j: NDArray[np.int64],
+) -> NDArray[np.float64]:
+    """``np.interp(x[w], xp[b:b + n[w]], fp[b:b + n[w], d])`` (``b = base[w]``) for every
+    row ``w`` and column ``d``: ``(W, Q, p)``, by numpy's rules: the interval starts at
+    ``b + j``, ``j`` being the last of those ``xp`` at or before ``x`` (-1 if none); an end,
+    or an exact hit, is that point's value; and numpy's NaN fall-backs.
+
+    ``xp (N,)`` is non-decreasing on each row's span, ``fp (N, p)``; ``x``, ``j (W, Q)``.
+    """
+    g = base[:, None] + np.clip(j, 0, np.maximum(n - 2, 0)[:, None])
+    x0, x1 = xp[g], xp[g + 1]
+    f0, f1 = fp[g], fp[g + 1]
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        slope = (f1 - f0) / (x1 - x0)[:, :, None]
+        y = slope * (x - x0)[:, :, None] + f0
+        bad = np.isnan(y)
+        if bad.any():
+            y = np.where(bad, slope * (x - x1)[:, :, None] + f1, y)
+            y = np.where(np.isnan(y) & (f0 == f1), f0, y)
+    y = np.where((x0 == x)[:, :, None], f0, y)
+    y = np.where((j < 0)[:, :, None], fp[base][:, None, :], y)
+    high = j >= (n - 1)[:, None]
+    return np.where(high[:, :, None], fp[base + n - 1][:, None, :], y)
+
+
+def _normalise_rows(
+    P: NDArray[np.float64], opt: DescriptorOptions
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`normalise` of every ``P[w] (m, 3)`` (``turn`` 0): the points and the radii."""
+    P = P - P.mean(axis=1, keepdims=True)
+    if opt.rotation:
+        P = _canonical_heading_rows(P, AXES[opt.vertical])
+    radius = np.ones(len(P))
+    if opt.scale:
+        rms = np.sqrt(np.mean(np.sum(P**2, axis=2), axis=1))
+        radius = np.where(rms > 0, rms, 1.0)
+        P = P / radius[:, None, None]
+    return P, radius
+
+
+def _canonical_heading_rows(P: NDArray[np.float64], up: int) -> NDArray[np.float64]:
+    """:func:`_canonical_heading` of every ``P[w] (m, 3)`` (``turn`` 0)."""
+    h = [a for a in range(3) if a != up]
+    H = P[:, :, h]
+    cov = np.swapaxes(H, 1, 2) @ H
+    w, v = np.linalg.eigh(cov)
+    main = v[np.arange(len(P)), :, np.argmax(w, axis=1)]  # (W, 2)
+    # the skew's dot products may be rounded otherwise than in _canonical_heading (another
+    # BLAS kernel): by at most ~30 eps x sum |H_k|^3, so only a skew that close to 0 can
+    # have another sign there; those rows are turned by _canonical_heading itself
+    skew = np.sum((H @ main[:, :, None])[:, :, 0] ** 3, axis=1)
+    unsure = np.abs(skew) <= 1e-10 * np.sum(np.sum(H**2, axis=2) ** 1.5, axis=1)
+    main = np.where((skew < 0)[:, None], -main, main)
+    c, s = main[:, 0], main[:, 1]
+    R = np.stack([np.stack([c, s], axis=1), np.stack([-s, c], axis=1)], axis=1)  # (W, 2, 2)
+    out = P.copy()
+    out[:, :, h] = H @ np.swapaxes(R, 1, 2)
+    for i in np.nonzero(unsure)[0]:
+        out[i] = _canonical_heading(P[i], up)
     return out
