@@ -213,6 +213,14 @@ def reference_windows(times, coords, first, last, options=None):
     return np.stack(rows) if rows else np.zeros((0, (options or DescriptorOptions()).dim))
 
 
+def assert_same(got, want):
+    """Equal as stored descriptors are (float32): bit for bit on this machine's numpy, but
+    another BLAS may round a stacked product otherwise than one window's, so the test
+    allows float32 rounding (a wrong window, or a heading turned the other way, is far
+    beyond it)."""
+    np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-7)
+
+
 def reference_track(times, coords, options):
     """track_descriptors as a per-window loop over describe."""
     vec, start, end = describe_clip(times, coords, options)
@@ -232,7 +240,7 @@ def assert_same_track(times, coords, options):
     for d, (kind, duration, start, end, vec) in zip(got, want, strict=True):
         assert (d.kind, d.duration, d.start, d.end) == (kind, duration, start, end)
         assert d.vector.dtype == np.float32 and d.vector.shape == vec.shape
-        np.testing.assert_array_equal(d.vector, vec)  # bit for bit
+        assert_same(d.vector, vec)
 
 
 def random_track(seed, n=160):
@@ -275,28 +283,28 @@ def test_describe_windows_edge_cases_equal_describe(options):
         (28, 29),
     ]
     first, last = (np.array(v) for v in zip(*windows, strict=True))
-    np.testing.assert_array_equal(
+    assert_same(
         describe_windows(t, X, first, last, options), reference_windows(t, X, first, last, options)
     )
     still = np.repeat(X[:1], 30, axis=0)  # no arc length in any window
-    np.testing.assert_array_equal(
+    assert_same(
         describe_windows(t, still, first, last, options),
         reference_windows(t, still, first, last, options),
     )
     half = X.copy()
     half[:15] = X[0]  # windows still at the start, moving at the end, and across
-    np.testing.assert_array_equal(
+    assert_same(
         describe_windows(t, half, first, last, options),
         reference_windows(t, half, first, last, options),
     )
     tiny = X[:2] + [[0, 0, 0, 0, 0], [1e-300, 0, 0, 0, 0]]  # an arc length of 1e-300 m
-    np.testing.assert_array_equal(
+    assert_same(
         describe_windows(t[:2], tiny, [0], [1], options),
         reference_windows(t[:2], tiny, [0], [1], options),
     )
     same_time = t.copy()
     same_time[[5, 13, 20]] = same_time[[4, 12, 19]]  # repeated times, inside and at the ends
-    np.testing.assert_array_equal(
+    assert_same(
         describe_windows(same_time, X, first, last, options),
         reference_windows(same_time, X, first, last, options),
     )
@@ -308,7 +316,7 @@ def test_describe_windows_falls_back_to_describe_on_input_it_does_not_batch():
     first, last = np.array([0, 5, 20]), np.array([10, 15, 99])
     nan = X.copy()
     nan[7] = np.nan
-    np.testing.assert_array_equal(
+    assert_same(
         describe_windows(t, nan, first, last), reference_windows(t, nan, first, last)
     )
     with pytest.raises(InvalidInputError, match="at least 2 targets"):
