@@ -175,3 +175,27 @@ def test_byte_identical_copies_are_stored_once(tmp_path, captures):
         summary = ingest(s, [captures], IngestOptions(workers=1))
         assert summary.unchanged == [str(captures / "gait.c3d")]  # sorted: copy/ comes first
         assert "gait_again" in s.names() and "gait" not in s.names()
+
+
+def test_reader_notes_are_in_the_summary_and_in_show(runner, tmp_path, captures):
+    """What a reader noted about a capture (units guessed, labels renamed, a header that
+    disagreed with the data) is reported by the ingest, in text and JSON, and by show."""
+    db = tmp_path / "mdb.sqlite"
+    result = runner.invoke(main, ["--db", str(db), "ingest", str(captures), "--workers", "1"])
+    assert result.exit_code == 0, result.output
+    gait = str(captures / "gait.c3d")
+    assert f"note: {gait}: 6 duplicate labels suffixed with #<n>" in result.stderr
+    bvh = str(captures / "131_01.bvh")
+    assert f"note: {bvh}: units guessed: cmu (rest-pose height 1.37 m" in result.stderr
+
+    again = tmp_path / "again.sqlite"
+    summary = json.loads(run(runner, again, "ingest", str(captures), "--json").output)
+    jsonschema.validate(summary, schema("ingest.schema.json"))
+    assert {"path": gait, "note": "6 duplicate labels suffixed with #<n>"} in summary["notes"]
+    assert all(n["path"] != str(captures / "tennis_serve.c3d") for n in summary["notes"])
+
+    shown = run(runner, db, "show", "gait").output
+    assert "  note     6 duplicate labels suffixed with #<n>" in shown
+    as_json = json.loads(run(runner, db, "show", "131_01", "--json").output)
+    assert as_json["notes"] and as_json["notes"][0].startswith("units guessed: cmu")
+    assert json.loads(run(runner, db, "show", "tennis_serve", "--json").output)["notes"] == []

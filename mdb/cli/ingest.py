@@ -189,6 +189,8 @@ def ingest(
     else:
         for k in summary.skipped:
             click.echo(f"skipped: {k.path}: {k.reason}", err=True)
+        for path, note in summary.notes:
+            click.echo(f"note: {path}: {note}", err=True)
         for f in summary.failed:
             click.echo(f"failed: {f.error}", err=True)
         again = (

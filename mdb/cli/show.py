@@ -27,6 +27,7 @@ def show(settings: Settings, clip: str, as_json: bool, plot: Path | None) -> Non
 
     with open_store(settings.db) as store:
         data = store.clip_data(clip)
+        notes = store.capture_notes(data.clip.path)
     c = data.clip
     if plot is not None:
         from mdb.dppla.figure import plot_approximation
@@ -53,6 +54,7 @@ def show(settings: Settings, clip: str, as_json: bool, plot: Path | None) -> Non
                 "rms_mm": c.rms * 1000,
                 "solver": c.solver,
                 "filled_frames": c.filled,
+                "notes": list(notes),
                 "target_frames": data.target_frames.tolist(),
                 "target_times": target_times(c.start_time, data.target_frames, c.rate).tolist(),
                 "target_coords": data.targets.tolist(),
@@ -75,5 +77,7 @@ def show(settings: Settings, clip: str, as_json: bool, plot: Path | None) -> Non
     )
     click.echo(f"  targets  {c.n_targets} ({how}, band {c.band}, {c.solver})")
     click.echo(f"  rms      {c.rms * 1000:.3f} mm")
+    for note in notes:
+        click.echo(f"  note     {note}")
     if plot is not None:
         click.echo(f"  figure   {plot}")

@@ -157,6 +157,9 @@ class IngestSummary:
     skipped: list[Skipped] = field(default_factory=list)
     reprocessed: list[str] = field(default_factory=list)
     tracks: list[TrackChoice] = field(default_factory=list)
+    #: what the readers noted about the captures stored (path, note): a header that
+    #: disagreed with the data, units guessed, labels renamed, channels dropped
+    notes: list[tuple[str, str]] = field(default_factory=list)
 
     @property
     def stored_nothing(self) -> bool:
@@ -185,6 +188,7 @@ class IngestSummary:
                 }
                 for t in self.tracks
             ],
+            "notes": [{"path": path, "note": note} for path, note in self.notes],
         }
 
 
@@ -462,6 +466,7 @@ def _ingest(  # noqa: PLR0915 - walk, hash, name, record, index: the ingest's st
                     for t in tracks
                 )
                 summary.frames += info.frames
+                summary.notes.extend((key, note) for note in info.notes)
         if progress:
             progress(key)
 
@@ -471,6 +476,7 @@ def _ingest(  # noqa: PLR0915 - walk, hash, name, record, index: the ingest's st
     summary.reprocessed.sort()
     summary.clips.sort()
     summary.tracks.sort(key=lambda t: t.clip)
+    summary.notes.sort()
     if summary.ingested:
         from mdb.retrieval.index import refresh
 

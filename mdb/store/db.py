@@ -288,6 +288,13 @@ class Store:
         ).fetchone()
         return None if row is None else str(row[0])
 
+    def capture_notes(self, path: str) -> tuple[str, ...]:
+        """What the reader noted about the capture at ``path`` (one note per line stored)."""
+        row = self.conn.execute(
+            "SELECT notes FROM captures WHERE path = ?", (to_db(path),)
+        ).fetchone()
+        return () if row is None or not row[0] else tuple(str(row[0]).splitlines())
+
     def path_with_hash(self, sha256: str) -> str | None:
         """A stored capture path with this content, if any."""
         row = self.conn.execute(
