@@ -316,9 +316,7 @@ def test_describe_windows_falls_back_to_describe_on_input_it_does_not_batch():
     first, last = np.array([0, 5, 20]), np.array([10, 15, 99])
     nan = X.copy()
     nan[7] = np.nan
-    assert_same(
-        describe_windows(t, nan, first, last), reference_windows(t, nan, first, last)
-    )
+    assert_same(describe_windows(t, nan, first, last), reference_windows(t, nan, first, last))
     with pytest.raises(InvalidInputError, match="at least 2 targets"):
         describe_windows(t, X, [3], [3])  # one target
     flat = t.copy()
