@@ -145,7 +145,7 @@ def run(db: Path, excerpts: list[ev.Excerpt], copies: ev.Copies) -> dict[str, An
             store.descriptor_rows([int(i) for i in ids[0] if i >= 0])
             t1 = time.perf_counter()
             segments = mindex.load(store, "segment")
-            mquery._sub_probes(store, segments, options, ex.times, ex.coords, [], None)
+            mquery.sub_probes(store, segments, options, ex.times, ex.coords, [], None)
             t2 = time.perf_counter()
             res, _ = search_targets(store, ex.times, ex.coords, part=True, k=10)
             t3 = time.perf_counter()
@@ -184,7 +184,7 @@ def index_recall(
 ) -> dict[str, float]:
     """Recall@40 and @10 of the segment index against an exact flat scan of the same
     vectors, for the excerpts' whole-part descriptors and their sub-window descriptors
-    (the vectors ``search_targets`` and ``_sub_probes`` search with)."""
+    (the vectors ``search_targets`` and ``sub_probes`` search with)."""
     import faiss
 
     from mdb.retrieval.descriptors import SEGMENT_DURATIONS
@@ -197,7 +197,7 @@ def index_recall(
     for ex in excerpts:
         whole.append(describe(ex.times, ex.coords, options))
         t0, length = float(ex.times[0]), float(ex.times[-1] - ex.times[0])
-        for d in SEGMENT_DURATIONS:  # the sub-windows of _sub_probes
+        for d in SEGMENT_DURATIONS:  # the sub-windows of sub_probes
             if d > 0.8 * length:
                 continue
             grid = np.unique(np.append(np.arange(0.0, length - d, mquery.SUB_STEP * d), length - d))
@@ -248,7 +248,7 @@ def main() -> int:
         f"{stamp(command)} {args.excerpts} (b) excerpts (not rotated) queried one "
         "at a time, k = 10. The stages are timed separately, repeating the work the query "
         "does: *whole part*: describing it, the segment-index search and the candidates' "
-        "rows; *sub-windows*: describing and searching its sub-windows (`_sub_probes`); "
+        "rows; *sub-windows*: describing and searching its sub-windows (`sub_probes`); "
         "*localisation*: the rest (the candidate clips' targets from SQLite, windowed DTW, "
         "polish), as the median of the total minus the two. *Without sub-windows*: the same "
         "queries again with `mdb.retrieval.query.SUB_CLIPS` set to 0 for that pass (only the "

@@ -134,7 +134,8 @@ def test_plain_summary_and_error_lines(runner, tmp_path, captures):
     result = run(runner, tmp_path / "db.sqlite", "ingest", str(captures), "--workers", "1")
     assert result.exit_code == 1
     lines = result.output.strip().splitlines()
-    assert lines[0].startswith("failed: ") and "broken.bvh" in lines[0]
+    assert lines[-2].startswith("failed: ") and "broken.bvh" in lines[-2]  # nearest the end
+    assert all(line.startswith("note: ") for line in lines[:-2])  # the readers' notes first
     assert lines[-1].startswith("3 ingested, 0 unchanged, 1 failed, 0 skipped; 3 clips")
 
 
@@ -199,3 +200,20 @@ def test_reader_notes_are_in_the_summary_and_in_show(runner, tmp_path, captures)
     as_json = json.loads(run(runner, db, "show", "131_01", "--json").output)
     assert as_json["notes"] and as_json["notes"][0].startswith("units guessed: cmu")
     assert json.loads(run(runner, db, "show", "tennis_serve", "--json").output)["notes"] == []
+
+
+def test_file_queries_are_made_as_the_database_was_ingested(tmp_path, captures):
+    """``options_of`` (what ``mdb query --file`` compresses a file with) follows the frame,
+    band, effector and gap bound most captures were ingested with, not the defaults."""
+    from mdb.ingest import options_of
+
+    with Store(tmp_path / "default.sqlite") as store:
+        assert options_of(store) == IngestOptions()  # empty: the defaults
+        ingest(store, [captures / "gait.c3d"], IngestOptions(workers=1))
+        assert options_of(store).frame == "body"
+    made = IngestOptions(workers=1, frame="world", band="auto", max_gap=0.25, rate=0.9)
+    with Store(tmp_path / "world.sqlite") as store:
+        ingest(store, [captures], made)
+        got = options_of(store)
+        assert (got.frame, got.band, got.max_gap, got.rate) == ("world", "auto", 0.25, 0.9)
+        assert options_of(store, frame="body").frame == "body"  # overrides win

@@ -187,10 +187,10 @@ def ingest(
     if as_json:
         echo_json(summary.to_json())
     else:
+        for path, note in summary.notes:  # informative: first, the failures nearest the end
+            click.echo(f"note: {path}: {note}", err=True)
         for k in summary.skipped:
             click.echo(f"skipped: {k.path}: {k.reason}", err=True)
-        for path, note in summary.notes:
-            click.echo(f"note: {path}: {note}", err=True)
         for f in summary.failed:
             click.echo(f"failed: {f.error}", err=True)
         again = (

@@ -336,13 +336,22 @@ def read_targets(path: Path, options: IngestOptions) -> TargetPath:
     return TargetPath(target_times(tr.start_time, tr.indices, tr.rate), tr.samples[tr.indices])
 
 
+#: What :func:`options_of` takes from the options most captures were ingested with: the
+#: options that shape any file's tracks (not ``markers``, ``units`` or ``frame_rate``,
+#: which name one kind of file).
+SHARED_OPTIONS = ("band", "effector", "max_gap", "frame")
+
+
 def options_of(store: Store, **overrides: Any) -> IngestOptions:
     """Ingest options as the database's tracks were made: the compression rate (or RMS
-    tolerance) that most of its tracks were made with (the defaults in an empty database),
+    tolerance) that most of its tracks were made with, the band, effector, gap bound and
+    frame most of its captures were ingested with (the defaults in an empty database),
     then ``overrides``."""
     rate, tolerance = store.usual_compression()
     made = IngestOptions(rate=rate if rate is not None else IngestOptions.rate, tolerance=tolerance)
-    return dataclasses.replace(made, **overrides)
+    usual = store.usual_ingest_options()
+    shared = {k: usual[k] for k in SHARED_OPTIONS if usual.get(k) is not None}
+    return dataclasses.replace(made, **{**shared, **overrides})
 
 
 def safe_process(

@@ -169,7 +169,7 @@ def search_targets(
                 clips.append(m.name)
         found = [m for m in found[:REFINE_CANDIDATES] if m.name in clips]
         if SUB_CLIPS:
-            found += _sub_probes(store, loaded, options, times, coords, found, exclude)
+            found += sub_probes(store, loaded, options, times, coords, found, exclude)
         found = _localise(store, options, times, coords, found, k)
     if rerank == "dtw" and not part:  # parts are already ranked by DTW
         found = _rerank_clips(store, options, times, coords, found, k)
@@ -199,7 +199,7 @@ REFINE_CANDIDATES = 40
 LOCALISE_CLIPS = 10
 
 
-def _sub_probes(
+def sub_probes(
     store: Store,
     loaded: mindex.LoadedIndex,
     options: DescriptorOptions,

@@ -425,6 +425,21 @@ class Store:
         ).fetchone()
         return (None, None) if row is None else (row[0], row[1])
 
+    def usual_ingest_options(self) -> dict[str, Any]:
+        """The ingest options (``IngestOptions.fingerprint``, as plain data) that most stored
+        captures were made with; ``{}`` in an empty database or one from before they were
+        recorded."""
+        row = self.conn.execute(
+            "SELECT options FROM captures GROUP BY options ORDER BY COUNT(*) DESC, options LIMIT 1"
+        ).fetchone()
+        if row is None or not row[0]:
+            return {}
+        try:
+            made = json.loads(row[0])
+        except (TypeError, ValueError):
+            return {}
+        return made if isinstance(made, dict) else {}
+
     def clips(self) -> list[Clip]:
         """Every stored clip, by name."""
         rows = self.conn.execute(
