@@ -48,8 +48,12 @@ class KinematicGains:
 
     Attributes:
         task: gain of the sensed wrist error, 1/s.
-        null: pull of the null space toward rest, 1/s.
-        damping: of the pseudo-inverse, metres.
+        null: pull of the null space toward rest, 1/s (2: with 1 the elbow's swivel drifted
+            on the CMU walks).
+        damping: of the pseudo-inverse, metres. 0.1 (it was 0.005): the walking arm swings
+            near full extension, where the learned Jacobian's small singular value made
+            joint steps that lost the path for 0.5-1 s (bursts of 40-120 mm); the cost is
+            1-3 mm more lag near full extension (docs/smm.md, "Which limit binds").
         margin: the reference keeps this far inside the joint limits, radians.
         hand: gain of the sensed hand-direction error (the forearm and wrist joints' task), 1/s.
         hand_damping: of the hand-direction pseudo-inverse (dimensionless, a unit vector's
@@ -63,8 +67,8 @@ class KinematicGains:
     """
 
     task: float = 80.0
-    null: float = 1.0
-    damping: float = 0.005
+    null: float = 2.0
+    damping: float = 0.1
     margin: float = 0.02
     hand: float = 50.0
     hand_damping: float = 0.05

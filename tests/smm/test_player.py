@@ -138,8 +138,10 @@ def test_inverse_dynamics_feedforward_removes_the_lag(cache_dir):
         for dynamics in (True, False)
     }
     # sparse targets: the PID alone lags at every corner; min-jerk (stop-and-go, 1.9x the
-    # mean speed) even loses the cascade's stability; the feed-forward tracks both
-    assert runs["linear", True].rms < 0.5e-3 < runs["linear", False].rms
+    # mean speed) even loses the cascade's stability; the feed-forward tracks both (under
+    # 1 mm with the kinematic layer's 0.1 m damping, 0.5 mm with the 5 mm before it)
+    assert runs["linear", True].rms < 1e-3
+    assert runs["linear", False].rms > 3 * runs["linear", True].rms
     assert runs["minjerk", True].rms < 1e-3
     assert runs["minjerk", False].rms > 10 * runs["minjerk", True].rms
     limit = 60.0

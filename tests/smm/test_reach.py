@@ -61,11 +61,13 @@ def test_a_path_starting_beyond_reach_is_tracked_where_reachable(arm, controller
     beyond = 0.59 - 0.99 * 0.57
     assert a.unreachable_max == pytest.approx(beyond, abs=1e-3)
     assert 0.0 < a.unreachable_fraction < 0.2
-    # the error is what is out of reach, no more (plus the tracking error)
-    assert np.all(a.error <= a.unreachable + 3e-3)
-    assert a.reach_error.max() < 3e-3
+    # the error is what is out of reach, no more (plus the tracking error: 3 mm with a 5 mm
+    # damping, 5 mm with the 0.1 m one that keeps walking arms near full extension from
+    # bursting, docs/smm.md: the damped arm comes back into reach a little later)
+    assert np.all(a.error <= a.unreachable + 6e-3)
+    assert a.reach_error.max() < 6e-3
     # tracking again (knn: babbled over the whole joint ranges, sparser near this ball)
-    assert a.error[a.times > 0.5].max() < (2.5e-3 if controller == "knn" else 1.5e-3)
+    assert a.error[a.times > 0.5].max() < (4e-3 if controller == "knn" else 2.5e-3)
 
 
 @pytest.mark.parametrize("controller", ["knn", "dls"])
@@ -97,7 +99,7 @@ def test_the_learned_inverse_tracks_the_whole_reach(arm, cache_dir):
     x = arm.centre + (0.5 - 0.5 * np.cos(np.pi * t))[:, None] * (top - arm.centre)
     exact = _play(t, x, "dls", cache_dir).arms[0]
     assert exact.unreachable_fraction == 0.0
-    assert exact.rms < 1e-3
+    assert exact.rms < 3e-3  # 0.2 mm with a 5 mm damping; 2.6 mm with 0.1 m near extension
     played = _play(t, x, "knn", cache_dir)
     learned = played.arms[0]
     assert learned.unreachable_fraction == 0.0
