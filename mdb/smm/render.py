@@ -83,12 +83,7 @@ def render(
         raise SmmError(
             f"no offscreen OpenGL context ({exc}); try MUJOCO_GL=egl or osmesa"
         ) from None
-    camera = mujoco.MjvCamera()
-    camera.lookat[:] = (0.15, 0.0, 1.15)
-    # from the front, turned 20 degrees toward the side that plays (both: straight on)
-    sides = {arm.side for arm in result.arms}
-    azimuth = 160.0 if sides == {"r"} else 200.0 if sides == {"l"} else 180.0
-    camera.distance, camera.azimuth, camera.elevation = 2.2, azimuth, -15.0
+    camera = video_camera({arm.side for arm in result.arms})
     kwargs: dict[str, Any] = (
         {"duration": 1000.0 / fps, "loop": 0}
         if out.suffix.lower() == ".gif"
@@ -115,6 +110,28 @@ def render(
     finally:
         renderer.close()
     return RenderStats(len(qpos), time.perf_counter() - began)
+
+
+#: The view of the videos, the same as the web page's 3-D view (``cameraDirection`` in
+#: ``mdb/web/static/js/view3d.js``): from the front (+x, the body frame's forward), turned
+#: this many degrees toward the side that plays (both arms: straight on) ...
+CAMERA_AZIMUTH = 35.0
+#: ... and this many degrees above.
+CAMERA_ELEVATION = 20.0
+
+
+def video_camera(sides: set[str]) -> Any:
+    """The free camera of a video of the arms ``sides`` (``{"r"}``, ``{"l"}`` or both): at
+    2.2 m from the chest, looking from the front-right (right arm), front-left or the front.
+    MuJoCo's ``azimuth`` is the direction the camera looks along (180: toward -x, so the
+    camera stands at +x, in front of the humanoid, which faces +x)."""
+    import mujoco
+
+    turn = CAMERA_AZIMUTH if sides == {"r"} else -CAMERA_AZIMUTH if sides == {"l"} else 0.0
+    camera = mujoco.MjvCamera()
+    camera.lookat[:] = (0.15, 0.0, 1.15)
+    camera.distance, camera.azimuth, camera.elevation = 2.2, 180.0 - turn, -CAMERA_ELEVATION
+    return camera
 
 
 def _draw_path(scene: object, result: PlayResult) -> None:

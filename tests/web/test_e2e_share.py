@@ -267,3 +267,24 @@ def test_every_page_fits_a_phone_width(browser: Browser, server: str, path: str)
             assert page.locator(selector).first.is_visible(), selector
     finally:
         context.close()
+
+
+@pytest.mark.parametrize(("name", "turn"), [(OTHER, -35.0)])
+def test_the_view_looks_as_the_videos_do(page: Page, server: str, name: str, turn: float) -> None:
+    """The 3-D view's camera (before the user orbits) is the videos' (mdb/smm/render.py):
+    from the front, turned toward the side that plays, 20 degrees above
+    (tests/smm/test_camera.py checks the videos')."""
+    from mdb.smm.render import CAMERA_AZIMUTH, CAMERA_ELEVATION
+
+    assert abs(turn) == CAMERA_AZIMUTH
+    _no_video(page)
+    page.goto(f"{server}/clips/{name}")
+    page.wait_for_selector("body[data-ready]")
+    X, Y, Z = page.evaluate(
+        """(() => { const v = window.mdbView.view;
+            return v.camera.position.clone().sub(v.controls.target).normalize().toArray(); })()"""
+    )
+    data = np.array([X, -Z, Y])  # three.js's (x, y up, z) -> the clip's z-up axes
+    az, el = np.radians(turn), np.radians(CAMERA_ELEVATION)
+    want = [np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)]
+    np.testing.assert_allclose(data, want, atol=1e-6)

@@ -275,7 +275,7 @@ function drawClip() {
       `points ${clip.points.join(", ")}`,
     ].map((text) => el("span", {}, text)),
   );
-  view = new PathView($("view3d"), { vertical: clip.vertical });
+  view = new PathView($("view3d"), { vertical: clip.vertical, side: clip.side });
   view.onRender = showScale;
   view.setPath(clip.samples.points);
   view.setTargets(clip.targets_data.points);

@@ -38,7 +38,7 @@ export class PathView {
    * canvas: the <canvas> to draw into (its CSS size is kept).
    * vertical: "z" or "y", the data axis shown up.
    */
-  constructor(canvas, { vertical = "z" } = {}) {
+  constructor(canvas, { vertical = "z", side = "R" } = {}) {
     this.canvas = canvas;
     this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
     this.renderer.setPixelRatio(window.devicePixelRatio || 1);
@@ -63,6 +63,7 @@ export class PathView {
       this.userMoved = true;
     });
     this.vertical = vertical;
+    this.side = side;
     this.info = null; // {cell, size}: the grid's cell and extent (m), for the page's caption
     this.comparison = null; // {line, marker}: the compared clip's path and time
     this.skeletons = []; // skeletons besides this clip's (the compared clip's)
@@ -392,14 +393,14 @@ export class PathView {
     return this.comparison ? this.comparison.marker.position.toArray() : null;
   }
 
-  /** Put the camera at a three-quarter view that shows the whole path. */
+  /** Put the camera at the three-quarter view (cameraDirection) that shows the whole path. */
   frame() {
     // the whole bounding sphere inside both the vertical and the horizontal field of view
     const half = (this.camera.fov * Math.PI) / 360;
     const halfWide = Math.atan(Math.tan(half) * this.camera.aspect);
     const distance = (this.radius * 1.05) / Math.sin(Math.min(half, halfWide));
-    // a three-quarter view from that distance (the direction's length is 1)
-    this.camera.position.set(0.45, 0.38, 0.5).normalize().multiplyScalar(distance);
+    const [x, y, z] = cameraDirection(this.side);
+    this.camera.position.set(x, y, z).multiplyScalar(distance);
     this.camera.near = distance / 100;
     this.camera.far = distance * 100;
     this.camera.updateProjectionMatrix();
@@ -423,6 +424,24 @@ export class PathView {
     if (this.onRender) this.onRender();
     this.canvas.dataset.renders = String(Number(this.canvas.dataset.renders || 0) + 1);
   }
+}
+
+/**
+ * The camera's view, shared with the videos the service renders (mdb/smm/render.py,
+ * CAMERA_AZIMUTH and CAMERA_ELEVATION): from the front (+x, the body frame's forward), turned
+ * CAMERA_AZIMUTH degrees toward the side that plays (a right wrist: toward -y), and
+ * CAMERA_ELEVATION degrees above. Returns the unit vector from the view's centre to the
+ * camera in three.js's frame (y up). With z up, data (x, y, z) is three.js's (x, z, -y) (the
+ * view's outer rotation); with y up (a room-frame BVH) the data are three.js's own axes, and
+ * the same vector puts the camera as it would be for the z-up data turned y-up.
+ */
+export const CAMERA_AZIMUTH = 35;
+export const CAMERA_ELEVATION = 20;
+export function cameraDirection(side = "R") {
+  const az = ((side === "L" ? 1 : -1) * CAMERA_AZIMUTH * Math.PI) / 180;
+  const el = (CAMERA_ELEVATION * Math.PI) / 180;
+  const d = [Math.cos(el) * Math.cos(az), Math.cos(el) * Math.sin(az), Math.sin(el)]; // z up
+  return [d[0], d[2], -d[1]];
 }
 
 /** A length for people: "5 mm", "20 cm", "1.5 m". */
