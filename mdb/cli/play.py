@@ -39,6 +39,12 @@ _FILE = click.Path(dir_okay=False, path_type=Path)
     help="Feed the model's inverse dynamics of the joint reference forward (off: the PID alone).",
 )
 @click.option("--one-arm", is_flag=True, help="Play only CLIP, not the other wrist of its capture.")
+@click.option(
+    "--hand",
+    is_flag=True,
+    help="Point the hand as the capture's hand marker does (body-frame clips keep it); "
+    "costs the wrist a little precision.",
+)
 @click.option("--render", type=_FILE, default=None, help="Write a video (.mp4, or .gif), 640x480.")
 @click.option("--plot", type=_FILE, default=None, help="Write the paper's Fig. 3.")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
@@ -52,6 +58,7 @@ def play(
     feedforward: bool,
     inverse_dynamics: bool,
     one_arm: bool,
+    hand: bool,
     render: Path | None,
     plot: Path | None,
     as_json: bool,
@@ -69,6 +76,7 @@ def play(
             feedforward=feedforward,
             inverse_dynamics=inverse_dynamics,
             both=not one_arm,
+            hand=hand,
             video=render,
             figure=plot,
         )

@@ -776,7 +776,14 @@ def _bare(label: str) -> str:
     return label.rsplit(":", 1)[-1]
 
 
-def clip_tracks(store: Store, name: str, *, both: bool = True) -> list[ArmTrack]:
+#: A stored hand point nearer the wrist than this (median, m) is the wrist itself (a BVH
+#: whose hand joint sits at the wrist): no hand direction to point.
+HAND_MIN_METRES = 0.01
+
+
+def clip_tracks(
+    store: Store, name: str, *, both: bool = True, hand: bool = False
+) -> list[ArmTrack]:
     """The tracks of clip ``name``: its wrist on the matching arm (``.L`` is the left), and
     with ``both`` the other wrist of the same capture (``X.R`` with ``X.L``) when stored.
 
@@ -788,10 +795,16 @@ def clip_tracks(store: Store, name: str, *, both: bool = True) -> list[ArmTrack]
     ``Hand``, ...) becomes the track's ``hand``, a shoulder marker (``SHO``, ``Shoulder``) its
     ``shoulder`` (shoulder retargeting).
 
+    With ``hand``, a body-frame clip's stored hand point (``Store.track_points``, kept by
+    ingest in the track's frame) becomes the track's ``hand``: the forearm and wrist joints then
+    point the hand as the capture's does. Off by default: it costs the wrist some precision
+    (the tennis serve 36 -> 40 mm at the capture's size, docs/smm.md).
+
     Raises:
         UnknownClipError: no clip ``name``.
         InvalidInputError: the clip does not hold 3-D points, or holds a point that is neither
-            a hand nor a shoulder marker after its wrist.
+            a hand nor a shoulder marker after its wrist; with ``hand``, the clip keeps no
+            hand point apart from its wrist.
     """
     names = [name]
     _, partner = wrist_side(name)
@@ -824,9 +837,12 @@ def clip_tracks(store: Store, name: str, *, both: bool = True) -> list[ArmTrack]
             extra[kind] = data.samples[:, 3 * j : 3 * j + 3]
         side = wrist_side(n)[0].lower()
         elbow = None
+        kept = store.track_points(n) if data.clip.frame == "body" or hand else {}
         if data.clip.frame == "body":  # shoulder-relative already: the origin is the shoulder
             extra.setdefault("shoulder", np.zeros((data.samples.shape[0], 3)))
-            elbow = store.track_points(n).get("elbow")
+            elbow = kept.get("elbow")
+        if hand and "hand" not in extra:
+            extra["hand"] = _kept_hand(n, data.clip.frame, data.samples[:, :3], kept.get("hand"))
         tracks.append(
             ArmTrack(
                 side,
@@ -842,10 +858,32 @@ def clip_tracks(store: Store, name: str, *, both: bool = True) -> list[ArmTrack]
     return tracks
 
 
-def play_clip(store: Store, name: str, *, both: bool = True, **options: object) -> PlayResult:
-    """Play a stored clip (both wrists of a capture with ``both``); options of
-    :func:`play_tracks`. The clip is taken with its stored vertical axis unless ``up`` is
-    given (body-frame clips: z)."""
-    tracks = clip_tracks(store, name, both=both)
+def _kept_hand(
+    name: str, frame: str, wrist: NDArray[np.float64], kept: NDArray[np.float64] | None
+) -> NDArray[np.float64]:
+    """The stored hand point of a clip, gaps filled from the nearest frames; or a one-line
+    error saying why there is none to point."""
+    if frame != "body" or kept is None:
+        raise InvalidInputError(
+            f"clip {name!r} keeps no hand point (body-frame clips do, when the capture has a "
+            "hand marker or joint); for a room-frame clip give one: mdb ingest --marker WRIST "
+            "--marker FINGER"
+        )
+    ok = np.isfinite(kept).all(axis=1)
+    if not ok.any() or np.median(np.linalg.norm(kept[ok] - wrist[ok], axis=1)) < HAND_MIN_METRES:
+        raise InvalidInputError(
+            f"clip {name!r}: its hand point is its wrist (no hand direction to point)"
+        )
+    frames = np.arange(len(kept))
+    return np.column_stack([np.interp(frames, frames[ok], kept[ok, k]) for k in range(3)])
+
+
+def play_clip(
+    store: Store, name: str, *, both: bool = True, hand: bool = False, **options: object
+) -> PlayResult:
+    """Play a stored clip (both wrists of a capture with ``both``, pointing the hand with
+    ``hand``: :func:`clip_tracks`); options of :func:`play_tracks`. The clip is taken with its
+    stored vertical axis unless ``up`` is given (body-frame clips: z)."""
+    tracks = clip_tracks(store, name, both=both, hand=hand)
     options.setdefault("up", store.clip(name).vertical)
     return play_tracks(tracks, **options)  # type: ignore[arg-type]

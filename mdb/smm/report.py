@@ -21,6 +21,7 @@ def play_report(
     video: Path | None = None,
     figure: Path | None = None,
     both: bool = True,
+    hand: bool = False,
     **options: Any,
 ) -> dict[str, Any]:
     """Play ``clip`` (:func:`mdb.smm.play_clip`), optionally render and plot it; the report.
@@ -29,11 +30,12 @@ def play_report(
         video: an ``.mp4`` or ``.gif`` to write (640x480, 30 frames per second).
         figure: the paper's Fig. 3 to write.
         both: play the other wrist of the capture too, when stored.
+        hand: point the hand as the capture's stored hand point does (:func:`clip_tracks`).
         options: of :func:`mdb.smm.play_tracks`.
     """
     from mdb.smm.player import play_clip
 
-    result = play_clip(store, clip, both=both, **options)
+    result = play_clip(store, clip, both=both, hand=hand, **options)
     report = result_dict(result, clip)
     if video is not None:
         from mdb.smm.render import render

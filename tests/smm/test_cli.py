@@ -68,3 +68,38 @@ def test_play_module_imports_nothing_heavy():
     code = f"import sys, mdb.cli.play; print(any(m in sys.modules for m in {heavy!r}))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+@pytest.fixture(scope="module")
+def body_db(tmp_path_factory):
+    """pig_motion (Plug-in Gait, a finger marker) and CMU 131_01 (a BVH whose hand joint is at
+    the wrist) ingested in the body frame."""
+    import shutil
+
+    from mdb.ingest import IngestOptions, ingest
+    from mdb.store import Store
+
+    folder = tmp_path_factory.mktemp("play-body")
+    for name in ("pig_motion.c3d", "131_01.bvh"):
+        shutil.copy(ROOT / "examples" / "captures" / name, folder / name)
+    path = folder / "mdb.sqlite"
+    with Store(path) as store:
+        ingest(store, [folder], IngestOptions(workers=1))
+    return path
+
+
+def test_play_hand_points_the_stored_hand(runner, body_db, tmp_path, monkeypatch):
+    monkeypatch.setenv("MDB_CACHE", str(tmp_path))
+    settings = Settings(db=body_db)
+    plain = json.loads(
+        runner.invoke(play, ["pig_motion", "--one-arm", "--json"], obj=settings).output
+    )
+    assert plain["hand_mean_deg"] is None
+    result = runner.invoke(play, ["pig_motion", "--one-arm", "--hand", "--json"], obj=settings)
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.output)
+    assert report["hand_mean_deg"] is not None and report["hand_mean_deg"] < 5
+    assert report["rms_mm"] < 5  # the wrist still tracked
+    for clip, why in [("131_01", "its hand point is its wrist"), ("nope", "no clip")]:
+        result = runner.invoke(play, [clip, "--hand"], obj=settings)
+        assert result.exit_code == 1 and why in result.output, result.output
