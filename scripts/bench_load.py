@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import argparse
 import http.client
+import json
+import math
 import os
 import socket
 import subprocess
@@ -37,22 +39,38 @@ from harness import ROOT, load_average, stamp, table, write_section
 
 DOC = ROOT / "docs" / "web.md"
 
-#: (label, target, extra headers, expected status).
-ROUTES: list[tuple[str, str, dict[str, str], int]] = [
-    ("list page", "/clips", {}, 200),
-    ("list JSON", "/clips.json", {}, 200),
-    ("list, searched", "/clips.json?q=ten&limit=2", {}, 200),
-    ("list, faceted", "/clips.json?format=bvh", {}, 200),
-    ("clip page", "/clips/gait", {}, 200),
-    ("clip JSON", "/clips/gait.json", {}, 200),
-    ("clip JSON, 21.8 s", "/clips/tennis_serve.json?max_samples=2000", {}, 200),
-    ("similar", "/clips/gait/similar.json?k=5", {}, 200),
-    ("segments", "/clips/tennis_serve/segments.json?start=3&end=6&k=5", {}, 200),
-    ("Fig. 2 (cached)", "/clips/gait/fig2.png", {}, 200),
-    ("video range (cached)", "/clips/gait/video.mp4", {"Range": "bytes=0-65535"}, 206),
-    ("compose", "/compose.json?item=gait&item=pig_motion", {}, 200),
-    ("static script", "/static/js/clip.js", {}, 200),
-    ("unknown clip", "/clips/nope.json", {}, 404),
+#: A drawn stroke (a figure of eight in 2 s, 60 points) for ``POST /sketch.json``.
+_T = [i / 30 for i in range(60)]
+SKETCH = json.dumps(
+    {
+        "points": [
+            [200 + 100 * math.sin(math.pi * t), 150 + 60 * math.sin(2 * math.pi * t)] for t in _T
+        ],
+        "times": _T,
+    }
+).encode()
+JSON = {"Content-Type": "application/json"}
+
+#: (label, target, extra headers, expected status, body: POSTed when given).
+ROUTES: list[tuple[str, str, dict[str, str], int, bytes | None]] = [
+    ("list page", "/clips", {}, 200, None),
+    ("list JSON", "/clips.json", {}, 200, None),
+    ("list, searched", "/clips.json?q=ten&limit=2", {}, 200, None),
+    ("list, faceted", "/clips.json?format=bvh", {}, 200, None),
+    ("clip page", "/clips/gait", {}, 200, None),
+    ("clip JSON", "/clips/gait.json", {}, 200, None),
+    ("clip JSON, 21.8 s", "/clips/tennis_serve.json?max_samples=2000", {}, 200, None),
+    ("similar", "/clips/gait/similar.json?k=5", {}, 200, None),
+    ("segments", "/clips/tennis_serve/segments.json?start=3&end=6&k=5", {}, 200, None),
+    ("Fig. 2 (cached)", "/clips/gait/fig2.png", {}, 200, None),
+    ("video range (cached)", "/clips/gait/video.mp4", {"Range": "bytes=0-65535"}, 206, None),
+    ("compose", "/compose.json?item=gait&item=pig_motion", {}, 200, None),
+    ("static script", "/static/js/clip.js", {}, 200, None),
+    ("unknown clip", "/clips/nope.json", {}, 404, None),
+    ("list, sorted", "/clips.json?sort=duration&order=desc", {}, 200, None),
+    ("samples download", "/clips/gait/samples.csv", {}, 200, None),
+    ("compose check", "/compose/check.json?item=giat", {}, 200, None),
+    ("drawn query", "/sketch.json", JSON, 200, SKETCH),
 ]
 
 
@@ -105,8 +123,13 @@ def memory_kib(pid: int, field: str) -> int:
     return 0
 
 
-def fetch(conn: http.client.HTTPConnection, target: str, headers: dict[str, str]) -> int:
-    conn.request("GET", target, headers=headers)
+def fetch(
+    conn: http.client.HTTPConnection,
+    target: str,
+    headers: dict[str, str],
+    body: bytes | None = None,
+) -> int:
+    conn.request("GET" if body is None else "POST", target, body=body, headers=headers)
     response = conn.getresponse()
     response.read()
     return response.status
@@ -151,8 +174,8 @@ def main() -> None:
 
 def run(pid: int, port: int, args: argparse.Namespace) -> tuple[list[list[object]], str]:
     warm = http.client.HTTPConnection("127.0.0.1", port, timeout=300)
-    for label, target, headers, want in ROUTES:
-        status = fetch(warm, target, headers)
+    for label, target, headers, want, body in ROUTES:
+        status = fetch(warm, target, headers, body)
         if status != want:
             raise SystemExit(f"warm-up: {label} {target} gave {status}, not {want}")
     warm.close()
@@ -176,10 +199,10 @@ def run(pid: int, port: int, args: argparse.Namespace) -> tuple[list[list[object
             if time.monotonic() >= stop_at:
                 break
             r = (c + i) % n_routes
-            _, target, headers, want = ROUTES[r]
+            _, target, headers, want, body = ROUTES[r]
             t0 = time.perf_counter()
             try:
-                status = fetch(conn, target, headers)
+                status = fetch(conn, target, headers, body)
             except (OSError, http.client.HTTPException) as exc:
                 status = -1
                 conn.close()
@@ -207,7 +230,7 @@ def run(pid: int, port: int, args: argparse.Namespace) -> tuple[list[list[object
 
     rows: list[list[object]] = []
     total = total_errors = 0
-    for r, (label, target, _, _) in enumerate(ROUTES):
+    for r, (label, target, _, _, _) in enumerate(ROUTES):
         times = np.array([x for c in range(args.clients) for x in latencies[c][r]]) * 1e3
         n_err = sum(errors[c][r] for c in range(args.clients))
         total += len(times)
