@@ -27,7 +27,7 @@ and ``dls`` (exact Jacobian, damped least squares)."""
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -50,10 +50,13 @@ class KinematicGains:
         task: gain of the sensed wrist error, 1/s.
         null: pull of the null space toward rest, 1/s (2: with 1 the elbow's swivel drifted
             on the CMU walks).
-        damping: of the pseudo-inverse, metres. 0.1 (it was 0.005): the walking arm swings
-            near full extension, where the learned Jacobian's small singular value made
-            joint steps that lost the path for 0.5-1 s (bursts of 40-120 mm); the cost is
-            1-3 mm more lag near full extension (docs/smm.md, "Which limit binds").
+        damping: of the pseudo-inverse, metres at the capture's size (the arm's is
+            ``damping * scale``, :meth:`at_scale`). 0.1 (it was 0.005): the walking arm
+            swings near full extension, where the learned Jacobian's small singular value
+            made joint steps that lost the path for 0.5-1 s (bursts of 40-120 mm); the cost
+            is 1-3 mm more lag near full extension at real size; a path shrunk into the
+            workspace ball (scale ~0.1) keeps ~0.01 m and its sub-millimetre precision
+            (docs/smm.md, "Which limit binds").
         margin: the reference keeps this far inside the joint limits, radians.
         hand: gain of the sensed hand-direction error (the forearm and wrist joints' task), 1/s.
         hand_damping: of the hand-direction pseudo-inverse (dimensionless, a unit vector's
@@ -74,6 +77,13 @@ class KinematicGains:
     hand_damping: float = 0.05
     hand_speed: float = 20.0
     correction_speed: float = 2.0
+
+    def at_scale(self, scale: float) -> KinematicGains:
+        """The gains for a path played at ``scale`` times the capture's size: ``damping`` is
+        a length at the capture's size, so the arm's is ``damping * scale`` (a path shrunk
+        into the workspace ball, far from full extension, keeps a small one and its
+        precision; a real-size one the 0.1 m that keeps a swinging arm from bursting)."""
+        return replace(self, damping=self.damping * float(scale))
 
 
 @dataclass(frozen=True)

@@ -326,7 +326,8 @@ def play_tracks(
     kin = KinematicGains() if gains is None else gains
     built = [CONTROLLERS[controller](model, arm, learning) for arm in arms]
     controllers = [
-        ArmController(arm, inverse, kin) for arm, (inverse, _) in zip(arms, built, strict=True)
+        ArmController(arm, inverse, kin.at_scale(rt.scale))
+        for arm, (inverse, _), rt in zip(arms, built, targeting, strict=True)
     ]
     plan = _plan(model, arms, tracks, targeting, controllers, control_rate, profile)
     logs = _simulate(model, plan, list(arms_by_side.values()), feedforward, inverse_dynamics)
