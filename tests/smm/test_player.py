@@ -146,3 +146,28 @@ def test_inverse_dynamics_feedforward_removes_the_lag(cache_dir):
     assert runs["minjerk", False].rms > 10 * runs["minjerk", True].rms
     limit = 60.0
     assert np.all(np.abs(runs["minjerk", True].ctrl) <= limit)
+
+
+def test_the_damping_is_a_length_at_the_captures_size(cache_dir):
+    """A path shrunk into the workspace ball keeps its precision: the arm's damping is the
+    capture-size damping times the scale (an unscaled 0.1 m lagged it ~4x more)."""
+    from dataclasses import replace
+
+    from mdb.smm.controllers import KinematicGains
+
+    g = KinematicGains()
+    assert g.at_scale(0.1).damping == pytest.approx(0.1 * g.damping)
+    assert g.at_scale(1.0) == g
+    t, x = ellipse_track(300)
+    big = x * 8.0  # a 1.2 m ellipse: centred in the ball at about an eighth of its size
+    scaled = play(t, big, controller="dls", cache_dir=cache_dir)
+    assert scaled.arms[0].retargeting.scale < 0.3
+    unscaled = play(
+        t,
+        big,
+        controller="dls",
+        cache_dir=cache_dir,
+        gains=replace(g, damping=g.damping / scaled.arms[0].retargeting.scale),
+    )
+    assert scaled.rms < 0.5e-3
+    assert unscaled.rms > 2 * scaled.rms
