@@ -50,7 +50,8 @@ from mdb.retrieval.dtw import dtw
 from mdb.retrieval.index import reindex
 from mdb.retrieval.localise import distance_near
 from mdb.retrieval.query import Match, query, search_targets
-from mdb.store import Store
+from mdb.store import Clip, Store
+from mdb.targets import AXES
 
 DOC = ROOT / "docs" / "retrieval.md"
 CORPUS = Path(os.environ.get("MDB_CORPUS", ROOT.parent / "shared" / "data" / "captures"))
@@ -176,15 +177,10 @@ class Score:
 # -- data ------------------------------------------------------------------------------------
 
 
-def vertical_of(path: str) -> int:
-    """The room's vertical axis of a capture: y for BVH, kineticstoolkit and MOTEK, else z.
-
-    Found by looking at the wrist heights (the axis whose mean is about 1 m while standing).
-    """
-    p = path.replace("\\", "/")
-    if p.lower().endswith(".bvh") or f"/{KTK}/" in p or "/MOTEK/" in p:
-        return 1
-    return 2
+def vertical_of(clip: Clip) -> int:
+    """The vertical axis of a clip's samples (``Clip.vertical``: z in the body frame, else
+    the room's, found from the data at ingest), as an index."""
+    return AXES[clip.vertical]
 
 
 def build_corpus(db: Path, fresh: bool) -> None:
@@ -414,7 +410,7 @@ def make_excerpts(
         tau = s0 + length * (x + a * np.sin(2 * np.pi * x) / (2 * np.pi))
         Y = np.column_stack([np.interp(tau, times, X[:, k]) for k in range(3)])
         Y = Y + rng.normal(scale=rng.uniform(0.001, 0.002), size=Y.shape)
-        vertical = vertical_of(c.path)
+        vertical = vertical_of(c)
         angle = float(rng.uniform(0, 2 * np.pi))
         if rotated:
             centre = Y.mean(axis=0)
