@@ -40,8 +40,9 @@ if TYPE_CHECKING:
     from mdb.store import Store
 
 
-#: changes whenever the same track and options play differently (a key for caches of renders)
-PLAYER_VERSION = "2026-12-18.1"
+#: changes whenever the same track and options play or render differently (a key for caches
+#: of renders): 2026-12-21, the damping at the capture's size and the shared camera
+PLAYER_VERSION = "2026-12-21.1"
 
 
 @dataclass(frozen=True, eq=False)
