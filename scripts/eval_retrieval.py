@@ -268,7 +268,8 @@ def eval_whole(
     relevant: Callable[[str], set[str]],
     rerank: bool,
 ) -> Score:
-    """mdb ``query`` on whole clips, every other clip ranked."""
+    """mdb ``query`` on whole clips, every other clip ranked (copies folded into one result
+    are ranked where it is, in the order listed)."""
     n_all = len(store.clips())
     score = Score()
     for name in queries:
@@ -276,7 +277,8 @@ def eval_whole(
         t0 = time.perf_counter()
         res = query(store, name, k=n_all, rerank="dtw" if rerank else None).results
         dt = time.perf_counter() - t0
-        ranking = [m.name for m in res]
+        # a result's folded copies (mdb.retrieval.copies) are retrieved at its rank, right after it
+        ranking = [n for m in res for n in (m.name, *m.copies)]
         first = ranking[0] if ranking else "-"
         score.add(first in rel, average_precision(ranking, rel), dt, f"{name} -> {first}", name)
     return score
@@ -683,11 +685,10 @@ def main(argv: Sequence[str] | None = None) -> int:  # noqa: PLR0915 - one table
                 clip.merge(c_)
             return place, clip
 
-        plain = {1: DescriptorOptions(), 2: DescriptorOptions()}
-        invariant = {
-            2: DescriptorOptions(rotation=True, vertical="z"),
-            1: DescriptorOptions(rotation=True, vertical="y"),
-        }
+        # every vertical the excerpts have (a room-frame clip's may be x): none left out
+        verticals = sorted({e.vertical for e in ex_plain} | {e.vertical for e in ex_rot})
+        plain = dict.fromkeys(verticals, DescriptorOptions())
+        invariant = {v: DescriptorOptions(rotation=True, vertical="xyz"[v]) for v in verticals}
         rot: list[tuple[str, str, str, Score, Score]] = [
             ("rotation=False", "not rotated", "-", default["b"], default["b_clip"]),
             ("rotation=False", "not rotated", "dtw", default["b_d"], default["b_d_clip"]),
@@ -711,7 +712,7 @@ def main(argv: Sequence[str] | None = None) -> int:  # noqa: PLR0915 - one table
         ]
         reindex(cstore, DescriptorOptions())
         reindex(sstore, DescriptorOptions())
-        by_vertical = {ax: sum(e.vertical == v for e in ex_plain) for ax, v in (("y", 1), ("z", 2))}
+        by_vertical = {ax: sum(e.vertical == v for e in ex_plain) for v, ax in enumerate("xyz")}
         copy_text = "; ".join(
             f"{n} = {o} {'+' if off >= 0 else '-'}{abs(off):g} s"
             for n, cs in copies.items()
@@ -723,6 +724,7 @@ def main(argv: Sequence[str] | None = None) -> int:  # noqa: PLR0915 - one table
     # -- report -------------------------------------------------------------------------------
     now = datetime.datetime.now().strftime("%Y-%m-%d %H:%M")
     d = default
+    n_a, n_a9 = len(group_queries), len(group_queries) - len(probing)
     lines = [
         f"Measured {now} on {platform.node()} ({platform.machine()}, {os.cpu_count()} cores, "
         f"Python {platform.python_version()}; a shared machine with another benchmark "
@@ -733,10 +735,12 @@ def main(argv: Sequence[str] | None = None) -> int:  # noqa: PLR0915 - one table
         "",
         f"- Corpus database: {len(names)} clips (the whole corpus with the default right "
         "wrist, plus the (a) groups with their markers).",
-        f'- (a): {len(group_queries)} queries in {len(GROUPS)} groups; "9" columns leave out '
-        f"the {len(probing)} racing probing takes (still probes, see below).",
-        f"- (b): {n_ex} excerpts ({by_vertical['y']} from y-up, {by_vertical['z']} from z-up "
-        f"sources) from {len(sources)} source clips: {', '.join(sources)}. "
+        f'- (a): {len(group_queries)} queries in {len(GROUPS)} groups; "a9" columns and '
+        f'"without probing" rows leave out the {len(probing)} racing probing takes '
+        "(still probes, see below).",
+        f"- (b): {n_ex} excerpts ("
+        + ", ".join(f"{k} from {ax}-up" for ax, k in by_vertical.items() if k)
+        + f" sources) from {len(sources)} source clips: {', '.join(sources)}. "
         f"Copies found by comparing samples (a hit on them counts): {copy_text}.",
         f"- (c): {len(synth_names)} synthetic clips, {per_family} per family "
         "(size 0.1-0.4 m, 1.5-4.5 s, noise 0-2 mm).",
@@ -747,13 +751,13 @@ def main(argv: Sequence[str] | None = None) -> int:  # noqa: PLR0915 - one table
     lines += table_lines(
         ["set", "method", "P@1", "mAP", "ms/query"],
         [
-            ["(a) near-duplicates (14)", "mdb index", *d["a"].cells()],
-            ["(a) near-duplicates (14)", 'mdb + rerank="dtw"', *d["a_d"].cells()],
-            ["(a) near-duplicates (14)", "brute-force DTW (raw, 64 pts)", *base_a.cells()],
-            ["(a) without probing (9)", "mdb index", *d["a9"].cells()],
-            ["(a) without probing (9)", 'mdb + rerank="dtw"', *d["a9_d"].cells()],
+            [f"(a) near-duplicates ({n_a})", "mdb index", *d["a"].cells()],
+            [f"(a) near-duplicates ({n_a})", 'mdb + rerank="dtw"', *d["a_d"].cells()],
+            [f"(a) near-duplicates ({n_a})", "brute-force DTW (raw, 64 pts)", *base_a.cells()],
+            [f"(a) without probing ({n_a9})", "mdb index", *d["a9"].cells()],
+            [f"(a) without probing ({n_a9})", 'mdb + rerank="dtw"', *d["a9_d"].cells()],
             [
-                "(a) without probing (9)",
+                f"(a) without probing ({n_a9})",
                 "brute-force DTW (raw, 64 pts)",
                 *base_a.subset(lambda n: n not in probing).cells(),
             ],
@@ -806,11 +810,11 @@ def main(argv: Sequence[str] | None = None) -> int:  # noqa: PLR0915 - one table
         "",
         "### (b) and rotation",
         "",
-        "Rotated excerpts are the same excerpts turned about their source's vertical axis (y "
-        "for BVH, kineticstoolkit and MOTEK files, z otherwise) by a uniform random angle. "
-        "With rotation=True each excerpt is searched in the database reindexed with its own "
-        'source\'s vertical (vertical="z" for z-up sources, "y" for y-up ones), since one '
-        "database has one vertical axis.",
+        "Rotated excerpts are the same excerpts turned about their source's vertical axis "
+        "(`Clip.vertical`: z for body-frame clips, the room's vertical found at ingest for "
+        "the others) by a uniform random angle. With rotation=True each excerpt is searched "
+        "in the database reindexed with its own source's vertical, since one database has "
+        "one vertical axis.",
         "",
     ]
     lines += table_lines(
