@@ -132,16 +132,14 @@ class Catalogue:
         if held is not None:
             return held
         n = len(self.names)
-        by_name = np.arange(n, dtype=np.int64)  # the rows are in name order
-        if sort == "name":
-            column: NDArray[Any] = by_name
+        if sort == "name":  # the rows are in name order
+            column: NDArray[Any] = np.arange(n, dtype=np.int64)
         elif sort in self.codes:  # codes follow the values' sorted order
             column = self.codes[sort]
         else:
             column = self._columns[sort]
         # stable sorts keep name order among equal values, in both directions
         perm = np.argsort(-column if descending else column, kind="stable")
-        perm = by_name[perm]
         rank = np.empty(n, np.int64)
         rank[perm] = np.arange(n, dtype=np.int64)
         self._orders[(sort, descending)] = (perm, rank)

@@ -435,6 +435,7 @@ async function compare(result, item) {
     qStart,
     times: other.samples.times,
     points: turned.map(moved),
+    shift, // B moved onto A's span (m), its skeleton too
     skeleton: null,
   };
   view.setComparison(bSpan.map(moved));
@@ -472,11 +473,10 @@ async function compare(result, item) {
 async function loadComparedSkeleton(b, other) {
   const answer = await getJSON(`/clips/${b.key}/skeleton.json?max_frames=300`);
   if (compared !== b) return; // another comparison since
-  const shift = [0, 1, 2].map((k) => b.points[0][k] - reorient(other.samples.points[0], other.vertical, clip.vertical)[k]);
   const frames = answer.frames.map((pose) =>
     pose.map((p) => {
       const q = reorient(p, other.vertical, clip.vertical);
-      return q ? [q[0] + shift[0], q[1] + shift[1], q[2] + shift[2]] : q;
+      return q ? [q[0] + b.shift[0], q[1] + b.shift[1], q[2] + b.shift[2]] : q;
     }),
   );
   const inSpan = frames.filter((_, i) => answer.times[i] >= b.start - 1e-9 && answer.times[i] <= b.end + 1e-9);
