@@ -96,6 +96,14 @@ def _check_clips(store: Store, report: CheckReport) -> tuple[list[str], bool]:
             f"{n_old} clip(s) stored before body frames (schema 5) are in the room's frame: "
             "ingest their files again (`mdb ingest PATH`) to bring them into the body frame"
         )
+    no_path = conn.execute(
+        "SELECT COUNT(*) FROM descriptors WHERE kind = 'clip' AND path IS NULL"
+    ).fetchone()[0]
+    if no_path:
+        report.notes.append(
+            f"{no_path} clip descriptor(s) stored before schema 6 have no re-rank path, so "
+            "queries read those clips' targets instead: `mdb reindex` adds the paths"
+        )
     for _, name, frames, dims, k, n_t, first, last, blob, n_clip in rows:
         if n_t != k or first != 0 or last != frames - 1:
             broken.append(name)

@@ -399,6 +399,8 @@ def store_bench(clips: int, queries: int, write: bool) -> None:
                 print(f"rerank={rerank} {label}: median {med:.2f} ms, p99 {p99:.2f} ms", flush=True)
                 if rerank is None:
                     break  # nothing is cached without the re-rank
+        rows.append(("dtw", "first pass, targets read", *_without_paths(store, pick)))
+        print(f"rerank=dtw targets read: median {rows[-1][2]:.2f} ms", flush=True)
     now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     lines = [
         f"Measured {now} on {platform.node()} ({cpu_model()}, {os.cpu_count()} cores, "
@@ -406,9 +408,11 @@ def store_bench(clips: int, queries: int, write: bool) -> None:
         f"{queries} whole-clip queries (`mdb.retrieval.query.query`, k = {K}, clips drawn with "
         "seed "
         f"{SEED_QUERIES}) on a database of {clips} synthetic clips (`bench_serve.build`), one "
-        "faiss thread. The re-rank's first pass reads each candidate's targets (one SQLite "
-        "read per query); the second finds them in its memory cache "
-        "(`mdb.retrieval.rerank.PathCache`).",
+        "faiss thread. The re-rank's first pass takes each candidate's path from its "
+        "descriptor row (stored at ingest since schema 6, read with the candidates' spans); "
+        "the second finds them in its memory cache (`mdb.retrieval.rerank.PathCache`); "
+        "'targets read' is the first pass of a database whose rows have no paths (stored "
+        "before schema 6), whose candidates' targets are read (one SQLite read per query).",
         "",
         "| rerank | pass | median ms | p99 ms |",
         "|---|---|---|---|",
@@ -420,6 +424,28 @@ def store_bench(clips: int, queries: int, write: bool) -> None:
 
 
 SEED_QUERIES = 20261218
+
+
+def _without_paths(store: Any, pick: list[str]) -> tuple[float, float]:
+    """Median and p99 ms of the re-ranked first pass when the descriptor rows have no paths
+    (a database from before schema 6), in a transaction rolled back afterwards."""
+    from mdb.retrieval import rerank
+    from mdb.retrieval.query import query
+
+    conn = store.conn
+    conn.execute("BEGIN")
+    try:
+        conn.execute("UPDATE descriptors SET path = NULL WHERE kind = 'clip'")
+        rerank.CACHE = rerank.PathCache()
+        times = []
+        for name in pick:
+            t0 = time.perf_counter()
+            query(store, name, k=K, rerank="dtw")
+            times.append(time.perf_counter() - t0)
+    finally:
+        conn.execute("ROLLBACK")
+    times.sort()
+    return 1e3 * statistics.median(times), 1e3 * times[min(len(times) - 1, int(0.99 * len(times)))]
 
 
 def main() -> None:  # noqa: PLR0915 - a report: one section after another

@@ -15,6 +15,7 @@ from mdb.cli import main
 from mdb.dppla import approximate
 from mdb.ingest import IngestOptions, ingest
 from mdb.items import Part, parse_clip
+from mdb.retrieval import rerank as rerank_module
 from mdb.retrieval.descriptors import stored_options
 from mdb.retrieval.index import index_path, load
 from mdb.retrieval.query import query, search_targets
@@ -398,3 +399,47 @@ def test_cli_lists_copies_after_the_result(db, runner):
     assert len(line) == 1 and "(copies: " in line[0]
     none = runner.invoke(main, ["--db", str(db), "query", "--like", "131_01", "--rerank", "none"])
     assert none.exit_code == 0, none.output
+
+
+def test_rerank_paths_are_stored_and_old_rows_fall_back(db, tmp_path, monkeypatch):
+    """Clip descriptors carry their re-rank path (schema 6); a database whose rows lack it
+    (stored before) gives the same results by reading targets, `mdb check` says how to add
+    the paths, and `mdb reindex` adds them."""
+    from mdb.check import check
+    from mdb.retrieval.descriptors import span_path
+    from mdb.retrieval.index import reindex
+
+    path = fresh(db, tmp_path)
+    with Store(path) as s:
+        rows = s.conn.execute(
+            "SELECT t.name, d.start, d.end, d.path FROM descriptors d "
+            "JOIN tracks t ON t.id = d.track_id WHERE d.kind = 'clip'"
+        ).fetchall()
+        assert rows and all(r[3] is not None for r in rows)
+        name, start, end, blob = rows[0]
+        times, coords = s.targets_of(name)
+        np.testing.assert_allclose(
+            np.frombuffer(blob, "<f4").reshape(-1, 3), span_path(times, coords, start, end)
+        )
+        names = sorted(r[0] for r in rows)[:6]
+        reads: list[int] = []
+        many = s.targets_many
+        monkeypatch.setattr(s, "targets_many", lambda ns: reads.append(len(ns)) or many(ns))
+        monkeypatch.setattr(rerank_module, "CACHE", rerank_module.PathCache())
+        want = {n: query(s, n, k=4).to_json()["results"] for n in names}
+        assert reads == []  # every candidate's path came with its descriptor row
+        assert not any("re-rank path" in n for n in check(s).notes)
+        s.conn.execute("UPDATE descriptors SET path = NULL")
+        assert any("re-rank path" in n and "mdb reindex" in n for n in check(s).notes)
+        monkeypatch.setattr(rerank_module, "CACHE", rerank_module.PathCache())
+        for n in names:
+            got = query(s, n, k=4).to_json()["results"]
+            assert [r["name"] for r in got] == [r["name"] for r in want[n]], n
+            np.testing.assert_allclose(
+                [r["distance"] for r in got], [r["distance"] for r in want[n]], rtol=1e-5
+            )
+        assert reads and sum(reads) >= len(names)  # read from the targets instead
+        reindex(s)
+        assert not any("re-rank path" in n for n in check(s).notes)
+        blobs = s.conn.execute("SELECT path FROM descriptors WHERE kind = 'clip'").fetchall()
+        assert all(b[0] is not None for b in blobs)

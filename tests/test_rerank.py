@@ -126,3 +126,56 @@ def test_distances_read_every_candidate_once(monkeypatch):
     assert d1[0] == pytest.approx(0.0, abs=1e-6) and d1[1] > 0.01  # float32 paths
     rerank.rerank_distances(t, X, cands, read, opts, keep=2, key=("db", 2))
     assert len(reads) == 2  # a new generation reads afresh
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_stored_span_path_is_the_kernels(seed):
+    """The path kept with a clip descriptor (numpy, at ingest) is the one the re-rank
+    resamples from the targets (the compiled kernel, the reference)."""
+    from mdb.retrieval._dtw_kernel import span_paths_kernel
+    from mdb.retrieval.descriptors import span_path
+
+    rng = np.random.default_rng(seed)
+    K = int(rng.integers(2, 40))
+    t = np.cumsum(rng.uniform(0.01, 0.2, size=K))
+    X = rng.normal(size=(K, 3 + seed % 3))  # extra columns (stacked markers) are ignored
+    start = float(t[0] + rng.uniform(0, 0.3) * (t[-1] - t[0]))
+    end = float(t[-1] - rng.uniform(0, 0.3) * (t[-1] - start))
+    want = span_paths_kernel(
+        t, np.ascontiguousarray(X[:, :3]), np.array([0, K]), np.array([start]),
+        np.array([end - start]), rerank.POINTS,
+    )[0]  # fmt: skip
+    got = span_path(t, X, start, end)
+    assert got.dtype == np.float32 and got.shape == (rerank.POINTS, 3)
+    np.testing.assert_allclose(got, want, atol=1e-6 * max(1.0, float(np.abs(X).max())))
+
+
+def test_known_paths_are_not_read(monkeypatch):
+    """Candidates whose paths come with their descriptor rows are not read from targets;
+    the distances are those of reading them."""
+    from mdb.retrieval.descriptors import span_path
+
+    t = np.linspace(0, 2, 21)
+    X = np.column_stack([np.sin(t), np.cos(t), t]) * 0.1
+    clips = {"a": (t, X), "b": (t, X * 1.5), "c": (t, X[::-1].copy())}
+    reads: list[list[str]] = []
+
+    def read(names):
+        reads.append(list(names))
+        return {n: clips[n] for n in names}
+
+    opts = DescriptorOptions()
+    cands = [("a", 0.0, 2.0), ("b", 0.0, 2.0), ("c", 0.5, 2.0)]
+    monkeypatch.setattr(rerank, "CACHE", rerank.PathCache())
+    want = rerank.rerank_distances(t, X, cands, read, opts, keep=3, key=("db", 1))
+    assert reads == [["a", "b", "c"]]
+    monkeypatch.setattr(rerank, "CACHE", rerank.PathCache())
+    known = {(n, s, e): span_path(*clips[n], s, e) for n, s, e in cands[:2]}
+    known[("c", 0.0, 2.0)] = span_path(*clips["c"], 0.0, 2.0)  # another span: not c's
+    got = rerank.rerank_distances(t, X, cands, read, opts, keep=3, key=("db", 1), known=known)
+    assert reads[1:] == [["c"]]  # only the candidate without its path is read
+    np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-7)
+    bad = {("c", 0.5, 2.0): np.zeros((rerank.POINTS + 1, 3), np.float32)}  # other POINTS
+    monkeypatch.setattr(rerank, "CACHE", rerank.PathCache())
+    rerank.rerank_distances(t, X, cands, read, opts, keep=3, key=("db", 1), known=bad)
+    assert reads[2:] == [["a", "b", "c"]]  # a path of another length is not used

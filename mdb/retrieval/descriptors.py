@@ -304,15 +304,45 @@ def segments(times: NDArray[np.float64]) -> list[Segment]:
     return out
 
 
+#: Points of a clip descriptor's re-rank path (``mdb.retrieval.rerank.POINTS``).
+PATH_POINTS = 32
+
+
+def span_path(
+    times: NDArray[np.float64],
+    coords: NDArray[np.float64],
+    start: float,
+    end: float,
+    points: int = PATH_POINTS,
+) -> NDArray[np.float32]:
+    """The path the whole-clip re-rank compares: ``(points, 3)`` float32, metres.
+
+    The piecewise-linear path through ``(times (K,), coords (K, p))`` (its first three
+    coordinates) at ``points`` times uniformly over ``[start, end]`` (s), centred on its mean;
+    the same as ``mdb.retrieval._dtw_kernel.span_paths_kernel`` (the reference in the tests),
+    in numpy so that ingest needs no compiled kernel for it.
+    """
+    t = np.asarray(times, dtype=np.float64)
+    X = np.asarray(coords, dtype=np.float64)[:, :3]
+    if len(t) < 2:
+        P = np.repeat(X[:1], points, axis=0)
+    else:
+        P = path_at(t, X, start + (end - start) * np.arange(points) / (points - 1))
+    return (P - P.mean(axis=0)).astype(np.float32)
+
+
 @dataclass(frozen=True, eq=False)
 class Descriptor:
-    """One vector of a track: the whole clip (``duration`` None) or a segment window."""
+    """One vector of a track: the whole clip (``duration`` None) or a segment window;
+    ``path``: a clip descriptor's re-rank path (:func:`span_path` over its span), None for
+    segments."""
 
     kind: Literal["clip", "segment"]
     duration: float | None
     start: float
     end: float
     vector: NDArray[np.float32]
+    path: NDArray[np.float32] | None = None
 
 
 def track_descriptors(
@@ -337,7 +367,8 @@ def track_descriptors(
     last = [s.last for s in segs] + ([len(times) - 1] if whole else [])
     vectors = describe_windows(times, coords, np.array(first), np.array(last), opt)
     vec = vectors[-1] if clip is None else clip
-    out = [Descriptor("clip", None, float(t[0]), float(t[-1]), vec)]
+    start, end = float(t[0]), float(t[-1])
+    out = [Descriptor("clip", None, start, end, vec, span_path(times, coords, start, end))]
     for s, v in zip(segs, vectors, strict=False):
         out.append(Descriptor("segment", s.duration_class, s.start, s.end, v))
     return out

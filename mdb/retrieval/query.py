@@ -172,7 +172,8 @@ def search_targets(
             found += sub_probes(store, loaded, options, times, coords, found, exclude)
         found = _localise(store, options, times, coords, found, k)
     if rerank == "dtw" and not part:  # parts are already ranked by DTW
-        found = _rerank_clips(store, options, times, coords, found, k)
+        stored = {(r.name, r.start, r.end): r.path for r in rows.values() if r.path is not None}
+        found = _rerank_clips(store, options, times, coords, found, k, stored)
     found = _group_copies(store, found[: 2 * k + 1], part=part)
     results = [
         Match(r + 1, m.name, m.distance, m.start, m.end, m.copies) for r, m in enumerate(found[:k])
@@ -298,10 +299,12 @@ def _rerank_clips(
     coords: NDArray[np.float64],
     candidates: list[Match],
     k: int,
+    stored: dict[tuple[str, float, float], NDArray[np.float32]],
 ) -> list[Match]:
     """Re-order whole-clip candidates by warping-penalised DTW (``mdb.retrieval.rerank``);
     those that cannot be among the ``2k + 1`` best (the results before copies are folded) keep
-    their index order after the rest."""
+    their index order after the rest. ``stored``: the candidates' paths kept with their
+    descriptors (the others' targets are read)."""
     from mdb.retrieval.rerank import rerank_distances
 
     d = rerank_distances(
@@ -313,6 +316,7 @@ def _rerank_clips(
         keep=2 * k + 1,
         key=(store.identity(), store.generation(), options),
         descriptor=[m.distance for m in candidates],
+        known=stored,
     )
     order = sorted(range(len(candidates)), key=lambda j: (not np.isfinite(d[j]), d[j], j))
     return [

@@ -7,9 +7,11 @@ descriptors record), resampled to ``POINTS`` points uniformly in time, centred, 
 with ``scale`` divided by their RMS radius. The comparison is DTW within a Sakoe-Chiba band
 of ``BAND`` whose every horizontal or vertical step costs ``PENALTY`` times the query's mean
 squared radius: warping is allowed where it pays, but no longer erases the timing
-differences that tell two similar shapes apart. All candidates' targets are read in one
-query, resampled, and kept in memory (``PathCache``: a long-lived process such as ``mdb
-serve`` reads each clip once per database generation); all are compared in one numba call
+differences that tell two similar shapes apart. The candidates' paths come with their
+descriptor rows (computed at ingest: ``mdb.retrieval.descriptors.span_path``, stored since
+schema version 6); those of older rows are read from their targets, all in one query, and
+resampled. Paths are kept in memory (``PathCache``: a long-lived process such as ``mdb
+serve`` gets each clip once per database generation); all are compared in one numba call
 (``mdb.retrieval._dtw_kernel.rerank_kernel``), a candidate whose LB_Keogh bound, or partial cost,
 already exceeds the ``keep``-th best cost being abandoned.
 
@@ -20,17 +22,17 @@ from __future__ import annotations
 
 import math
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
-from mdb.retrieval.descriptors import DescriptorOptions
+from mdb.retrieval.descriptors import PATH_POINTS, DescriptorOptions
 from mdb.retrieval.localise import query_path
 from mdb.targets import AXES, TargetPath
 
-#: Points each path is resampled to.
-POINTS = 32
+#: Points each path is resampled to (the stored clip descriptors' paths have as many).
+POINTS = PATH_POINTS
 #: Sakoe-Chiba band, a fraction of POINTS.
 BAND = 0.1
 #: The score of a candidate is ``sqrt(dtw**2 + (DESCRIPTOR_WEIGHT * descriptor)**2)``, both
@@ -73,15 +75,27 @@ class PathCache:
         key: tuple[object, ...],
         spans: Sequence[tuple[str, float, float]],
         read: Callable[[Sequence[str]], dict[str, TargetPath]],
+        known: Mapping[tuple[str, float, float], NDArray[np.float32]] | None = None,
     ) -> NDArray[np.float64]:
-        """``(len(spans), POINTS, 3)``: the paths of ``spans``, the missing ones read in one
-        call of ``read`` (a clip it does not return gets a still path)."""
+        """``(len(spans), POINTS, 3)``: the paths of ``spans``; those neither held nor in
+        ``known`` (paths stored with the descriptors) read in one call of ``read`` (a clip
+        it does not return gets a still path)."""
         from mdb.retrieval._dtw_kernel import span_paths_kernel
 
         with self.lock:
             if key != self.key or len(self.paths) > CACHE_CLIPS:
                 self.key, self.paths = key, {}
             missing = [s for s in dict.fromkeys(spans) if s not in self.paths]
+        given = {}
+        if known:
+            given = {
+                s: p for s in missing if (p := known.get(s)) is not None and p.shape == (POINTS, 3)
+            }
+            missing = [s for s in missing if s not in given]
+        if given:
+            with self.lock:
+                if key == self.key:
+                    self.paths.update(given)
         if missing:
             got = read(sorted({s[0] for s in missing}))
             still = (np.zeros(2), np.zeros((2, 3)))
@@ -102,6 +116,7 @@ class PathCache:
             fresh = dict(zip(missing, P, strict=True))
         else:
             fresh = {}
+        fresh.update(given)
         with self.lock:
             held = self.paths if key == self.key else {}
             return np.stack([fresh[s] if s in fresh else held[s] for s in spans]).astype(np.float64)
@@ -120,6 +135,7 @@ def rerank_distances(
     keep: int,
     key: tuple[object, ...] = (),
     descriptor: Sequence[float] = (),
+    known: Mapping[tuple[str, float, float], NDArray[np.float32]] | None = None,
 ) -> NDArray[np.float64]:
     """Distances of the query path to each candidate ``(name, start, end)``.
 
@@ -134,6 +150,9 @@ def rerank_distances(
         key: the database state the candidates come from (identity, generation): paths
             are kept in memory under it; empty: nothing is kept.
         descriptor: the candidates' descriptor distances (weighted by DESCRIPTOR_WEIGHT).
+        known: candidates' paths already at hand (``DescriptorRow.path``, stored with the
+            clip descriptors since schema version 6), by ``(name, start, end)``: only the
+            others are read.
 
     Returns:
         ``(len(candidates),)`` RMS distances, ``inf`` for the abandoned.
@@ -148,7 +167,8 @@ def rerank_distances(
     penalty = PENALTY * float(np.mean(np.sum(Q**2, axis=1)))
     spans = [(c[0], float(c[1]), float(c[2])) for c in candidates]
     # the key names the resampling too: paths of another POINTS are never mixed in
-    paths = (CACHE if key else PathCache()).get((*key, POINTS) if key else ("once",), spans, read)
+    cache = CACHE if key else PathCache()
+    paths = cache.get((*key, POINTS) if key else ("once",), spans, read, known)
     extra = np.zeros(len(spans))
     if descriptor and DESCRIPTOR_WEIGHT:
         extra = POINTS * (DESCRIPTOR_WEIGHT * np.asarray(descriptor, dtype=np.float64)) ** 2

@@ -48,7 +48,8 @@ class CaptureInfo:
 class Descriptor(Protocol):
     """What the store keeps of one descriptor vector (``mdb.retrieval.descriptors.Descriptor``
     is one): the kind (``"clip"`` or ``"segment"``), the window duration class (s, None for a
-    clip), the span it covers (s) and the vector ``(dim,)`` float32."""
+    clip), the span it covers (s), the vector ``(dim,)`` float32 and, for a clip, the
+    re-rank path ``(m, 3)`` float32 (m) or None."""
 
     @property
     def kind(self) -> str: ...
@@ -60,6 +61,8 @@ class Descriptor(Protocol):
     def end(self) -> float: ...
     @property
     def vector(self) -> NDArray[np.float32]: ...
+    @property
+    def path(self) -> NDArray[np.float32] | None: ...
 
 
 @dataclass(frozen=True, eq=False)
@@ -187,8 +190,8 @@ def _insert_descriptors(
     conn: sqlite3.Connection, track_id: int | None, descriptors: Sequence[Descriptor]
 ) -> None:
     conn.executemany(
-        "INSERT INTO descriptors (track_id, kind, duration, start, end, vector) "
-        "VALUES (?, ?, ?, ?, ?, ?)",
+        "INSERT INTO descriptors (track_id, kind, duration, start, end, vector, path) "
+        "VALUES (?, ?, ?, ?, ?, ?, ?)",
         (
             (
                 track_id,
@@ -197,6 +200,7 @@ def _insert_descriptors(
                 d.start,
                 d.end,
                 np.ascontiguousarray(d.vector, dtype="<f4").tobytes(),
+                None if d.path is None else np.ascontiguousarray(d.path, dtype="<f4").tobytes(),
             )
             for d in descriptors
         ),
@@ -559,15 +563,17 @@ class Store:
         return np.frombuffer(row[0], dtype="<f4").copy()
 
     def descriptor_rows(self, ids: Sequence[int]) -> dict[int, DescriptorRow]:
-        """Clip name and span of each descriptor id (unknown ids are left out)."""
+        """Clip name, span and re-rank path of each descriptor id (unknown ids are left
+        out)."""
         out: dict[int, DescriptorRow] = {}
         for r in _select_in(
             self.conn,
-            "SELECT d.id, t.name, d.kind, d.start, d.end FROM descriptors d "
+            "SELECT d.id, t.name, d.kind, d.start, d.end, d.path FROM descriptors d "
             "JOIN tracks t ON t.id = d.track_id WHERE d.id IN ({marks})",
             [int(i) for i in ids],
         ):
-            out[int(r[0])] = DescriptorRow(int(r[0]), from_db(r[1]), r[2], r[3], r[4])
+            path = None if r[5] is None else np.frombuffer(r[5], dtype="<f4").reshape(-1, 3)
+            out[int(r[0])] = DescriptorRow(int(r[0]), from_db(r[1]), r[2], r[3], r[4], path)
         return out
 
     def track_points(self, name: str) -> dict[str, NDArray[np.float64]]:
@@ -637,13 +643,16 @@ class Store:
 
 @dataclass(frozen=True)
 class DescriptorRow:
-    """Where a descriptor comes from: its clip and the span it covers (seconds)."""
+    """Where a descriptor comes from: its clip and the span it covers (seconds); ``path``:
+    a clip descriptor's re-rank path ``(m, 3)`` float32 metres (None for segments, and for
+    descriptors stored before schema version 6)."""
 
     id: int
     name: str
     kind: str
     start: float
     end: float
+    path: NDArray[np.float32] | None = None
 
 
 def open_store(path: Path | str) -> Store:

@@ -40,6 +40,7 @@ MIGRATIONS: dict[int, Callable[[sqlite3.Connection], None]] = {
     3: _script("store-3.sql"),
     4: _script("store-4.sql"),
     5: _script("store-5.sql"),
+    6: _script("store-6.sql"),
 }
 SCHEMA_VERSION = max(MIGRATIONS)
 
