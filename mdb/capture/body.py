@@ -7,6 +7,16 @@ right shoulder, the left wrist to the left one, both in the same torso axes. The
 of the simulated humanoid (``mdb/smm/humanoid.xml``: x forward, y left, z up), so a body-frame
 path plays on the arm as it is, at the arm-length ratio.
 
+A shoulder missing for some frames, while the other shoulder, the neck and the chest are all
+there, is carried across the gap with them as one rigid body (:func:`rigid_fill`, as a
+a lab's "rigid body fill", with the shoulder's offset from those three interpolated across
+the gap): the frame then exists in those frames, and the
+track is not cut there. Its note says how many frames were filled so. On the tennis serve
+with its right shoulder knocked out in 145 frames (gaps up to 0.84 s; the corpus'
+``kinematics_tennis_serve_nan.c3d`` against the complete file), the filled shoulder is off by
+8.9 mm median, 46 mm at worst: the acromion marker moves 10-16 cm against the thorax in a
+serve.
+
 What the frame removes: where the person stands in the room and which way they face (a walk's
 heading changes do not leak into the path); what it keeps: the arm's motion about its shoulder,
 including what the torso's own lean adds (the axes follow the shoulders' line, not the spine).
@@ -78,6 +88,91 @@ def _mean_point(capture: Capture, mark: Landmark) -> NDArray[np.float64] | None:
     if not mark:
         return None
     return np.asarray(capture.positions[:, list(mark.indices), :].mean(axis=1), dtype=np.float64)
+
+
+def rigid_fill(
+    point: NDArray[np.float64], refs: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Fill a point's missing frames by carrying it with three reference points.
+
+    The references ``a, b, c`` make a frame at each time (origin their centroid, axes from
+    ``a - b`` and ``c - b`` by Gram-Schmidt). Where the point and all references are present,
+    the point's coordinates in that frame are known; across a gap (the point missing, the
+    references present) they are interpolated by PCHIP through the known ones, and held at
+    the nearest known value before the first and after the last, and the point is put back in
+    the room. A rigid body moving any way is recovered exactly; a point that also moves
+    against the references (a shoulder against the thorax) follows their trend across the gap.
+
+    Args:
+        point: ``(n, 3)`` positions, NaN where missing.
+        refs: ``(n, 3, 3)`` the three references per frame, NaN where missing.
+
+    Returns:
+        The filled copy ``(n, 3)`` and which frames were filled ``(n,)``.
+    """
+    out = np.array(point, dtype=np.float64)
+    filled = np.zeros(len(out), dtype=bool)
+    origin, axes = _triad(np.asarray(refs, dtype=np.float64))
+    ref_ok = np.isfinite(axes).all(axis=(1, 2))
+    have = np.isfinite(out).all(axis=1)
+    known, todo = np.flatnonzero(have & ref_ok), np.flatnonzero(~have & ref_ok)
+    if len(known) == 0 or len(todo) == 0:
+        return out, filled
+    local = np.einsum("nji,nj->ni", axes[known], out[known] - origin[known])
+    if len(known) == 1:
+        at = np.repeat(local, len(todo), axis=0)
+    else:
+        from scipy.interpolate import PchipInterpolator
+
+        at = PchipInterpolator(known, local)(np.clip(todo, known[0], known[-1]))
+    out[todo] = origin[todo] + np.einsum("nij,nj->ni", axes[todo], at)
+    filled[todo] = True
+    return out, filled
+
+
+def _triad(refs: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Origin ``(n, 3)`` and axes ``(n, 3, 3)`` (columns) of three points per frame; NaN where
+    they are missing or too close to a line."""
+    a, b, c = refs[:, 0], refs[:, 1], refs[:, 2]
+    u = a - b
+    nu = np.linalg.norm(u, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        e1 = u / nu[:, None]
+        v = c - b
+        v = v - np.sum(v * e1, axis=1)[:, None] * e1
+        nv = np.linalg.norm(v, axis=1)
+        e2 = v / nv[:, None]
+    axes = np.stack([e1, e2, np.cross(e1, e2)], axis=2)
+    flat = ~(nv > _FLAT * nu) | ~(nu > 0)
+    axes[flat] = np.nan
+    return refs.mean(axis=1), axes
+
+
+#: Three references whose third lies closer than this share of the first two's distance to
+#: their line give no frame.
+_FLAT = 0.05
+
+
+def _filled_shoulders(
+    capture: Capture, marks: Landmarks, right: NDArray[np.float64], left: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], str]:
+    """The shoulders with their gaps rigid-filled from the other shoulder, the neck and the
+    chest (:func:`rigid_fill`), and a note of what was filled (``""``: nothing)."""
+    neck, chest = _mean_point(capture, marks.neck), _mean_point(capture, marks.chest)
+    if neck is None or chest is None or set(marks.neck.indices) & set(marks.chest.indices):
+        return right, left, ""
+    by_side = {"R": marks.shoulder, "L": marks.other_shoulder}
+    if marks.side != "R":
+        by_side = {"R": marks.other_shoulder, "L": marks.shoulder}
+    right_f, fr = rigid_fill(right, np.stack([left, neck, chest], axis=1))
+    left_f, fl = rigid_fill(left, np.stack([right, neck, chest], axis=1))
+    notes = [
+        f"{by_side[s].name} filled in {int(f.sum())} frames as a rigid body with "
+        f"{by_side['L' if s == 'R' else 'R'].name}, {marks.neck.name}, {marks.chest.name}"
+        for s, f in (("R", fr), ("L", fl))
+        if f.any()
+    ]
+    return right_f, left_f, "; ".join(notes)
 
 
 def find_up(capture: Capture, marks: Landmarks) -> Up:
@@ -177,7 +272,9 @@ def body_frame(capture: Capture, marks: Landmarks) -> BodyFrame | str:
     names = (marks.shoulder.name, marks.other_shoulder.name)
     if marks.side != "R":
         names = names[::-1]
-    frame = BodyFrame(up, right, left, f"shoulders {names[0]} / {names[1]}, up {up.how}")
+    right, left, fill = _filled_shoulders(capture, marks, right, left)
+    how = f"shoulders {names[0]} / {names[1]}, up {up.how}" + (f"; {fill}" if fill else "")
+    frame = BodyFrame(up, right, left, how)
     covered = frame.coverage()
     if covered < MIN_COVERAGE:
         return (

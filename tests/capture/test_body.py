@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from mdb.capture import Capture, extract_tracks, find_landmarks, read_capture
-from mdb.capture.body import Up, body_frame, find_up, other_shoulder_in_body
+from mdb.capture.body import Up, body_frame, find_up, other_shoulder_in_body, rigid_fill
 from mdb.targets import AXES
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -36,6 +36,7 @@ def _walker(labels: dict[str, str], *, up: str = "z", heading=None, n: int = 400
         "rsho": np.array([0.0, -0.18, 1.45]),
         "lsho": np.array([0.0, 0.18, 1.45]),
         "c7": np.array([-0.08, 0.0, 1.5]),
+        "strn": np.array([0.1, 0.0, 1.3]),
         "rasi": np.array([0.1, -0.12, 1.0]),
         "lasi": np.array([0.1, 0.12, 1.0]),
     }
@@ -200,3 +201,71 @@ def test_the_other_shoulder_in_the_body_frame() -> None:
     assert got is not None
     np.testing.assert_allclose(got, np.tile([0.0, -0.36, 0.0], (n, 1)))
     assert other_shoulder_in_body({"shoulder": right}, "R", "+z") is None
+
+
+def test_rigid_fill_recovers_a_rigid_body_exactly() -> None:
+    rng = np.random.default_rng(3)
+    n = 300
+    t = np.arange(n) / 100.0
+    # a body tumbling and travelling: rotation about a moving axis, angle growing
+    axis = np.column_stack([np.sin(t), np.cos(0.7 * t), 0.5 + 0 * t])
+    axis /= np.linalg.norm(axis, axis=1)[:, None]
+    ang = 2.0 * t
+    K = np.zeros((n, 3, 3))
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -axis[:, 2], axis[:, 1], -axis[:, 0]
+    K -= K.transpose(0, 2, 1)
+    R = np.eye(3) + np.sin(ang)[:, None, None] * K + (1 - np.cos(ang))[:, None, None] * (K @ K)
+    move = np.column_stack([t, np.sin(t), 0.1 * t**2])
+    body = rng.normal(scale=0.2, size=(4, 3))  # three references and the point
+    room = np.einsum("nij,kj->nki", R, body) + move[:, None]
+    point = room[:, 3].copy()
+    for a, b in ((0, 5), (40, 90), (150, 151), (280, 300)):  # gaps at both ends too
+        point[a:b] = np.nan
+    refs = room[:, :3].copy()
+    refs[60, 1] = np.nan  # a frame without its references stays missing
+    got, filled = rigid_fill(point, refs)
+    gap = ~np.isfinite(point).all(axis=1)
+    assert np.array_equal(filled, gap & (np.arange(n) != 60))
+    np.testing.assert_allclose(got[filled], room[filled, 3], atol=1e-9)
+    assert np.isnan(got[60]).all()
+    # references on a line give no frame: nothing is filled
+    line = np.stack([move, move + 1.0, move + 2.0], axis=1)
+    assert not rigid_fill(point, line)[1].any()
+
+
+def test_a_shoulder_gap_is_carried_by_the_torso_not_cut() -> None:
+    labels = {**PIG, "strn": "STRN"}
+    capture, body = _walker(labels)
+    positions = capture.positions.copy()
+    rsho = capture.labels.index("RSHO")
+    positions[100:150, rsho] = np.nan  # 0.5 s, five times the default max_gap
+    gapped = Capture(**{**capture.__dict__, "positions": positions})
+    (track,) = extract_tracks(gapped)
+    assert track.frame == "body" and len(track.samples) == len(body)
+    assert "RSHO filled in 50 frames as a rigid body with LSHO, C7, STRN" in track.frame_note
+    np.testing.assert_allclose(track.samples, body, atol=1e-9)
+    # without a chest point there is no rigid fill: the track is cut at the gap
+    plain = Capture(**{**capture.__dict__, "positions": positions})
+    no_chest = [i for i, x in enumerate(plain.labels) if x != "STRN"]
+    cut = Capture(
+        **{
+            **plain.__dict__,
+            "labels": tuple(plain.labels[i] for i in no_chest),
+            "positions": positions[:, no_chest],
+            "gaps": plain.gaps[:, no_chest],
+        }
+    )
+    assert len(extract_tracks(cut)) == 2
+
+
+def test_the_gapped_tennis_serve_plays_in_one_piece(corpus: Path) -> None:
+    """The corpus' serve with its right shoulder knocked out (145 frames, gaps up to
+    0.84 s) gives one body-frame track, close to the complete file's."""
+    gapped = read_capture(corpus / "kineticstoolkit" / "kinematics_tennis_serve_nan.c3d")
+    full = read_capture(corpus / "kineticstoolkit" / "kinematics_tennis_serve.c3d")
+    (track,) = extract_tracks(gapped)
+    (ref,) = extract_tracks(full)
+    assert track.frame == "body" and "filled in 145 frames" in track.frame_note
+    err = np.linalg.norm(track.samples - ref.samples, axis=1)
+    assert np.median(err) < 1e-6  # frames with the shoulder are untouched
+    assert np.max(err) < 0.1  # 82 mm at worst in the filled frames (a fast overhead arm)
