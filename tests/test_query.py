@@ -443,3 +443,33 @@ def test_rerank_paths_are_stored_and_old_rows_fall_back(db, tmp_path, monkeypatc
         assert not any("re-rank path" in n for n in check(s).notes)
         blobs = s.conn.execute("SELECT path FROM descriptors WHERE kind = 'clip'").fetchall()
         assert all(b[0] is not None for b in blobs)
+
+
+def test_a_still_query_keeps_the_index_order(tmp_path):
+    """Still probes (noise on a held pose) are told apart by duration in the index; DTW over
+    their noise would rank a perfectly constant clip first, so the re-rank leaves them be."""
+    from mdb.datasets import gesture
+    from mdb.retrieval.rerank import is_still
+    from tests.reliability.conftest import write_csv
+
+    rng = np.random.default_rng(7)
+    folder = tmp_path / "still"
+    folder.mkdir()
+    held = np.array([0.2, -0.1, 1.1])
+    for i in range(3):  # 2 s probes at 100 Hz, 0.3 mm of noise
+        write_csv(folder / f"probe{i}.csv", held + rng.normal(scale=3e-4, size=(200, 3)))
+    write_csv(folder / "constant.csv", np.tile(held, (1000, 1)))  # 10 s, exactly still
+    write_csv(folder / "circle.csv", gesture("circle", n=300, seed=1))
+    with Store(tmp_path / "db.sqlite") as s:
+        ingest(s, [folder], IngestOptions(workers=1))
+        assert is_still(*s.targets_of("probe0")) and not is_still(*s.targets_of("circle"))
+        from mdb.retrieval.rerank import rerank_distances
+
+        t, c = s.targets_of("probe0")
+        cands = [(n, *s.targets_of(n)[0][[0, -1]]) for n in ("probe1", "probe2", "constant")]
+        d = rerank_distances(t, c, cands, s.targets_many, stored_options(s), keep=3)
+        assert d[2] < min(d[:2])  # DTW alone: the constant clip is "nearest"
+        plain = query(s, "probe0", k=3, rerank=None).results
+        again = query(s, "probe0", k=3, rerank="dtw").results
+        assert [m.name for m in again] == [m.name for m in plain]
+        assert {m.name for m in plain[:2]} == {"probe1", "probe2"}

@@ -304,8 +304,12 @@ def _rerank_clips(
     """Re-order whole-clip candidates by warping-penalised DTW (``mdb.retrieval.rerank``);
     those that cannot be among the ``2k + 1`` best (the results before copies are folded) keep
     their index order after the rest. ``stored``: the candidates' paths kept with their
-    descriptors (the others' targets are read)."""
-    from mdb.retrieval.rerank import rerank_distances
+    descriptors (the others' targets are read). A still query (``rerank.is_still``: nothing
+    but noise to compare) keeps the index's order and distances."""
+    from mdb.retrieval.rerank import is_still, rerank_distances
+
+    if is_still(times, coords):
+        return candidates
 
     d = rerank_distances(
         times,

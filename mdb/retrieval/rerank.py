@@ -39,6 +39,12 @@ BAND = 0.1
 #: RMS-like distances: the index's descriptor distance (which also sees the speed profile
 #: and duration) keeps a say.
 DESCRIPTOR_WEIGHT = 0.0
+#: A query whose path (centred, before any scaling) has an RMS radius below this, metres,
+#: is still: marker noise on a held pose (the corpus' still probing takes: 0.3-0.7 mm; its
+#: static calibration trials: 2-9 mm). DTW between noise paths ranks a perfectly constant
+#: clip first whatever its duration, so a still query keeps the index's order, which sees
+#: the duration (docs/retrieval.md, "Failures, honestly").
+STILL = 0.001
 #: Cost of one non-diagonal warping step, times the query's mean squared radius
 #: (chosen on the development sets, docs/retrieval.md "Labelled motions").
 PENALTY = 0.05
@@ -123,6 +129,12 @@ class PathCache:
 
 
 CACHE = PathCache()
+
+
+def is_still(times: NDArray[np.float64], coords: NDArray[np.float64]) -> bool:
+    """Whether a query path ``(times (K,) s, coords (K, p) m)`` is still (:data:`STILL`)."""
+    P = query_path(times, coords, DescriptorOptions(scale=False), POINTS)
+    return float(np.sqrt(np.mean(np.sum(P**2, axis=1)))) < STILL
 
 
 def rerank_distances(
