@@ -217,3 +217,45 @@ def test_file_queries_are_made_as_the_database_was_ingested(tmp_path, captures):
         got = options_of(store)
         assert (got.frame, got.band, got.max_gap, got.rate) == ("world", "auto", 0.25, 0.9)
         assert options_of(store, frame="body").frame == "body"  # overrides win
+
+
+def test_a_one_file_ingest_spares_numba_and_a_run_of_several_takes_it(tmp_path, corpus):
+    """numba's start-up (~1 s) would be most of a small one-file ingest: numpy paths serve it.
+    A run of several files takes the compiled kernels for all (the same stored results,
+    whatever the runner)."""
+    import subprocess
+    import sys
+
+    small = corpus / "BTKData/C3DSamples/PiG/PiG_Calibration-FlatFoot-Full.c3d"
+    trc = corpus / "BTKData/TRCSamples/MOTEK/T.trc"
+    code = (
+        "import sys; from mdb.store import Store; from mdb.ingest import IngestOptions, ingest; "
+        "s = Store(sys.argv[1]); ingest(s, sys.argv[2:], IngestOptions(workers=1)); "
+        "print(sorted({r[0] for r in s.conn.execute('SELECT solver FROM tracks')}), "
+        "'numba' in sys.modules)"
+    )
+
+    def run_ingest(db: str, *files: Path) -> str:
+        args = [sys.executable, "-c", code, str(tmp_path / db), *map(str, files)]
+        return subprocess.run(args, check=True, capture_output=True, text=True).stdout.strip()
+
+    assert run_ingest("one.sqlite", small) == "['small'] False"
+    assert run_ingest("trc.sqlite", trc) == "['small'] False"
+    solvers, numba = run_ingest("two.sqlite", small, trc).rsplit(" ", 1)
+    assert "small" not in solvers and numba == "True"
+
+
+def test_warm_up_loads_the_compiled_solver_before_workers_fork():
+    """Its small path would take the numpy solver: the workers would then each pay numba's
+    start-up for their first large track."""
+    import subprocess
+    import sys
+
+    code = (
+        "from mdb.ingest.pipeline import IngestOptions, _warm_up; "
+        "from mdb.retrieval.descriptors import DescriptorOptions; "
+        "_warm_up(IngestOptions(), DescriptorOptions()); "
+        "from mdb.dppla import _kernels as kr; "
+        "assert kr.cost_table.signatures and kr.penalized.signatures"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -297,11 +297,15 @@ class TextFile:
     """
 
     def __init__(self, path: Path, display: str) -> None:
-        from mdb.capture._kernels import scan_lines
+        from mdb.capture import small
 
         self.data = read_bytes(path, display)
         self._lines: list[str] | None = None
         self._buf = np.frombuffer(self.data, dtype=np.uint8)
+        if small.use_small(len(self.data)):
+            scan_lines = small.scan_lines
+        else:
+            from mdb.capture._kernels import scan_lines
         # Where lines end in LF or CRLF only, the byte lines are those of splitlines().
         plain, self._starts = scan_lines(self._buf)
         self.plain = bool(plain)
@@ -380,9 +384,17 @@ def _parse_bytes(
     empty: frozenset[str],
 ) -> TextTable | None:
     """:func:`parse_table` of the lines of ``buf`` that start at ``starts`` (then the end)."""
-    from mdb.capture._kernels import parse_table as compiled
+    from mdb.capture import small
 
     n_lines = len(starts) - 1
+    size = int(starts[-1] - starts[0])
+    if small.use_small(size) and small.empty_is_safe(empty):
+        parsed = small.parse_table(buf, starts, ord(delimiter), n_cols, empty)
+        if parsed is None:
+            return None
+        return TextTable(values=parsed[0], fields=parsed[1], blank=parsed[2], extra=parsed[3])
+    from mdb.capture._kernels import parse_table as compiled
+
     values, fields, blank, extra, hard, n_hard = compiled(
         buf, np.ascontiguousarray(starts), ord(delimiter), n_cols, max(1024, n_lines)
     )

@@ -177,7 +177,12 @@ def forward_kinematics(joints: list[Joint], motion: NDArray[np.float64]) -> NDAr
     Returns:
         ``(n_frames, n_joints, 3)`` positions in file units.
     """
-    from mdb.capture._kernels import forward_kinematics as compiled
+    from mdb.capture import small
+
+    if small.use_small(motion.shape[0] * len(joints), small.SMALL_MAX_JOINT_FRAMES):
+        compiled = small.forward_kinematics
+    else:
+        from mdb.capture._kernels import forward_kinematics as compiled
 
     parents, kinds, axes, columns, counts = _channel_table(joints)
     offsets = np.array([j.offset for j in joints], dtype=np.float64).reshape(len(joints), 3)
@@ -311,6 +316,13 @@ def _motion_header(lines: list[str], start: int, display: str) -> tuple[int, flo
 def _motion_values(buf: NDArray[np.uint8], display: str) -> NDArray[np.float64]:
     """All numbers of the MOTION rows (their bytes), in order (one compiled pass, ``float()``
     for the rare tokens it does not take)."""
+    from mdb.capture import small
+
+    if small.use_small(buf.shape[0]):
+        values = small.parse_flat(buf)
+        if values is None:
+            raise fail(display, "BVH motion data holds a value that is not a number")
+        return values
     from mdb.capture._kernels import parse_flat
 
     parts: list[NDArray[np.float64]] = []

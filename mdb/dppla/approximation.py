@@ -22,8 +22,10 @@ class Approximation:
         band: the longest segment allowed, in samples (``indices`` gaps are ``<= band``).
         solver: how the optimum was found: ``"lagrangian"`` (a penalised recursion that
             yielded exactly K targets), ``"restricted"`` (the exact recursion over the
-            near-optimal states the penalised bounds leave), ``"fewest"``, ``"all"``, or
-            ``"windowed"`` (independent windows, each solved exactly).
+            near-optimal states the penalised bounds leave), ``"fewest"``, ``"all"``,
+            ``"small"`` (the layered recursion in numpy, for a small problem before the
+            compiled kernels are loaded), or ``"windowed"`` (independent windows, each solved
+            exactly).
     """
 
     indices: NDArray[np.int64]

@@ -8,6 +8,7 @@ least squared error to ``X``. See ``docs/dppla.md`` for the method and why it is
 from __future__ import annotations
 
 import math
+import sys
 from typing import Literal
 
 import numpy as np
@@ -24,6 +25,23 @@ TOLERANCE_BAND_CAP = 64
 AUTO_BAND_FACTOR = 2
 #: The restricted exact recursion gives up above this many (node, count) states per sample.
 MAX_STATES_PER_SAMPLE = 256
+#: While the compiled kernels are not loaded, problems of at most this much work are solved
+#: in numpy by :mod:`mdb.dppla.small` instead of paying numba's start-up (~1.1 s). The work is
+#: counted in elements of a layer step (a few ns each): ``n band`` per layer of the layered
+#: recursion plus ``_LAYER_OVERHEAD`` for its numpy calls, and ``4 n band p`` for the cost
+#: table. Measured: at most about 3.5 ms (docs/dppla.md).
+SMALL_MAX_WORK = 1_200_000
+_LAYER_OVERHEAD = 5_000
+#: The module whose presence in ``sys.modules`` means numba's start-up is already paid.
+_KERNELS = "mdb.dppla._kernels"
+
+
+def _small(layers: int, shape: tuple[int, ...], band: int) -> bool:
+    """Whether a problem of ``layers`` layers over ``(n, p)`` samples goes to numpy: it is
+    small, and numba is not loaded (once it is, the compiled solver is the faster)."""
+    n, p = shape
+    work = layers * (n * band + _LAYER_OVERHEAD) + 4 * n * band * p
+    return work <= SMALL_MAX_WORK and _KERNELS not in sys.modules
 
 
 def approximate(
@@ -150,6 +168,11 @@ def _check_tolerance(tolerance: float) -> float:
 
 
 def _solve_k(X: NDArray[np.float64], Xc: NDArray[np.float64], K: int, band: int) -> Approximation:
+    if _small(K - 1, X.shape, band):
+        from mdb.dppla import small
+
+        idx = small.exact(small.cost_table(Xc, band), K - 1)
+        return Approximation(idx, X[idx], X.shape[0], small.direct_sse(X, idx), band, "small")
     from mdb.dppla import _kernels as kr
 
     C = kr.cost_table(Xc, band)
@@ -289,8 +312,6 @@ class _Search:
 def _solve_tolerance(
     X: NDArray[np.float64], Xc: NDArray[np.float64], tol: float, band: BandArg
 ) -> Approximation:
-    from mdb.dppla import _kernels as kr
-
     n = X.shape[0]
     scale = float(np.abs(Xc).max())
     # Chord errors from the table carry rounding of about eps * band * scale**2 each: a
@@ -299,9 +320,18 @@ def _solve_tolerance(
     # With the paper's band, which depends on K, iterate K = fewest(band), band = paper(K)
     # from a cap: each K is a lower bound on the answer, so the fixed point is the fewest.
     B = min(band, n - 1) if isinstance(band, int) else min(n - 1, TOLERANCE_BAND_CAP)
+    # Up to n - 1 layers at the first band, and the band only shrinks.
+    use_small = _small(n - 1, X.shape, B)
     while True:
-        C = kr.cost_table(Xc, B)
-        idx, solver = _Search(C).fewest_within(n * tol * tol + rounding * B)
+        threshold = n * tol * tol + rounding * B
+        if use_small:
+            from mdb.dppla import small
+
+            idx, solver = small.fewest_within(small.cost_table(Xc, B), threshold), "small"
+        else:
+            from mdb.dppla import _kernels as kr
+
+            idx, solver = _Search(kr.cost_table(Xc, B)).fewest_within(threshold)
         K = len(idx)
         want = paper_band(n, K)
         if band == "auto":
@@ -309,7 +339,8 @@ def _solve_tolerance(
         if isinstance(band, int) or want >= B:
             break
         B = want
-    return Approximation(idx, X[idx], n, float(kr.direct_sse(X, idx)), B, solver)
+    sse = small.direct_sse(X, idx) if use_small else float(kr.direct_sse(X, idx))
+    return Approximation(idx, X[idx], n, sse, B, solver)
 
 
 def _windowed(

@@ -26,7 +26,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from mdb.errors import InvalidInputError, MdbError, one_line
-from mdb.ingest.pipeline import IngestOptions, Recorder, Result, WorkItem, safe_process
+from mdb.ingest.pipeline import (
+    IngestOptions,
+    Recorder,
+    Result,
+    WorkItem,
+    load_compiled,
+    safe_process,
+)
 from mdb.retrieval.descriptors import DescriptorOptions
 
 if TYPE_CHECKING:
@@ -325,6 +332,7 @@ def process_batch(
     Returns:
         One result per item, in order: ``(CaptureInfo, [TrackRecord])`` or a one-line error.
     """
+    load_compiled()  # as a local run of several files: the same stored results
     if blobs is None:
         out: list[Result] = []
         for key, sha, size in items:

@@ -16,6 +16,7 @@ from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol, TypeAlias
 
@@ -508,9 +509,12 @@ def run_local(
 ) -> None:
     """The default :class:`Runner`: ``options.workers`` processes here (None: one per core).
 
-    With one worker, or one file, files are processed in this process.
+    With one worker, or one file, files are processed in this process. A run of several files
+    takes the compiled kernels for every file (:func:`load_compiled`).
     """
     workers = options.workers or os.cpu_count() or 1
+    if len(todo) > 1:
+        load_compiled()
     if workers <= 1 or len(todo) <= 1:
         for key, sha, size in todo:
             record(key, safe_process(key, sha, size, options, describe))
@@ -538,7 +542,8 @@ def _run_pool(
         _warm_up(options, describe)
     ctx = multiprocessing.get_context("fork" if fork else "spawn")
     retry: list[WorkItem] = []
-    with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx) as pool:
+    pool_of = partial(ProcessPoolExecutor, mp_context=ctx, initializer=load_compiled)
+    with pool_of(max_workers=min(workers, len(todo))) as pool:
         largest_first = sorted(todo, key=lambda item: -item[2])
         submitted = {
             item[0]: pool.submit(safe_process, *item, options, describe) for item in largest_first
@@ -550,11 +555,25 @@ def _run_pool(
                 retry.append(item)
     # A worker died (killed, out of memory): try each remaining file alone, once.
     for item in retry:
-        with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
+        with pool_of(max_workers=1) as pool:
             try:
                 record(item[0], pool.submit(safe_process, *item, options, describe).result())
             except BrokenProcessPool:
                 record(item[0], f"{item[0]}: the worker process died while reading it")
+
+
+def load_compiled() -> None:
+    """Import the compiled kernels, so that from now on every input takes them.
+
+    Small inputs take numpy paths (:mod:`mdb.dppla.small`, :mod:`mdb.capture.small`) only
+    while these are not imported: a one-file ingest is spared numba's start-up (~1 s) for
+    milliseconds of work. A run of several files, in any runner, takes the compiled paths for
+    all its files, so that what it stores (the ``solver`` of each track, the last bits of its
+    SSE, which of equally good targets) does not depend on the order of the files or on
+    which worker had loaded what.
+    """
+    import mdb.capture._kernels  # noqa: F401
+    import mdb.dppla._kernels  # noqa: F401
 
 
 def _warm_up(options: IngestOptions, describe: DescriptorOptions) -> None:
@@ -564,6 +583,8 @@ def _warm_up(options: IngestOptions, describe: DescriptorOptions) -> None:
 
     import mdb.capture  # noqa: F401  (the readers)
     from mdb.retrieval.descriptors import track_descriptors
+
+    load_compiled()  # else this small path would take the numpy solver and load nothing
 
     t = np.linspace(0.0, 1.0, 64)
     path = np.column_stack([np.sin(6 * t), np.cos(5 * t), t])

@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from mdb.dppla import approximate, layered_reference, squared_error
 from tests.dppla.oracle import exhaustive, layered_python
+from tests.dppla.paths import PATHS, forced
 
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -39,11 +40,13 @@ def problems(draw, max_n: int = 11, max_p: int = 9):
     return X, K, band
 
 
+@pytest.mark.parametrize("path", PATHS)
 @SETTINGS
 @given(problems())
-def test_matches_exhaustive_search(problem):
+def test_matches_exhaustive_search(path, problem):
     X, K, band = problem
-    a = approximate(X, n_targets=K, band=band)
+    with forced(path):
+        a = approximate(X, n_targets=K, band=band)
     assert a.n_targets == K
     assert a.indices[0] == 0 and a.indices[-1] == len(X) - 1
     assert np.all(np.diff(a.indices) >= 1) and np.diff(a.indices).max() <= band
@@ -52,11 +55,13 @@ def test_matches_exhaustive_search(problem):
     assert a.sse == pytest.approx(squared_error(X, a.indices), rel=1e-12, abs=1e-12)
 
 
+@pytest.mark.parametrize("path", PATHS)
 @settings(max_examples=40, deadline=None)
 @given(problems(max_n=40, max_p=3))
-def test_matches_python_layered_recursion(problem):
+def test_matches_python_layered_recursion(path, problem):
     X, K, band = problem
-    a = approximate(X, n_targets=K, band=band)
+    with forced(path):
+        a = approximate(X, n_targets=K, band=band)
     assert a.sse == pytest.approx(layered_python(X, K, band), rel=1e-9, abs=1e-9)
 
 

@@ -1,0 +1,205 @@
+"""The text readers' Python path for small files (``mdb.capture.small``) reads what the compiled
+kernels read, to the bit."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from unittest import mock
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from mdb.capture import _kernels as kr
+from mdb.capture import bvh, read_capture, small
+from mdb.capture._common import TextTable, _parse_bytes
+from mdb.capture.base import Capture
+from mdb.capture.csv import _EMPTY
+from mdb.errors import CaptureError
+from tests.capture.conftest import corpus_files, corpus_root
+
+REPO = Path(__file__).resolve().parents[2]
+TEXT = (".trc", ".csv", ".bvh")
+SETTINGS = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+@contextmanager
+def forced(path: str) -> Iterator[None]:
+    """Make the readers take the Python path (``"small"``) or the compiled kernels."""
+    if path == "small":
+        with (
+            mock.patch.object(small, "SMALL_MAX_BYTES", 10**12),
+            mock.patch.object(small, "SMALL_MAX_JOINT_FRAMES", 10**12),
+            mock.patch.object(small, "_KERNELS", "mdb.capture.not-a-module"),
+        ):
+            yield
+    else:
+        with (
+            mock.patch.object(small, "SMALL_MAX_BYTES", -1),
+            mock.patch.object(small, "SMALL_MAX_JOINT_FRAMES", -1),
+        ):
+            yield
+
+
+def _read(path: Path, how: str) -> Capture | str:
+    with forced(how):
+        try:
+            return read_capture(path)
+        except CaptureError as exc:
+            return str(exc)
+
+
+def _text_files() -> list[Path]:
+    files = [corpus_root() / f for f in corpus_files() if Path(f).suffix.lower() in TEXT]
+    files += sorted(p for p in (REPO / "examples" / "captures").iterdir() if p.suffix in TEXT)
+    return files
+
+
+@pytest.mark.parametrize("path", _text_files(), ids=lambda p: p.name)
+def test_corpus_text_files_read_the_same(path: Path) -> None:
+    a, b = _read(path, "small"), _read(path, "compiled")
+    if isinstance(a, str) or isinstance(b, str):
+        assert a == b
+        return
+    for name in ("name", "format", "rate", "labels", "units", "notes", "parents"):
+        assert getattr(a, name) == getattr(b, name), name
+    for name in ("times", "positions", "gaps"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.dtype == y.dtype and x.shape == y.shape, name
+        np.testing.assert_array_equal(x, y, err_msg=name, strict=True)
+
+
+# A cell: the usual decimals, and every kind the compiled parser hands to float() or refuses.
+CELLS = st.one_of(
+    st.floats(allow_nan=False, allow_infinity=False, width=64).map(lambda x: f"{x:.6f}"),
+    st.floats(allow_nan=False, allow_infinity=False).map(repr),
+    st.integers(-(10**20), 10**20).map(str),
+    st.builds(
+        lambda m, e, s: f"{m}{s}{e}",
+        st.sampled_from(["1", "-2.5", "0", "0.0", ".5", "5.", "+3", "123456789012345"]),
+        st.integers(-30, 30),
+        st.sampled_from(["e", "E", "e+", "e-", "e0"]),
+    ),
+    st.sampled_from(
+        [
+            "", " ", "nan", "NaN", "-nan", "+NAN", "NA", "null", "inf", "-Infinity", "1e", "1e+",
+            ".", "-", "+", "1.2.3", "1 2", " 7 ", "\t8", "9\r", "1_0", "0x10", "abc", "\u00e9",
+            "1\u00a0", "\ufeff4", "1\x0b", "\x1c5", "0e999999", "1e0000000022", "1e0000123456",
+            "0.00000000000000000000001", "1234567890123456", "0000000000000000001", "-0",
+            "1e400", "9" * 30,
+        ]
+    ),
+)  # fmt: skip
+
+
+@st.composite
+def tables(draw) -> tuple[bytes, int, int, frozenset[str]]:
+    delim = draw(st.sampled_from([",", "\t", " ", ";"]))
+    n_cols = draw(st.integers(1, 6))
+    rows = draw(st.lists(st.lists(CELLS, max_size=8), max_size=12))
+    ends = draw(st.lists(st.sampled_from(["\n", "\r\n"]), min_size=len(rows), max_size=len(rows)))
+    text = "".join(delim.join(r) + e for r, e in zip(rows, ends, strict=True))
+    if draw(st.booleans()):
+        text = text.rstrip("\n")
+    data = text.encode("utf-8") if draw(st.booleans()) else text.encode("latin-1", "replace")
+    empty = draw(st.sampled_from([frozenset(), _EMPTY]))
+    return data, ord(delim), n_cols, empty
+
+
+def _parse(data: bytes, delim: int, n_cols: int, empty: frozenset[str], how: str):
+    buf = np.frombuffer(data, dtype=np.uint8)
+    starts = kr.scan_lines(buf)[1]
+    with forced(how):
+        return _parse_bytes(buf, starts, delimiter=chr(delim), n_cols=n_cols, empty=empty)
+
+
+@SETTINGS
+@given(tables())
+def test_table_cells_read_the_same(table: tuple[bytes, int, int, frozenset[str]]) -> None:
+    a, b = _parse(*table, how="small"), _parse(*table, how="compiled")
+    assert (a is None) == (b is None)
+    if isinstance(a, TextTable) and isinstance(b, TextTable):
+        for name in ("values", "fields", "blank", "extra"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), strict=True)
+        np.testing.assert_array_equal(np.signbit(a.values), np.signbit(b.values))
+
+
+@SETTINGS
+@given(CELLS)
+def test_the_compiled_parsers_own_cells_are_those_it_takes(cell: str) -> None:
+    data = cell.strip(" \t\r").encode("utf-8")
+    if not data or b"," in data or b"\n" in data:
+        return
+    *_, n_hard = kr.parse_table(np.frombuffer(data, np.uint8), np.array([0, len(data)]), 44, 1, 4)
+    assert small._hard(data) == (n_hard == 1), data
+
+
+def test_too_many_hard_cells_give_none_on_both_paths() -> None:
+    """More hard cells than max(1024, lines): None, and the readers' per-cell path."""
+    for cell, hard in (("1.00000000000000001", True), ("1.5", False), ("NA", True), ("1e30", True)):
+        for n_lines in (300, 400):  # 900 and 1200 cells
+            data = ("\n".join([",".join([cell] * 3)] * n_lines) + "\n").encode()
+            a, b = _parse(data, 44, 3, _EMPTY, "small"), _parse(data, 44, 3, _EMPTY, "compiled")
+            assert (a is None) == (b is None) == (hard and n_lines == 400), (cell, n_lines)
+
+
+@SETTINGS
+@given(st.lists(st.tuples(CELLS, st.sampled_from([" ", "\t", "\n", "\r\n", "\x0b", "\x0c"]))))
+def test_flat_numbers_read_the_same(tokens) -> None:
+    data = "".join(c + s for c, s in tokens).encode("utf-8")
+    buf = np.frombuffer(data, dtype=np.uint8)
+    results: list[np.ndarray | str] = []
+    for how in ("small", "compiled"):
+        with forced(how):
+            try:
+                results.append(bvh._motion_values(buf, "x.bvh"))
+            except CaptureError as exc:
+                results.append(str(exc))
+    a, b = results
+    if isinstance(a, str) or isinstance(b, str):
+        assert a == b
+    else:
+        np.testing.assert_array_equal(a, b, strict=True)
+        np.testing.assert_array_equal(np.signbit(a), np.signbit(b))
+
+
+@SETTINGS
+@given(
+    st.binary(max_size=64)
+    | st.lists(st.sampled_from([b"a", b"\n", b"\r", b"\x0b", b"\xe2"])).map(b"".join)
+)
+def test_line_scan_is_the_same(data: bytes) -> None:
+    buf = np.frombuffer(data, dtype=np.uint8)
+    plain, starts = small.scan_lines(buf)
+    plain_k, starts_k = kr.scan_lines(buf)
+    assert plain == plain_k
+    np.testing.assert_array_equal(starts, starts_k, strict=True)
+
+
+def test_forward_kinematics_is_the_same_on_random_motion(examples: Path) -> None:
+    text = (examples / "131_01.bvh").read_text()
+    head = text[: text.index("MOTION")].split()[1:]
+    joints = bvh.parse_hierarchy(head, "131_01.bvh")
+    n_channels = sum(len(j.channels) for j in joints)
+    motion = np.random.default_rng(0).uniform(-400, 400, (50, n_channels))
+    with forced("small"):
+        a = bvh.forward_kinematics(joints, motion)
+    with forced("compiled"):
+        b = bvh.forward_kinematics(joints, motion)
+    np.testing.assert_array_equal(a, b, strict=True)
+
+
+def test_a_small_text_file_does_not_import_numba(examples: Path, corpus: Path) -> None:
+    trc = corpus / "BTKData/TRCSamples/MOTEK/T.trc"
+    bvh_file = corpus / "bvh-python/test_freebvh.bvh"
+    code = (
+        "import sys; from mdb.capture import read_capture; "
+        f"read_capture({str(trc)!r}); read_capture({str(bvh_file)!r}); "
+        "assert 'numba' not in sys.modules, sorted(m for m in sys.modules if 'kernel' in m)"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
