@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections import defaultdict
+from collections import Counter, defaultdict
 from collections.abc import Iterable
 from pathlib import PurePath
 
@@ -29,9 +29,12 @@ def assign_names(paths: Iterable[PurePath], taken: dict[PurePath, str]) -> dict[
     for p in [*new, *taken]:
         by_stem[p.stem.casefold()].append(p)
     used = {name.casefold() for name in taken.values()}
+    shortest: dict[PurePath, str] = {}
+    for stem in {p.stem.casefold() for p in new}:
+        shortest.update(_shortest_unique(by_stem[stem], set(new)))
     out: dict[PurePath, str] = {}
     for p in new:
-        name = _shortest_unique(p, by_stem[p.stem.casefold()])
+        name = shortest[p]
         base, i = name, 2
         while name.casefold() in used:  # paths equal up to case, or a stored clash
             name = f"{base}~{i}"
@@ -41,13 +44,27 @@ def assign_names(paths: Iterable[PurePath], taken: dict[PurePath, str]) -> dict[
     return out
 
 
-def _shortest_unique(p: PurePath, group: list[PurePath]) -> str:
+def _shortest_unique(group: list[PurePath], wanted: set[PurePath]) -> dict[PurePath, str]:
+    """For each path of ``group`` (paths sharing a stem) that is in ``wanted``: its name with
+    the fewest parent folders (first without, then with the extension) that no other path of
+    the group shares, counted once per depth so that a folder of many same-stem files stays
+    linear."""
+    todo = [p for p in group if p in wanted]
+    out: dict[PurePath, str] = {}
+    deepest = max((len(p.parent.parts) for p in todo), default=0)
     for suffix in (False, True):
-        for depth in range(len(p.parent.parts) + 1):
-            key = qualified(p, depth, suffix=suffix).casefold()
-            if sum(qualified(q, depth, suffix=suffix).casefold() == key for q in group) == 1:
-                return qualified(p, depth, suffix=suffix)
-    return qualified(p, len(p.parent.parts), suffix=True)
+        for depth in range(deepest + 1):
+            left = [p for p in todo if p not in out and depth <= len(p.parent.parts)]
+            if not left:
+                continue
+            counts = Counter(qualified(q, depth, suffix=suffix).casefold() for q in group)
+            for p in left:
+                name = qualified(p, depth, suffix=suffix)
+                if counts[name.casefold()] == 1:
+                    out[p] = name
+    for p in todo:
+        out.setdefault(p, qualified(p, len(p.parent.parts), suffix=True))
+    return out
 
 
 #: Name suffixes of the two wrists of a capture ingested with both (``X.R``, ``X.L``).

@@ -7,6 +7,8 @@ from pathlib import Path, PurePath
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mdb import StoreError, UnknownClipError
 from mdb.store import SCHEMA_VERSION, CaptureInfo, Store, TrackRecord, assign_names
@@ -137,6 +139,68 @@ def test_names_are_stable_and_independent_of_batches():
     assert first[a] == "walk"  # alone it keeps its stem ...
     later = assign_names([b], first)
     assert later[b] == "two/walk" and whole[b] == "two/walk"  # ... and the newcomer qualifies
+
+
+def _names_one_by_one(paths, taken):
+    """The naming rule written out per path, as it was before it was counted per depth: the
+    reference for :func:`assign_names`."""
+    from collections import defaultdict
+
+    from mdb.store.names import qualified
+
+    new = sorted(set(paths) - set(taken))
+    by_stem = defaultdict(list)
+    for p in [*new, *taken]:
+        by_stem[p.stem.casefold()].append(p)
+
+    def shortest(p):
+        group = by_stem[p.stem.casefold()]
+        for suffix in (False, True):
+            for depth in range(len(p.parent.parts) + 1):
+                key = qualified(p, depth, suffix=suffix).casefold()
+                if sum(qualified(q, depth, suffix=suffix).casefold() == key for q in group) == 1:
+                    return qualified(p, depth, suffix=suffix)
+        return qualified(p, len(p.parent.parts), suffix=True)
+
+    used = {n.casefold() for n in taken.values()}
+    out = {}
+    for p in new:
+        name = base = shortest(p)
+        i = 2
+        while name.casefold() in used:
+            name, i = f"{base}~{i}", i + 1
+        used.add(name.casefold())
+        out[p] = name
+    return out
+
+
+_PART = st.sampled_from(["a", "b", "A", "sub", "s1"])
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.lists(_PART, min_size=0, max_size=3),
+            st.sampled_from(["walk", "Walk", "run", "w"]),
+            st.sampled_from([".c3d", ".csv", ".C3D", ".bvh"]),
+        ),
+        min_size=1,
+        max_size=12,
+    ),
+    st.integers(0, 12),
+)
+def test_names_equal_the_rule_path_by_path(specs, n_taken):
+    paths = list(dict.fromkeys(PurePath("/", *d, stem + ext) for d, stem, ext in specs))
+    taken = assign_names(paths[:n_taken], {})
+    assert assign_names(paths, taken) == _names_one_by_one(paths, taken)
+
+
+def test_many_same_stem_files_are_named_in_linear_time():
+    paths = [PurePath(f"/lab/subject{i:04d}/trial01.c3d") for i in range(3000)]
+    names = assign_names(paths, {})  # was 3000 x 3000 comparisons per depth
+    assert names[paths[17]] == "subject0017/trial01"
+    assert len(set(names.values())) == 3000
 
 
 def test_quotes_and_sql_in_names_are_stored_verbatim(memory_store):
