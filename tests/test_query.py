@@ -462,7 +462,8 @@ def test_a_still_query_keeps_the_index_order(tmp_path):
     write_csv(folder / "circle.csv", gesture("circle", n=300, seed=1))
     with Store(tmp_path / "db.sqlite") as s:
         ingest(s, [folder], IngestOptions(workers=1))
-        assert is_still(*s.targets_of("probe0")) and not is_still(*s.targets_of("circle"))
+        assert is_still(s.targets_of("probe0").coords)
+        assert not is_still(s.targets_of("circle").coords)
         from mdb.retrieval.rerank import rerank_distances
 
         t, c = s.targets_of("probe0")

@@ -179,3 +179,13 @@ def test_known_paths_are_not_read(monkeypatch):
     monkeypatch.setattr(rerank, "CACHE", rerank.PathCache())
     rerank.rerank_distances(t, X, cands, read, opts, keep=3, key=("db", 1), known=bad)
     assert reads[2:] == [["a", "b", "c"]]  # a path of another length is not used
+
+
+@pytest.mark.parametrize("w", [1, 3, 5])
+def test_envelope_is_the_band_max_and_min(w):
+    Q = np.random.default_rng(w).normal(size=(32, 3))
+    upper, lower = rerank.envelope(Q, w)
+    for j in range(32):
+        seg = Q[max(0, j - w) : j + w + 1]
+        np.testing.assert_array_equal(upper[j], seg.max(axis=0))
+        np.testing.assert_array_equal(lower[j], seg.min(axis=0))

@@ -308,7 +308,7 @@ def _rerank_clips(
     but noise to compare) keeps the index's order and distances."""
     from mdb.retrieval.rerank import is_still, rerank_distances
 
-    if is_still(times, coords):
+    if is_still(coords):
         return candidates
 
     d = rerank_distances(

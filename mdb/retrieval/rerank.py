@@ -39,11 +39,11 @@ BAND = 0.1
 #: RMS-like distances: the index's descriptor distance (which also sees the speed profile
 #: and duration) keeps a say.
 DESCRIPTOR_WEIGHT = 0.0
-#: A query whose path (centred, before any scaling) has an RMS radius below this, metres,
-#: is still: marker noise on a held pose (the corpus' still probing takes: 0.3-0.7 mm; its
-#: static calibration trials: 2-9 mm). DTW between noise paths ranks a perfectly constant
-#: clip first whatever its duration, so a still query keeps the index's order, which sees
-#: the duration (docs/retrieval.md, "Failures, honestly").
+#: A query whose targets have an RMS radius about their mean below this, metres, is still:
+#: marker noise on a held pose (the corpus' still probing takes: 0.3-0.8 mm; its static
+#: calibration trials: 2-9 mm). DTW between noise paths ranks a perfectly constant clip first
+#: whatever its duration, so a still query keeps the index's order, which sees the duration
+#: (docs/retrieval.md, "Failures, honestly").
 STILL = 0.001
 #: Cost of one non-diagonal warping step, times the query's mean squared radius
 #: (chosen on the development sets, docs/retrieval.md "Labelled motions").
@@ -52,14 +52,12 @@ PENALTY = 0.05
 
 def envelope(Q: NDArray[np.float64], w: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Upper and lower LB_Keogh envelopes ``(n, 3)`` of ``Q`` over a band of ``w``."""
-    n = len(Q)
-    upper = np.empty_like(Q)
-    lower = np.empty_like(Q)
-    for j in range(n):
-        seg = Q[max(0, j - w) : j + w + 1]
-        upper[j] = seg.max(axis=0)
-        lower[j] = seg.min(axis=0)
-    return upper, lower
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    pad = ((w, w), (0, 0))
+    hi = sliding_window_view(np.pad(Q, pad, constant_values=-np.inf), 2 * w + 1, axis=0)
+    lo = sliding_window_view(np.pad(Q, pad, constant_values=np.inf), 2 * w + 1, axis=0)
+    return np.ascontiguousarray(hi.max(axis=2)), np.ascontiguousarray(lo.min(axis=2))
 
 
 #: Paths held per database generation, at most this many (then the cache starts afresh):
@@ -131,10 +129,11 @@ class PathCache:
 CACHE = PathCache()
 
 
-def is_still(times: NDArray[np.float64], coords: NDArray[np.float64]) -> bool:
-    """Whether a query path ``(times (K,) s, coords (K, p) m)`` is still (:data:`STILL`)."""
-    P = query_path(times, coords, DescriptorOptions(scale=False), POINTS)
-    return float(np.sqrt(np.mean(np.sum(P**2, axis=1)))) < STILL
+def is_still(coords: NDArray[np.float64]) -> bool:
+    """Whether a query's targets ``(K, p)`` (m; the first three coordinates count) are still:
+    their RMS radius about their mean is under :data:`STILL`."""
+    X = np.asarray(coords, dtype=np.float64)[:, :3]
+    return float(np.sqrt(np.mean(np.sum((X - X.mean(axis=0)) ** 2, axis=1)))) < STILL
 
 
 def rerank_distances(
