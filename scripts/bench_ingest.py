@@ -9,7 +9,8 @@ it as a duplicate). In one run it measures:
 - ezc3d alone parsing the set in this process (``ezc3d.c3d(path)``, the peer), and mdb's
   C3D reader alone (``read_capture``: the numpy reader, ezc3d for files it hands over);
 - ``mdb ingest --workers 1`` and ``--workers 2`` on the set into a fresh database, as a
-  command (start-up included), median of ``--repeats``;
+  command (start-up included), median of ``--repeats``, and once each on a set
+  ``BIG_FACTOR`` times larger (the steady rate the projections use);
 - each stage of that ingest in this process (hash, parse, tracks, DPPLA, descriptors, SQLite);
 - the cost of isolation: ``read_capture_isolated`` on a file that goes to the reader child
   against ``read_capture`` in-process;
@@ -45,6 +46,7 @@ from mdb.capture.c3d_points import Unsupported, read_points
 from mdb.dppla import approximate
 from mdb.errors import MdbError
 from mdb.ingest import IngestOptions, file_hash, process_file, walk
+from mdb.ingest.pipeline import load_compiled
 from mdb.retrieval.descriptors import keep_options, track_descriptors
 from mdb.store import Store
 
@@ -84,6 +86,10 @@ WRIST_C3D = [
 def wrist_files(corpus: Path) -> list[Path]:
     """The files of :data:`WRIST_C3D` in ``corpus``."""
     return [corpus / rel for rel in WRIST_C3D]
+
+
+#: The steady-state set is this many times the main one.
+BIG_FACTOR = 5
 
 
 def make_set(files: list[Path], copies: int, folder: Path) -> list[Path]:
@@ -246,7 +252,9 @@ def worker_start(sample: Path) -> tuple[float, float, float, float]:
     for method in ("fork", "spawn"):
         ctx = multiprocessing.get_context(method)
         t0 = time.perf_counter()
-        with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
+        # as ingest's pool: a spawned worker loads the compiled kernels first
+        init = load_compiled if method == "spawn" else None
+        with ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=init) as pool:
             pool.submit(_ready).result()
             ready = time.perf_counter() - t0
             pool.submit(_first_file, str(sample)).result()
@@ -267,7 +275,9 @@ def one_file(sample: Path, repeats: int) -> float:
 
 
 def warm(files: list[Path]) -> None:
-    """Load numba's kernels and the readers once in this process."""
+    """Load numba's kernels and the readers once in this process, as an ingest of several
+    files does (``load_compiled``: else small files would take the numpy paths)."""
+    load_compiled()
     process_file(str(files[0]), "0" * 64, 1, IngestOptions())
 
 
@@ -293,6 +303,10 @@ def main() -> None:
         t_numpy, c_numpy = median_time(lambda: mdb_reader_alone(files), args.repeats)
         runs = {w: cli_ingest([Path(tmp)], w, args.repeats) for w in (1, 2)}
         st, _ = stages(files)
+    with tempfile.TemporaryDirectory(prefix="mdb-bench-big-") as tmp:
+        big = make_set(originals, BIG_FACTOR * args.copies, Path(tmp))
+        big_frames = frames * BIG_FACTOR
+        big_runs = {w: cli_ingest([Path(tmp)], w, 1) for w in (1, 2)}
     corpus_runs = {w: cli_ingest([args.corpus], w, args.repeats) for w in (1, 2)}
     _, per_format = stages(walk([args.corpus]))
     isolation = isolation_cost(args.corpus)
@@ -305,6 +319,7 @@ def main() -> None:
     handed = sum(1 for f in originals if not _numpy_reads(f))
     t2 = runs[2][0]
     fps2 = frames / t2
+    fps_big = big_frames / big_runs[2][0]
     lines = [
         "## Ingest (`scripts/bench_ingest.py`)",
         "",
@@ -373,9 +388,16 @@ def main() -> None:
         f"- `mdb ingest {originals[0].name}` (one file, the whole command): **{one:.2f} s** "
         "(goal <= 0.8 s).",
         "",
-        f"Projection at the 2-worker rate ({fps2:,.0f} frames/s): a CMU-size collection "
-        f"(~2 600 clips, ~4.5 M frames) in **{CMU_FRAMES / fps2 / 60:.1f} min**, an AMASS-size "
-        f"one (~17 M frames) in **{AMASS_FRAMES / fps2 / 60:.1f} min** (C3D-like files; "
+        f"**Steady state**: the same files, {BIG_FACTOR * args.copies} copies each "
+        f"({len(big):,} files, {big_frames:,} frames), one run each: `--workers 1` "
+        f"{big_runs[1][0]:.2f} s ({big_frames / big_runs[1][0]:,.0f} frames/s), `--workers 2` "
+        f"{big_runs[2][0]:.2f} s (**{fps_big:,.0f} frames/s**; CPU {big_runs[2][1]:.2f} s), "
+        "where the fixed costs (start-up, numba's kernels, the index) weigh less.",
+        "",
+        f"Projection at the steady 2-worker rate ({fps_big:,.0f} frames/s): a CMU-size "
+        f"collection (~2 600 clips, ~4.5 M frames) in **{CMU_FRAMES / fps_big / 60:.1f} min**, "
+        f"an AMASS-size one (~17 M frames) in **{AMASS_FRAMES / fps_big / 60:.1f} min** "
+        "(C3D-like files; "
         "at the ezc3d-alone rate: "
         f"{CMU_FRAMES / (frames / t_ezc3d) / 60:.1f} and "
         f"{AMASS_FRAMES / (frames / t_ezc3d) / 60:.1f} min for parsing only).",
