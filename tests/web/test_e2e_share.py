@@ -57,6 +57,8 @@ def test_a_shared_link_restores_time_part_and_comparison(page: Page, server: str
     assert page.inner_text("#similar-title") == "Segments like 0.50–1.70 s of this clip"
     assert page.evaluate("window.mdbView.compared()") == {"key": SHORT, "start": 1.5, "end": 2.6}
     assert page.evaluate("document.body.dataset.overlay") == SHORT
+    # the page writes its own link once restored (debounced): wait for it, not for a race
+    page.wait_for_function("document.body.dataset.url !== undefined", timeout=10_000)
     assert _params(page.url) == {
         "t": "1.200",
         "start": "0.500",
