@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 
 from mdb.capture.base import Capture
 from mdb.capture.landmarks import Landmark, Landmarks
+from mdb.capture.pchip import pchip
 from mdb.capture.vertical import vertical_axis
 from mdb.targets import AXES
 
@@ -122,9 +123,7 @@ def rigid_fill(
     if len(known) == 1:
         at = np.repeat(local, len(todo), axis=0)
     else:
-        from scipy.interpolate import PchipInterpolator
-
-        at = PchipInterpolator(known, local)(np.clip(todo, known[0], known[-1]))
+        at = pchip(known.astype(np.float64), local, np.clip(todo, known[0], known[-1]))
     out[todo] = origin[todo] + np.einsum("nij,nj->ni", axes[todo], at)
     filled[todo] = True
     return out, filled

@@ -25,6 +25,7 @@ from mdb.capture import labels as vocab
 from mdb.capture.base import Capture, Track
 from mdb.capture.body import BodyFrame, body_frame, find_up
 from mdb.capture.landmarks import Landmarks, closest_labels, find_landmarks
+from mdb.capture.pchip import pchip
 from mdb.errors import InvalidInputError, TrackError
 
 #: Parts with fewer frames than this are dropped.
@@ -139,10 +140,7 @@ def split_and_fill(
         if filled.any():
             t = times[start:stop]
             if ok.sum() >= 2:
-                from scipy.interpolate import PchipInterpolator  # 0.45 s to import: only here
-
-                interp = PchipInterpolator(t[ok], values[ok], axis=0)
-                values[filled] = interp(t[filled])
+                values[filled] = pchip(t[ok], values[ok], t[filled])
             else:  # pragma: no cover - a group always has two valid ends
                 values[filled] = values[ok][0]
         parts.append((start, values, filled))
