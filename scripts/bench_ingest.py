@@ -16,6 +16,8 @@ it as a duplicate). In one run it measures:
   against ``read_capture`` in-process;
 - a worker's start-up: a forked worker of a warm parent (what ingest does) and a spawned one;
 - ``mdb ingest one.c3d`` (one file, wall time of the command);
+- the corpus' wrist-bearing BVH and TRC files (:data:`WRIST_TEXT`), copied to about 100 000
+  frames each, through ``mdb ingest --workers 2`` (one run each);
 - the whole corpus (all formats) with 1 and 2 workers, and frames/s per format for parsing.
 
 Writes a section of ``docs/benchmarks.md``.
@@ -83,6 +85,30 @@ WRIST_C3D = [
 ]
 
 
+#: Wrist-bearing BVH and TRC files of the corpus, for the per-format end-to-end rates.
+WRIST_TEXT = {
+    "bvh": [
+        "bvh11-cmu131/131_01.bvh",
+        "bvh11-cmu131/131_02.bvh",
+        "bvh11-cmu131/131_03.bvh",
+        "PyMO/AV_8Walk_Meredith_HVHA_Rep1.bvh",
+        "bvh-python/test_freebvh.bvh",
+        "bvh-python/test_mocapbank.bvh",
+    ],
+    "trc": [
+        "BTKData/TRCSamples/Anto.trc",
+        "BTKData/TRCSamples/SprintCalib.trc",
+        "BTKData/TRCSamples/SprintMotion.trc",
+        "BTKData/TRCSamples/MOTEK/T.trc",
+        "BTKData/TRCSamples/Gait.trc",
+        "BTKData/TRCSamples/UpperLimbStatic.trc",
+        "BTKData/TRCSamples/MOTEK/ballet_reduced.trc",
+    ],
+}
+#: Copies of each text file in its set (about 100 000 frames each).
+TEXT_COPIES = {"bvh": 20, "trc": 50}
+
+
 def wrist_files(corpus: Path) -> list[Path]:
     """The files of :data:`WRIST_C3D` in ``corpus``."""
     return [corpus / rel for rel in WRIST_C3D]
@@ -92,7 +118,9 @@ def wrist_files(corpus: Path) -> list[Path]:
 BIG_FACTOR = 5
 
 
-def make_set(files: list[Path], copies: int, folder: Path) -> list[Path]:
+def make_set(files: list[Path], copies: int, folder: Path, *, text: bool = False) -> list[Path]:
+    """``copies`` copies of each file, each made unique: 512 bytes after a C3D's data, or
+    (``text``) ``i + 1`` more newlines at the end of a text file, which its reader ignores."""
     out = []
     for i in range(copies):
         for f in files:
@@ -100,7 +128,7 @@ def make_set(files: list[Path], copies: int, folder: Path) -> list[Path]:
             target.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(f, target)
             with target.open("ab") as fh:
-                fh.write(i.to_bytes(4, "little") * 128)
+                fh.write(b"\n" * (i + 1) if text else i.to_bytes(4, "little") * 128)
             out.append(target)
     return out
 
@@ -307,6 +335,14 @@ def main() -> None:
         big = make_set(originals, BIG_FACTOR * args.copies, Path(tmp))
         big_frames = frames * BIG_FACTOR
         big_runs = {w: cli_ingest([Path(tmp)], w, 1) for w in (1, 2)}
+    text_runs: dict[str, tuple[int, int, float, str]] = {}
+    for fmt, rels in WRIST_TEXT.items():
+        with tempfile.TemporaryDirectory(prefix=f"mdb-bench-{fmt}-") as tmp:
+            text_files = [args.corpus / r for r in rels]
+            made = make_set(text_files, TEXT_COPIES[fmt], Path(tmp), text=True)
+            n = sum(read_capture(f).n_frames for f in text_files) * TEXT_COPIES[fmt]
+            seconds, _, line = cli_ingest([Path(tmp)], 2, 1)
+            text_runs[fmt] = (len(made), n, seconds, line)
     corpus_runs = {w: cli_ingest([args.corpus], w, args.repeats) for w in (1, 2)}
     _, per_format = stages(walk([args.corpus]))
     isolation = isolation_cost(args.corpus)
@@ -401,6 +437,18 @@ def main() -> None:
         "at the ezc3d-alone rate: "
         f"{CMU_FRAMES / (frames / t_ezc3d) / 60:.1f} and "
         f"{AMASS_FRAMES / (frames / t_ezc3d) / 60:.1f} min for parsing only).",
+        "",
+        "**BVH and TRC end to end** (`mdb ingest --workers 2`, one run each; copies made "
+        "unique by trailing newlines; goal >= 50 000 frames/s):",
+        "",
+        "| format | files | frames | seconds | frames/s | summary |",
+        "|---|---:|---:|---:|---:|---|",
+        *(
+            f"| {fmt} | {nf:,} | {n:,} | {sec:.2f} | **{n / sec:,.0f}** | {line} |"
+            for fmt, (nf, n, sec, line) in text_runs.items()
+        ),
+        f"({', '.join(r.rsplit('/', 1)[-1] for rels in WRIST_TEXT.values() for r in rels)}; "
+        f"{TEXT_COPIES['bvh']} and {TEXT_COPIES['trc']} copies each.)",
         "",
         f"**The whole corpus** (`{args.corpus.name}/`, {len(walk([args.corpus]))} files, "
         "all formats, most without a right wrist, some broken):",
