@@ -9,13 +9,12 @@ path plays on the arm as it is, at the arm-length ratio.
 
 A shoulder missing for some frames, while the other shoulder, the neck and the chest are all
 there, is carried across the gap with them as one rigid body (:func:`rigid_fill`, as a
-a lab's "rigid body fill", with the shoulder's offset from those three interpolated across
-the gap): the frame then exists in those frames, and the
-track is not cut there. Its note says how many frames were filled so. On the tennis serve
-with its right shoulder knocked out in 145 frames (gaps up to 0.84 s; the corpus'
-``kinematics_tennis_serve_nan.c3d`` against the complete file), the filled shoulder is off by
-8.9 mm median, 46 mm at worst: the acromion marker moves 10-16 cm against the thorax in a
-serve.
+lab's "rigid body fill", with the shoulder's offset from those three interpolated across
+the gap): the frame then exists in those frames, and the track is not cut there. Its note
+says how many frames were filled so. On the tennis serve with its right shoulder knocked out
+in 145 frames (gaps up to 0.84 s; the corpus' ``kinematics_tennis_serve_nan.c3d`` against
+the complete file), the filled shoulder is off by 8.9 mm median, 46 mm at worst: the
+acromion marker moves 10-16 cm against the thorax in a serve.
 
 What the frame removes: where the person stands in the room and which way they face (a walk's
 heading changes do not leak into the path); what it keeps: the arm's motion about its shoulder,

@@ -37,7 +37,7 @@ def pchip(x: NDArray[np.float64], y: NDArray[np.float64], at: NDArray[np.float64
     d = _slopes(x, Y)
     i = np.clip(np.searchsorted(x, at, side="right") - 1, 0, len(x) - 2)
     h = (x[i + 1] - x[i])[:, None]
-    s = ((at - x[i]) / (x[i + 1] - x[i]))[:, None]
+    s = (at - x[i])[:, None] / h
     y0, y1, d0, d1 = Y[i], Y[i + 1], d[i], d[i + 1]
     out = (
         (2 * s**3 - 3 * s**2 + 1) * y0
