@@ -36,15 +36,15 @@ def pchip(x: NDArray[np.float64], y: NDArray[np.float64], at: NDArray[np.float64
     Y = y[:, None] if flat else y
     d = _slopes(x, Y)
     i = np.clip(np.searchsorted(x, at, side="right") - 1, 0, len(x) - 2)
+    # each piece in powers of t = at - x[i], as scipy's CubicHermiteSpline holds it: a straight
+    # piece (both slopes equal to the chord's) then has no cubic terms to cancel far outside
     h = (x[i + 1] - x[i])[:, None]
-    s = (at - x[i])[:, None] / h
-    y0, y1, d0, d1 = Y[i], Y[i + 1], d[i], d[i + 1]
-    out = (
-        (2 * s**3 - 3 * s**2 + 1) * y0
-        + (s**3 - 2 * s**2 + s) * h * d0
-        + (-2 * s**3 + 3 * s**2) * y1
-        + (s**3 - s**2) * h * d1
-    )
+    t = (at - x[i])[:, None]
+    m = (Y[i + 1] - Y[i]) / h
+    d0, d1 = d[i], d[i + 1]
+    c2 = (3 * m - 2 * d0 - d1) / h
+    c3 = (d0 + d1 - 2 * m) / h**2
+    out = Y[i] + t * (d0 + t * (c2 + t * c3))
     return out[:, 0] if flat else out
 
 
