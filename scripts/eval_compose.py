@@ -32,19 +32,19 @@ from __future__ import annotations
 import argparse
 import os
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from mdb.compose import Composition, compose_items
+from mdb.compose import Composition, Piece, compose_items
 from mdb.compose.core import compose_pieces
 from mdb.compose.items import resolve
 from mdb.ingest import IngestOptions, ingest
 from mdb.items import parse_item
 from mdb.store import Store
-from mdb.targets import path_at
+from mdb.targets import excerpt, path_at
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples" / "captures"
@@ -81,18 +81,20 @@ TWO = [
 def join_table(s: Store, combos: list[tuple[list[str], bool]]) -> None:
     """The path at the joins: plain concatenation against the C1 blend, per side."""
     print(
-        "| items | join | wrist | gap (mm) | corner (m/s) | dv plain (m/s) | dv smoothed (m/s) "
+        "| items | join | wrist | uncut gap (mm) | cut (s) | gap (mm) | corner (m/s) "
+        "| dv plain (m/s) | dv smoothed (m/s) "
         "| clips' p99 dv (m/s) | jerk plain | jerk smoothed | clips' p99 jerk (m/s^3) "
         "| window (s) |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     worst = 0.0
     for items, rotate in combos:
         comp = compose_items(s, [parse_item(i) for i in items], rotate=rotate)
         for j in sorted((j for side in comp.sides for j in side.joins), key=lambda j: j.index):
             worst = max(worst, j.velocity_jump_after / j.clip_dv_p99)
             print(
-                f"| {_label(items, rotate)} | {j.index} | {j.side} | {j.gap_after * 1000:.0f} "
+                f"| {_label(items, rotate)} | {j.index} | {j.side} | {j.gap_whole * 1000:.0f} "
+                f"| {j.trim_before:.2f} + {j.trim_after:.2f} | {j.gap_after * 1000:.0f} "
                 f"| {j.corner:.3f} | {j.velocity_jump_before:.3f} | {j.velocity_jump_after:.3f} "
                 f"| {j.clip_dv_p99:.3f} | {j.jerk_before:.0f} | {j.jerk_after:.0f} "
                 f"| {j.clip_jerk_p99:.0f} | {j.window[1] - j.window[0]:.3f}"
@@ -194,12 +196,27 @@ def play_joined(
             )
         solo = player.play_tracks(tracks, up=comp.up, retargeting=fixed, **options)
         for i, (arm, arm_alone) in enumerate(zip(result.arms, solo.arms, strict=True)):
-            mine = (arm.times <= end + 1e-9) & ((arm.times > start + 1e-9) if k else True)
+            last = k == len(comp.spans) - 1  # the grid may end a fraction of a frame late
+            mine = ((arm.times <= end + 1e-9) | last) & ((arm.times > start + 1e-9) if k else True)
             alone[i][mine] = np.interp(arm.times[mine], arm_alone.times, arm_alone.error * 1000)
     return comp, [
         Joined(a.side, a.retargeting.scale, a.times, a.error * 1000, e)
         for a, e in zip(result.arms, alone, strict=True)
     ]
+
+
+def _trimmed(piece: Piece, head: float, tail: float) -> Piece:
+    """The piece less ``head`` seconds at its start and ``tail`` at its end (both wrists)."""
+    if not (head or tail):
+        return piece
+    partner = piece.partner
+    clocks = [piece.times] + ([partner.times] if partner is not None else [])
+    start = max(float(t[0]) for t in clocks) + head  # the span both wrists cover, cut
+    end = min(float(t[-1]) for t in clocks) - tail
+    t, c = excerpt(piece.times, piece.coords, start, end)
+    if partner is not None:
+        partner = replace(partner, **excerpt(partner.times, partner.coords, start, end)._asdict())
+    return replace(piece, times=t, coords=c, partner=partner)
 
 
 def _placed_piece(
@@ -209,7 +226,11 @@ def _placed_piece(
     with the first target the plain chain drops (the placement's rigid motion, fitted on the
     rest of the piece, applied to the piece's own first target)."""
     start, end = plain.spans[k]
-    own = compose_pieces([resolve(s, parse_item(item), names=names)], smooth=False, up=plain.up)
+    piece = resolve(s, parse_item(item), names=names)
+    joins = {j.index: j for j in plain.joins}  # the cuts are the same on every side
+    head = joins[k].trim_after if k in joins else 0.0
+    tail = joins[k + 1].trim_before if k + 1 in joins else 0.0
+    own = compose_pieces([_trimmed(piece, head, tail)], smooth=False, up=plain.up)
     src, dst, out = [], [], {}
     for side in plain.sides:
         t, c = side.times, side.coords

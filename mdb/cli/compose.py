@@ -20,6 +20,14 @@ _FILE = click.Path(dir_okay=False, path_type=Path)
 @click.option("--save", "save_as", default=None, metavar="NAME", help="Store it as clip NAME.")
 @click.option("--rotate", is_flag=True, help="Turn each next piece so the heading continues.")
 @click.option("--no-smooth", is_flag=True, help="Place only; do not blend the joins.")
+@click.option(
+    "--cut",
+    type=click.FloatRange(min=0),
+    default=None,
+    metavar="SECONDS",
+    help="Body-frame pieces: trim up to this much at each join to meet at closer postures "
+    "(default 2; 0: keep the pieces whole).",
+)
 @click.option("--one-wrist", is_flag=True, help="Compose only the wrist each item names.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @click.pass_obj
@@ -33,13 +41,15 @@ def compose(
     save_as: str | None,
     rotate: bool,
     no_smooth: bool,
+    cut: float | None,
     one_wrist: bool,
     as_json: bool,
 ) -> None:
     """Chain ITEMs into one target sequence, continuous in position and velocity.
 
     An ITEM is a clip name, a part CLIP:START-END (seconds), or like:ITEM, the nearest
-    other clip (or span) by the index. Each piece starts where the previous one ends.
+    other clip (or span) by the index. Each piece starts where the previous one ends;
+    body-frame pieces may be trimmed at a join (--cut) to meet at closer arm postures.
     When every ITEM names a capture stored with both wrists (X, X.R, X.L), both are
     composed, moved together.
     """
@@ -50,7 +60,10 @@ def compose(
 
     parsed = [parse_item(text) for text in items]
     with open_store(settings.db) as store:
-        comp = compose_items(store, parsed, smooth=not no_smooth, rotate=rotate, both=not one_wrist)
+        options: dict[str, Any] = {"smooth": not no_smooth, "rotate": rotate}
+        if cut is not None:  # else the library's default (mdb.compose.cuts.CUT_SPAN)
+            options["cut"] = cut
+        comp = compose_items(store, parsed, both=not one_wrist, **options)
         if save_as is not None:
             save(store, comp, save_as)
     report = comp.summary()
@@ -87,6 +100,12 @@ def _print(report: dict[str, Any]) -> None:
     two = len(tracks) > 1
     for j in joins:
         side = f" {j['side']}" if two else ""
+        if j["trim_before"] or j["trim_after"]:
+            click.echo(
+                f"  join {j['index']}{side}: cut {j['trim_before']:.2f} s from the end and "
+                f"{j['trim_after']:.2f} s from the start, for closer postures (uncut gap "
+                f"{j['gap_whole'] * 1000:.0f} mm)"
+            )
         click.echo(
             f"  join {j['index']}{side} at {j['time']:.2f} s: gap {j['gap_before'] * 1000:.0f} mm "
             f"-> {j['gap_after'] * 1000:.0f} mm, velocity jump {j['velocity_jump_before']:.3f} "

@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mdb.compose.blend import EPS, Blend, choose_blend, hermite, segment_velocity
+from mdb.compose.cuts import CUT_SPAN, Cut, ranked_cuts, trimmed
 from mdb.compose.metrics import PERCENTILE, FrameDerivatives, frame_derivatives
 from mdb.compose.records import (
     DEFAULT_RATE,
@@ -283,6 +284,7 @@ def compose_pieces(
     up: str | None = None,
     rate: float | None = None,
     both: bool = True,
+    cut: float = CUT_SPAN,
 ) -> Composition:
     """Chain target sequences into one per wrist (see the module docstring for the method).
 
@@ -295,6 +297,9 @@ def compose_pieces(
         both: when every piece has a ``partner`` wrist, compose both wrists; otherwise (or
             with False) each piece gives the wrist it names, and a mix of one- and two-wrist
             pieces adds a notice.
+        cut: body-frame pieces only: the most seconds each join may trim from the end of
+            the previous piece and from the start of the next to join at closer arm postures
+            (:mod:`mdb.compose.cuts`); 0 keeps every piece whole.
 
     Returns:
         The composition; its first target is the first piece's, at time 0.
@@ -315,9 +320,17 @@ def compose_pieces(
         notices.append(
             "room-frame pieces among body-frame ones: every piece is placed by translation"
         )
+    if not cut >= 0:
+        raise InvalidInputError(f"cut must be 0 or more seconds, not {cut!r}")
+    paths = [[src.path for src in piece] for piece in tracks]
+    cuts = _cuts(paths, cut if anchored else 0.0, out_rate)
+    tracks = [
+        [_Source(src.clip, p) for src, p in zip(piece, kept, strict=True)]
+        for piece, kept in zip(tracks, trimmed(paths, cuts), strict=True)
+    ]
     placement = _place(tracks, rotate, up, anchored=anchored)
     sides = [
-        _join_side(label, [piece[s] for piece in tracks], s, placement, out_rate, smooth)
+        _join_side(label, [piece[s] for piece in tracks], s, placement, out_rate, smooth, cuts)
         for s, label in enumerate(_label(pieces, two))
     ]
     return Composition(
@@ -333,6 +346,48 @@ def compose_pieces(
     )
 
 
+def _spacing(a: TargetPath, b: TargetPath) -> float:
+    """The mean of two pieces' median target spacings, seconds (the blends' sample spacing)."""
+    return 0.5 * sum(float(np.median(np.diff(p.times))) for p in (a, b))
+
+
+def _blend_ratio(prev: TargetPath, after: TargetPath, rate: float) -> float:
+    """The velocity jump of one side's smoothed join between ``prev`` and ``after`` (on its
+    own clock), measured as :func:`_join` does, over the two pieces' own 99th percentile."""
+    after = TargetPath(after.times - after.start + prev.end, after.coords)
+    limit = _pooled(frame_derivatives(*prev, rate), frame_derivatives(*after, rate))[0]
+    blend = choose_blend(prev, after, prev.end, _spacing(prev, after), limit)
+    t, p = _smoothed([prev, after], [blend])
+    pad = 1.5 / rate
+    jump = frame_derivatives(t, p, rate).dv_within(blend.t0 - pad, blend.t1 + pad)
+    return jump / limit if limit > 0 else 0.0 if jump == 0 else math.inf
+
+
+def _cuts(paths: list[list[TargetPath]], limit: float, rate: float) -> list[Cut]:
+    """One cut per join, in order: the cheapest of :func:`ranked_cuts` whose blend keeps
+    every side's velocity jump within its clips' p99, else the one that comes nearest (the
+    same with or without smoothing, so a plain composition is the smoothed one unblended)."""
+    out: list[Cut] = []
+    prev = paths[0]
+    for k in range(1, len(paths)):
+        ranked = ranked_cuts(prev, paths[k], limit)
+        chosen, worst = ranked[0], math.inf
+        for c in ranked if len(ranked) > 1 else ():
+            a = [p.excerpt(p.start, p.end - c.trim_before) if c.trim_before else p for p in prev]
+            b = [p.excerpt(p.start + c.trim_after, p.end) if c.trim_after else p for p in paths[k]]
+            ratio = max(_blend_ratio(pa, pb, rate) for pa, pb in zip(a, b, strict=True))
+            if ratio < worst:
+                chosen, worst = c, ratio
+            if ratio <= 1.0:
+                break
+        out.append(chosen)
+        prev = [
+            p.excerpt(p.start + chosen.trim_after, p.end) if chosen.trim_after else p
+            for p in paths[k]
+        ]
+    return out
+
+
 def _join_side(
     label: str,
     sources: list[_Source],
@@ -340,6 +395,7 @@ def _join_side(
     placement: _Placement,
     rate: float,
     smooth: bool,
+    cuts: list[Cut],
 ) -> Side:
     """Blend and measure the joins of side ``s`` (``sources``: its wrist of each piece)."""
     placed = placement.placed[s]
@@ -347,7 +403,7 @@ def _join_side(
     limits = [_pooled(own[k - 1], own[k]) for k in range(1, len(placed))]
     blends = []
     for k in range(1, len(placed)):
-        spacing = 0.5 * sum(float(np.median(np.diff(sources[i].path.times))) for i in (k - 1, k))
+        spacing = _spacing(sources[k - 1].path, sources[k].path)
         blends.append(
             choose_blend(placed[k - 1], placed[k], placement.spans[k][0], spacing, limits[k - 1][0])
         )
@@ -359,7 +415,9 @@ def _join_side(
     before = frame_derivatives(*naive, rate)
     after = frame_derivatives(t, p, rate) if smooth else before
     joins = [
-        _join(label, k, blend, placement, s, limits[k - 1], before, after, rate, smooth)
+        _join(
+            label, k, blend, placement, s, limits[k - 1], before, after, rate, smooth, cuts[k - 1]
+        )
         for k, blend in enumerate(blends, start=1)
     ]
     return Side(label, clips, t, p, tuple(joins))
@@ -376,6 +434,7 @@ def _join(
     after: FrameDerivatives,
     rate: float,
     smooth: bool,
+    cut: Cut,
 ) -> Join:
     """The measurements of join ``k`` (between pieces ``k - 1`` and ``k``) of side ``s``."""
     placed = placement.placed[s]
@@ -406,4 +465,7 @@ def _join(
         blend_acceleration=blend.acceleration if smooth else 0.0,
         blend_spacing=blend.spacing if smooth else 0.0,
         capped=blend.capped and smooth,
+        trim_before=cut.trim_before,
+        trim_after=cut.trim_after,
+        gap_whole=cut.gaps_whole[s],
     )

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mdb.compose.core import compose_pieces
+from mdb.compose.cuts import CUT_SPAN
 from mdb.compose.records import LEFT, Composition, Piece, Wrist
 from mdb.errors import InvalidInputError, MdbError
 from mdb.items import Item, Like, Part, clip_of, item_text
@@ -151,6 +152,7 @@ def compose_items(
     both: bool = True,
     up: str | None = None,
     rate: float | None = None,
+    cut: float = CUT_SPAN,
 ) -> Composition:
     """Resolve ``items`` (see :func:`resolve`) and chain them (:func:`compose_pieces`).
 
@@ -163,6 +165,8 @@ def compose_items(
         both: compose both wrists when every item names a two-wrist capture.
         up: the vertical axis (default: the first clip's, as stored with it).
         rate: the output rate, Hz (default: the highest of the clips').
+        cut: body-frame pieces: the most seconds each join may trim from each piece's end to
+            join at closer arm postures (:mod:`mdb.compose.cuts`); 0 keeps them whole.
 
     Raises:
         UnknownClipError: an item names no clip (the message suggests close names).
@@ -172,7 +176,9 @@ def compose_items(
         raise InvalidInputError("nothing to compose: give at least one item")
     names = set(store.names())
     pieces = [resolve(store, item, names=names) for item in items]
-    return compose_pieces(pieces, smooth=smooth, rotate=rotate, up=up, rate=rate, both=both)
+    return compose_pieces(
+        pieces, smooth=smooth, rotate=rotate, up=up, rate=rate, both=both, cut=cut
+    )
 
 
 #: The former name of :func:`compose_items`.

@@ -67,9 +67,10 @@ class Join:
         side: the wrist, ``"R"`` or ``"L"``.
         time: seconds into the composition.
         window: ``(start, end)`` seconds that the smoothing replaced (zero length without it).
-        gap_before: distance from the end of one piece to the start of the next as stored,
-            metres; gap_after: the same after placement (0 up to rounding for one wrist; for
-            two wrists placed by their midpoint, half the change of the wrists' offset).
+        gap_before: distance from the end of one piece to the start of the next as stored
+            (after the cut, when the join trimmed them), metres; gap_after: the same after
+            placement (0 up to rounding for one wrist; for two wrists placed by their
+            midpoint, half the change of the wrists' offset).
         rotation: degrees turned about the vertical axis (0 without ``rotate``).
         corner: ``|v_next - v_prev|``, the jump between the last segment velocity of one piece
             and the first of the next, m/s.
@@ -81,6 +82,9 @@ class Join:
         blend_spacing: seconds between the blend's targets.
         capped: the window hit its longest allowed length before the blend's corners
             (``blend_acceleration * blend_spacing``) came under half of ``clip_dv_p99``.
+        trim_before / trim_after: seconds the join cut from the end of the previous piece
+            and from the start of the next (body-frame pieces, :mod:`mdb.compose.cuts`).
+        gap_whole: the gap the pieces would have left uncut, metres.
     """
 
     index: int
@@ -100,6 +104,9 @@ class Join:
     blend_acceleration: float = 0.0
     blend_spacing: float = 0.0
     capped: bool = False
+    trim_before: float = 0.0
+    trim_after: float = 0.0
+    gap_whole: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -120,6 +127,9 @@ class Join:
             "blend_acceleration": self.blend_acceleration,
             "blend_spacing": self.blend_spacing,
             "capped": self.capped,
+            "trim_before": self.trim_before,
+            "trim_after": self.trim_after,
+            "gap_whole": self.gap_whole,
             "within_clip_p99": self.velocity_jump_after <= self.clip_dv_p99,
         }
 

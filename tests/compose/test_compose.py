@@ -319,6 +319,19 @@ def test_cli(db: Path, tmp_path: Path) -> None:
     report = json.loads(result.output)
     jsonschema.validate(report, SCHEMA)
     assert {"duration", "targets", "joins"} <= set(report)
+    (join,) = report["joins"]
+    assert join["trim_before"] > 0 and join["gap_before"] < 0.5 < join["gap_whole"]
+    result = runner.invoke(main, ["--db", str(db), "compose", "131_01", "131_03"])
+    assert "join 1: cut " in result.output and "(uncut gap 714 mm)" in result.output
+    args = ["--db", str(db), "compose", "131_01", "131_03", "--cut", "0", "--json"]
+    (join,) = json.loads(runner.invoke(main, args).output)["joins"]
+    assert join["trim_before"] == join["trim_after"] == 0 and join["gap_before"] > 0.5
+    result = runner.invoke(main, ["--db", str(db), "compose", "131_01", "131_03", "--cut", "-1"])
+    assert result.exit_code == 2 and "--cut" in result.output
+    from mdb.compose.cuts import CUT_SPAN  # the help states the library's default
+
+    help_text = " ".join(runner.invoke(main, ["compose", "--help"]).output.split())
+    assert f"(default {CUT_SPAN:g}; 0: keep the pieces whole)" in help_text
     result = runner.invoke(main, ["--db", str(db), "compose", "131_01", "gaitt"])
     assert result.exit_code == 1
     assert result.output.strip().splitlines() == ["Error: no clip 'gaitt'; did you mean gait?"]

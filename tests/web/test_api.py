@@ -438,9 +438,9 @@ def test_render_longer_than_the_bound_is_413(client, web_app, schemas):
         "clip 'tennis_serve' lasts 21.8 s; this service renders at most 10 s "
         "(mdb serve --max-render-seconds)"
     )
-    r = client.get("/compose/video.mp4?item=131_01&item=131_03")  # 17 s
+    r = client.get("/compose/video.mp4?item=131_01&item=131_03")  # 13.9 s, as cut
     assert r.status_code == 413
-    assert r.json()["error"].startswith("the composition lasts 17.")
+    assert r.json()["error"].startswith("the composition lasts 13.9")
     assert web_app.state.service.cache.renders == before
 
 

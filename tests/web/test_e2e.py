@@ -204,7 +204,11 @@ def test_compose_two_clips_and_play(page: Page, server: str) -> None:
     ) == [SHORT, OTHER]
     page.click("#compose-preview")
     page.wait_for_selector("body[data-preview]")
-    assert f"{expected['duration']:.2f} s" in page.inner_text("#compose-summary")
+    summary = page.inner_text("#compose-summary")
+    assert f"{expected['duration']:.2f} s" in summary
+    # gait is in the room's frame: the next piece is translated to meet it, nothing cut
+    assert expected["placement"] != "body" and "next piece moved" in summary
+    assert "for closer postures" not in summary
     assert page.is_hidden("#error")
 
     page.click("#compose-render")

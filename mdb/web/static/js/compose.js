@@ -177,7 +177,13 @@ function summarise(answer) {
     el(
       "li",
       {},
-      `join ${j.index ?? i + 1}${j.side ? ` (${j.side === "L" ? "left" : "right"} wrist)` : ""} at ${Number(j.time).toFixed(2)} s: next piece moved ${(1000 * Number(j.gap_before)).toFixed(0)} mm to meet, `,
+      `join ${j.index ?? i + 1}${j.side ? ` (${j.side === "L" ? "left" : "right"} wrist)` : ""} at ${Number(j.time).toFixed(2)} s: `,
+      Number(j.trim_before) || Number(j.trim_after)
+        ? `cut ${Number(j.trim_before).toFixed(2)} s and ${Number(j.trim_after).toFixed(2)} s for closer postures (uncut ${(1000 * Number(j.gap_whole)).toFixed(0)} mm), `
+        : "",
+      answer.placement === "body"
+        ? `posture gap ${(1000 * Number(j.gap_before)).toFixed(0)} mm, `
+        : `next piece moved ${(1000 * Number(j.gap_before)).toFixed(0)} mm to meet, `,
       `velocity jump ${Number(j.corner).toFixed(2)} m/s smoothed over `,
       `${Number(j.window[0]).toFixed(2)}–${Number(j.window[1]).toFixed(2)} s`,
     ),
