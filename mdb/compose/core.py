@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mdb.compose.blend import EPS, Blend, choose_blend, hermite, segment_velocity
-from mdb.compose.cuts import CUT_SPAN, Cut, ranked_cuts, trimmed
+from mdb.compose.cuts import CUT_SPAN, Cut, cut_end, cut_start, ranked_cuts, trimmed
 from mdb.compose.metrics import PERCENTILE, FrameDerivatives, frame_derivatives
 from mdb.compose.records import (
     DEFAULT_RATE,
@@ -373,18 +373,14 @@ def _cuts(paths: list[list[TargetPath]], limit: float, rate: float) -> list[Cut]
         ranked = ranked_cuts(prev, paths[k], limit)
         chosen, worst = ranked[0], math.inf
         for c in ranked if len(ranked) > 1 else ():
-            a = [p.excerpt(p.start, p.end - c.trim_before) if c.trim_before else p for p in prev]
-            b = [p.excerpt(p.start + c.trim_after, p.end) if c.trim_after else p for p in paths[k]]
+            a, b = cut_end(prev, c.trim_before), cut_start(paths[k], c.trim_after)
             ratio = max(_blend_ratio(pa, pb, rate) for pa, pb in zip(a, b, strict=True))
             if ratio < worst:
                 chosen, worst = c, ratio
             if ratio <= 1.0:
                 break
         out.append(chosen)
-        prev = [
-            p.excerpt(p.start + chosen.trim_after, p.end) if chosen.trim_after else p
-            for p in paths[k]
-        ]
+        prev = cut_start(paths[k], chosen.trim_after)
     return out
 
 

@@ -117,14 +117,20 @@ def choose_cut(previous: list[TargetPath], following: list[TargetPath], limit: f
     return ranked_cuts(previous, following, limit, 1)[0]
 
 
+def cut_start(paths: list[TargetPath], seconds: float) -> list[TargetPath]:
+    """A piece's sides less their first ``seconds``."""
+    return [p.excerpt(p.start + seconds, p.end) for p in paths] if seconds else paths
+
+
+def cut_end(paths: list[TargetPath], seconds: float) -> list[TargetPath]:
+    """A piece's sides less their last ``seconds``."""
+    return [p.excerpt(p.start, p.end - seconds) for p in paths] if seconds else paths
+
+
 def trimmed(sides: list[list[TargetPath]], cuts: list[Cut]) -> list[list[TargetPath]]:
     """Each piece's sides cut to the span its joins leave it (one cut per join)."""
     out = []
     for k, paths in enumerate(sides):
-        start_trim = cuts[k - 1].trim_after if k > 0 else 0.0
-        end_trim = cuts[k].trim_before if k < len(cuts) else 0.0
-        if start_trim == 0.0 and end_trim == 0.0:
-            out.append(paths)
-            continue
-        out.append([p.excerpt(p.start + start_trim, p.end - end_trim) for p in paths])
+        kept = cut_start(paths, cuts[k - 1].trim_after) if k else paths
+        out.append(cut_end(kept, cuts[k].trim_before) if k < len(cuts) else kept)
     return out
