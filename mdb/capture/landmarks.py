@@ -225,8 +225,17 @@ def closest_labels(capture: Capture, side: str, n: int = 3) -> list[str]:
     if side == "L":
         probes = ["lwra", "lwrist", "leftwrist", "l_wrist", "lefthand"]
     scores: dict[str, float] = {}
+    matcher = difflib.SequenceMatcher(None)
     for low, label in names.items():
-        scores[label] = max(difflib.SequenceMatcher(None, p, low).ratio() for p in probes)
+        matcher.set_seq2(low)  # difflib indexes the second sequence: once per label
+        score = 0.0
+        for p in probes:
+            matcher.set_seq1(p)
+            # the quick ratios bound ratio() from above: a probe under 0.5 there cannot
+            # give a score this function returns, so ratio() is only computed for the rest
+            if matcher.real_quick_ratio() >= 0.5 and matcher.quick_ratio() >= 0.5:
+                score = max(score, matcher.ratio())
+        scores[label] = score
     ranked = sorted(scores, key=lambda k: -scores[k])
     return [k for k in ranked[:n] if scores[k] >= 0.5]
 
