@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Sequence
+from functools import lru_cache
 
 _SEPARATORS = re.compile(r"[\s_.\-]+")
 _WORD = re.compile(r"^(right|left)(.*)$")
@@ -225,6 +226,13 @@ def readings(label: str) -> list[tuple[str | None, str]]:
     The no-side reading (the whole core) always comes last, so that a sided reading wins where
     both are in the vocabulary.
     """
+    return list(_readings(label))
+
+
+@lru_cache(maxsize=4096)
+def _readings(label: str) -> tuple[tuple[str | None, str], ...]:
+    """:func:`readings`, kept: the captures of a collection share their marker set, so most
+    labels of an ingest were read before (about 100 per Plug-in Gait file)."""
     text = bare(label)
     head = _SEPARATORS.split(text, maxsplit=1)
     if len(head) == 2 and len(head[0]) == 1 and head[0].lower() not in _SIDES and head[1]:
@@ -254,7 +262,7 @@ def readings(label: str) -> list[tuple[str | None, str]]:
         if len(core) >= 3 and core[1] == "x":  # "RxWrist"
             out.append((_SIDES[core[0]], core[2:]))
     out.append((None, core))
-    return out
+    return tuple(out)
 
 
 def side_of(label: str) -> str | None:
@@ -290,7 +298,7 @@ def index_cores(labels: Sequence[str]) -> dict[tuple[str | None, str], list[int]
     """Point indices by ``(side, core)`` reading, in label order (a label can have several)."""
     out: dict[tuple[str | None, str], list[int]] = {}
     for i, label in enumerate(labels):
-        for key in readings(label):
+        for key in _readings(label):
             out.setdefault(key, []).append(i)
     return out
 
