@@ -165,7 +165,9 @@ def build_capture(
     """Scale raw positions to metres, put NaN at the gaps and wrap everything in a Capture.
 
     Args:
-        raw: ``(n_frames, n_points, 3)`` coordinates in the file's units (modified in place).
+        raw: ``(n_frames, n_points, 3)`` coordinates in the file's units; an array that owns
+            its float64 data becomes the positions (scaled and NaN-filled in place), else it
+            is copied.
         gaps: ``(n_frames, n_points)`` True where a point is missing; non-finite values are
             added to it here.
         scale: metres per file unit.
@@ -175,8 +177,13 @@ def build_capture(
     gaps = gaps | ~all_xyz(np.isfinite(raw))
     if gaps.all():
         notes = [*notes, "every point is a gap in every frame"]
-    positions = raw * scale
-    positions[gaps] = np.nan
+    if raw.dtype == np.float64 and raw.flags.owndata and raw.flags.writeable:
+        positions = raw  # no copy: a reader's own array, not a view of something kept
+        if scale != 1.0:
+            positions *= scale
+    else:
+        positions = raw * scale
+    np.copyto(positions, np.nan, where=gaps[..., None])  # faster than positions[gaps] = nan
     if times is None:
         times = np.arange(raw.shape[0], dtype=np.float64) / rate
     return Capture(

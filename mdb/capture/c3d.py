@@ -324,7 +324,10 @@ def _assemble(
         raise fail(display, f"holds only model outputs ({n_points} angles, forces...), no markers")
     if not keep.all():
         notes.append(f"dropped {int((~keep).sum())} model outputs (angles, forces, moments...)")
-        words = words[:, keep]  # before converting: model outputs are often half the points
+        kept = np.flatnonzero(keep)
+        # before converting: model outputs are often half the points, and often all after
+        # the markers (Plug-in Gait): a slice then, no copy
+        words = words[:, : kept.size] if kept[-1] == kept.size - 1 else words[:, kept]
     raw = words[:, :, :3].astype(np.float64)
     if factor != 1.0:
         raw *= factor
