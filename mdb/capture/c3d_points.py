@@ -28,6 +28,9 @@ _INTEL, _DEC, _MIPS = 84, 85, 86
 _BLOCK = 512
 _PRINTABLE = re.compile(rb"[\x20-\x7e]+")
 _READ_GROUPS = frozenset({"POINT", "ANALOG", "TRIAL"})
+#: the character parameters :func:`read_points` reads (of POINT); the others of the groups
+#: read (descriptions: as many strings as labels) are checked, not split into strings
+_TEXT_READ = re.compile(r"POINT:(LABELS\d*|UNITS|ANGLES|FORCES|MOMENTS|POWERS|SCALARS|REACTIONS)")
 
 
 class Unsupported(Exception):  # noqa: N818  (not an error: a reason to use ezc3d)
@@ -86,7 +89,8 @@ def _floats(buf: bytes, processor: int) -> NDArray[np.float32]:
 
 
 def _parameters(section: bytes, processor: int) -> dict[tuple[str, str], Value]:
-    """Parse the parameter section (without its 4-byte header) into ``{(GROUP, NAME): value}``.
+    """Parse the parameter section (without its 4-byte header) into ``{(GROUP, NAME): value}``
+    for the groups :func:`read_points` reads, with the character parameters it reads.
 
     Raises:
         Unsupported: an entry runs past the section, a name is not printable ASCII, a
@@ -131,20 +135,29 @@ def _parameters(section: bytes, processor: int) -> dict[tuple[str, str], Value]:
         group = groups.get(group_id)
         if group is None:
             raise Unsupported(f"parameter {name} belongs to no group ({group_id})")
-        if group in _READ_GROUPS:  # the others are never looked at: not decoded
+        if group not in _READ_GROUPS:  # never looked at: not decoded
+            continue
+        if kind != -1 or _TEXT_READ.fullmatch(f"{group}:{name}"):
             out[(group, name)] = _value(data, kind, dims, processor, end)
+        else:
+            _text(data)  # not read, but a text that is not ASCII still goes to ezc3d
     return out
+
+
+def _text(data: bytes) -> str:
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise Unsupported("a character parameter is not UTF-8") from None
+    if len(text) != len(data):  # multi-byte characters: let ezc3d decide the split
+        raise Unsupported("a character parameter holds non-ASCII text")
+    return text
 
 
 def _value(data: bytes, kind: int, dims: tuple[int, ...], processor: int, end: str) -> Value:
     if kind == -1:
         width = dims[0] if dims else 1
-        try:
-            text = data.decode("utf-8")
-        except UnicodeDecodeError:
-            raise Unsupported("a character parameter is not UTF-8") from None
-        if len(text) != len(data):  # multi-byte characters: let ezc3d decide the split
-            raise Unsupported("a character parameter holds non-ASCII text")
+        text = _text(data)
         if width == 0:
             return []
         # ezc3d ends a string at its first NUL and drops trailing spaces; so does this
