@@ -346,6 +346,8 @@ def _prefix(label: str) -> str:
 
 def _subject_prefix(labels: Sequence[str]) -> str:
     """The first subject prefix in label order ("" when labels have none)."""
+    if ":" not in "".join(labels):
+        return ""  # the usual case, found without a Python loop over the labels
     for label in labels:
         if ":" in label:
             return _prefix(label)

@@ -26,6 +26,7 @@ from __future__ import annotations
 import difflib
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 from mdb.capture import labels as vocab
@@ -220,7 +221,14 @@ def considered_wrists(side: str) -> tuple[str, ...]:
 
 def closest_labels(capture: Capture, side: str, n: int = 3) -> list[str]:
     """The capture labels most like a wrist of ``side`` (difflib), for error messages."""
-    names = {vocab.bare(label).lower(): label for label in capture.labels}
+    return list(_closest_labels(tuple(capture.labels), side, n))
+
+
+@lru_cache(maxsize=256)
+def _closest_labels(labels: tuple[str, ...], side: str, n: int) -> tuple[str, ...]:
+    """:func:`closest_labels`, kept per marker set: the files of a collection that have no
+    wrist mostly share one."""
+    names = {vocab.bare(label).lower(): label for label in labels}
     probes = ["rwra", "rwrist", "rightwrist", "r_wrist", "righthand"]
     if side == "L":
         probes = ["lwra", "lwrist", "leftwrist", "l_wrist", "lefthand"]
@@ -237,7 +245,7 @@ def closest_labels(capture: Capture, side: str, n: int = 3) -> list[str]:
                 score = max(score, matcher.ratio())
         scores[label] = score
     ranked = sorted(scores, key=lambda k: -scores[k])
-    return [k for k in ranked[:n] if scores[k] >= 0.5]
+    return tuple(k for k in ranked[:n] if scores[k] >= 0.5)
 
 
 def find_landmarks(capture: Capture, side: str) -> Landmarks:
