@@ -174,16 +174,28 @@ def build_capture(
         times: ``(n_frames,)`` seconds from the first frame; default ``arange(n) / rate``.
         parents: skeleton formats: each point's parent point index, -1 for a root.
     """
-    gaps = gaps | ~all_xyz(np.isfinite(raw))
+    from mdb.capture import small
+
+    own = raw.dtype == np.float64 and raw.flags.owndata and raw.flags.writeable
+    fits = raw.ndim == 3 and gaps.shape == raw.shape[:2] and gaps.dtype == bool
+    if own and fits and small.compiled_loaded():
+        from mdb.capture._kernels import finish_positions
+
+        # the same values as below, in one pass over the points
+        positions, found = raw, np.empty(gaps.shape, dtype=bool)
+        finish_positions(raw, gaps, scale, found)
+        gaps = found
+    else:
+        gaps = gaps | ~all_xyz(np.isfinite(raw))
+        if own:
+            positions = raw  # no copy: a reader's own array, not a view of something kept
+            if scale != 1.0:
+                positions *= scale
+        else:
+            positions = raw * scale
+        np.copyto(positions, np.nan, where=gaps[..., None])  # faster than positions[gaps] = nan
     if gaps.all():
         notes = [*notes, "every point is a gap in every frame"]
-    if raw.dtype == np.float64 and raw.flags.owndata and raw.flags.writeable:
-        positions = raw  # no copy: a reader's own array, not a view of something kept
-        if scale != 1.0:
-            positions *= scale
-    else:
-        positions = raw * scale
-    np.copyto(positions, np.nan, where=gaps[..., None])  # faster than positions[gaps] = nan
     if times is None:
         times = np.arange(raw.shape[0], dtype=np.float64) / rate
     return Capture(

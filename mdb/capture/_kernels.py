@@ -374,3 +374,57 @@ def scan_lines(buf):  # type: ignore[no-untyped-def]
             k += 1
     starts[k] = n
     return plain, starts
+
+
+@njit(cache=True, nogil=True)
+def c3d_raw_gaps(words, factor, raw, gaps):  # type: ignore[no-untyped-def]
+    """The coordinates and gaps of C3D point words, in one pass.
+
+    ``words`` ``(n, k, 4)``: X, Y, Z and residual of each point (float or integer, native
+    byte order). Fills ``raw`` ``(n, k, 3)`` float64 with the coordinates times ``factor``
+    (not multiplied where it is 1.0) and ``gaps`` ``(n, k)`` bool: a coordinate not finite,
+    all three exactly 0, or a negative residual. The same operations as the numpy path of
+    :func:`mdb.capture.c3d.raw_and_gaps`, value by value.
+    """
+    n, k = words.shape[0], words.shape[1]
+    scaled = factor != 1.0
+    for f in range(n):
+        for j in range(k):
+            x = np.float64(words[f, j, 0])
+            y = np.float64(words[f, j, 1])
+            z = np.float64(words[f, j, 2])
+            if scaled:
+                x *= factor
+                y *= factor
+                z *= factor
+            raw[f, j, 0] = x
+            raw[f, j, 1] = y
+            raw[f, j, 2] = z
+            finite = np.isfinite(x) and np.isfinite(y) and np.isfinite(z)
+            zero = x == 0.0 and y == 0.0 and z == 0.0
+            gaps[f, j] = not finite or zero or words[f, j, 3] < 0
+
+
+@njit(cache=True, nogil=True)
+def finish_positions(raw, gaps, scale, out_gaps):  # type: ignore[no-untyped-def]
+    """:func:`mdb.capture._common.build_capture`'s positions in one pass, in place.
+
+    ``raw`` ``(n, k, 3)`` float64 becomes the positions: NaN where ``out_gaps`` ``(n, k)``
+    is set (``gaps`` or a coordinate not finite), else the value times ``scale`` (not
+    multiplied where it is 1.0).
+    """
+    n, k = raw.shape[0], raw.shape[1]
+    scaled = scale != 1.0
+    for f in range(n):
+        for j in range(k):
+            x, y, z = raw[f, j, 0], raw[f, j, 1], raw[f, j, 2]
+            gap = gaps[f, j] or not (np.isfinite(x) and np.isfinite(y) and np.isfinite(z))
+            out_gaps[f, j] = gap
+            if gap:
+                raw[f, j, 0] = np.nan
+                raw[f, j, 1] = np.nan
+                raw[f, j, 2] = np.nan
+            elif scaled:
+                raw[f, j, 0] = x * scale
+                raw[f, j, 1] = y * scale
+                raw[f, j, 2] = z * scale

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mdb.capture import small
 from mdb.capture._common import (
     MAX_FRAMES,
     UNIT_SCALE,
@@ -197,8 +198,10 @@ def read_c3d_fast(
 ) -> Capture | None:
     """Read a C3D file with numpy only, or return None when it needs ezc3d.
 
-    Pure numpy: it cannot crash the process, and allocates no more than the file's size
-    (times 6, for float64 from 16-bit integers), so it needs no isolation. Arguments and
+    Pure numpy (with, where they are loaded, two compiled passes that write only the arrays
+    allocated for them from the words' own shape): it cannot crash the process, and
+    allocates no more than the file's size (times 6, for float64 from 16-bit integers), so
+    it needs no isolation. Arguments and
     result are those of :func:`read_c3d`; a file it cannot make sense of (not C3D, a frame
     count over ``max_frames``) raises the same CaptureError as the ezc3d path would.
     """
@@ -292,6 +295,34 @@ def read_c3d_ezc3d(
     )
 
 
+def raw_and_gaps(
+    words: NDArray[Any], factor: float
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """The coordinates ``(n, k, 3)`` float64 of point words ``(n, k, 4)`` times ``factor``
+    (not multiplied where it is 1.0), and the gaps ``(n, k)``: a coordinate not finite, all
+    three exactly 0, or a negative residual.
+
+    Where the compiled kernels are loaded (an ingest of several files) this is one pass of
+    :func:`mdb.capture._kernels.c3d_raw_gaps`, else numpy; the two give the same bits.
+    """
+    if small.compiled_loaded() and words.dtype.isnative:
+        from mdb.capture._kernels import c3d_raw_gaps
+
+        # allocated here, so that build_capture may take raw as the positions (it owns them)
+        raw = np.empty((*words.shape[:2], 3), dtype=np.float64)
+        gaps = np.empty(words.shape[:2], dtype=bool)
+        c3d_raw_gaps(words, factor, raw, gaps)
+        return raw, gaps
+    raw = words[:, :, :3].astype(np.float64)
+    if factor != 1.0:
+        raw *= factor
+    x, y, z = raw[:, :, 0], raw[:, :, 1], raw[:, :, 2]  # (all(axis=2) is slow on 3 values)
+    gaps = ~(np.isfinite(x) & np.isfinite(y) & np.isfinite(z))
+    gaps |= (x == 0.0) & (y == 0.0) & (z == 0.0)
+    gaps |= words[:, :, 3] < 0  # a negative residual
+    return raw, gaps
+
+
 def _assemble(
     path: Path,
     display: str,
@@ -328,13 +359,7 @@ def _assemble(
         # before converting: model outputs are often half the points, and often all after
         # the markers (Plug-in Gait): a slice then, no copy
         words = words[:, : kept.size] if kept[-1] == kept.size - 1 else words[:, kept]
-    raw = words[:, :, :3].astype(np.float64)
-    if factor != 1.0:
-        raw *= factor
-    x, y, z = raw[:, :, 0], raw[:, :, 1], raw[:, :, 2]  # (all(axis=2) is slow on 3 values)
-    gaps = ~(np.isfinite(x) & np.isfinite(y) & np.isfinite(z))
-    gaps |= (x == 0.0) & (y == 0.0) & (z == 0.0)
-    gaps |= words[:, :, 3] < 0  # a negative residual
+    raw, gaps = raw_and_gaps(words, factor)
     labels = tuple(lab for lab, k in zip(labels, keep, strict=True) if k)
 
     unit, unit_notes = resolve_units(display, declared, units, raw, what="POINT:UNITS")

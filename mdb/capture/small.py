@@ -32,6 +32,13 @@ _NUMBER = re.compile(rb"([+-]?)([0-9]*)(?:\.([0-9]*))?(?:[eE]([+-]?)([0-9]*))?")
 _NAN = re.compile(rb"[+-]?[nN][aA][nN]")
 
 
+def compiled_loaded() -> bool:
+    """Whether the compiled kernels are loaded: numba's start-up is paid, so the readers'
+    whole-array passes (:func:`mdb.capture.c3d.raw_and_gaps`, the positions of
+    :func:`mdb.capture._common.build_capture`) take them, whatever the size."""
+    return _KERNELS in sys.modules
+
+
 def use_small(size: int, limit: int | None = None) -> bool:
     """Whether a job of ``size`` (bytes, or another unit with its ``limit``) goes to the Python
     path: it is small, and the compiled kernels are not loaded (then they are the faster)."""

@@ -1,5 +1,6 @@
 """The text readers' Python path for small files (``mdb.capture.small``) reads what the compiled
-kernels read, to the bit."""
+kernels read, to the bit; so do the numpy passes over a capture's points (C3D point words, the
+positions of ``build_capture``) and their compiled kernels."""
 
 from __future__ import annotations
 
@@ -17,14 +18,16 @@ from hypothesis import strategies as st
 
 from mdb.capture import _kernels as kr
 from mdb.capture import bvh, read_capture, small
-from mdb.capture._common import TextTable, _parse_bytes
+from mdb.capture._common import TextTable, _parse_bytes, build_capture
 from mdb.capture.base import Capture
+from mdb.capture.c3d import raw_and_gaps
 from mdb.capture.csv import _EMPTY
 from mdb.errors import CaptureError
 from tests.capture.conftest import corpus_files, corpus_root
 
 REPO = Path(__file__).resolve().parents[2]
 TEXT = (".trc", ".csv", ".bvh")
+POINTS = (*TEXT, ".c3d")
 SETTINGS = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
@@ -54,14 +57,14 @@ def _read(path: Path, how: str) -> Capture | str:
             return str(exc)
 
 
-def _text_files() -> list[Path]:
-    files = [corpus_root() / f for f in corpus_files() if Path(f).suffix.lower() in TEXT]
-    files += sorted(p for p in (REPO / "examples" / "captures").iterdir() if p.suffix in TEXT)
+def _text_files(suffixes: tuple[str, ...] = TEXT) -> list[Path]:
+    files = [corpus_root() / f for f in corpus_files() if Path(f).suffix.lower() in suffixes]
+    files += sorted(p for p in (REPO / "examples" / "captures").iterdir() if p.suffix in suffixes)
     return files
 
 
-@pytest.mark.parametrize("path", _text_files(), ids=lambda p: p.name)
-def test_corpus_text_files_read_the_same(path: Path) -> None:
+@pytest.mark.parametrize("path", _text_files(POINTS), ids=lambda p: p.name)
+def test_corpus_files_read_the_same(path: Path) -> None:
     a, b = _read(path, "small"), _read(path, "compiled")
     if isinstance(a, str) or isinstance(b, str):
         assert a == b
@@ -203,3 +206,48 @@ def test_a_small_text_file_does_not_import_numba(examples: Path, corpus: Path) -
         "assert 'numba' not in sys.modules, sorted(m for m in sys.modules if 'kernel' in m)"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def _words(rng: np.random.Generator, dtype: str) -> np.ndarray:
+    """Point words ``(n, k, 4)`` with the values the passes treat apart: NaN, infinities,
+    exact zeros (a whole point, or one coordinate), negative residuals; a strided view, as
+    the C3D reader's."""
+    n, k = 40, 7
+    if dtype == "int16":
+        full = rng.integers(-3, 4, (n, k + 2, 4)).astype(np.int16)
+    else:
+        full = rng.normal(0.0, 1e3, (n, k + 2, 4)).astype(dtype)
+        flat = full.reshape(-1)
+        picks = rng.choice(flat.size, flat.size // 5, replace=False)
+        flat[picks] = rng.choice([np.nan, np.inf, -np.inf, 0.0, -0.0, 1e-45], picks.size)
+    full[rng.random((n, k + 2)) < 0.1, :3] = 0
+    full[rng.random((n, k + 2)) < 0.1, 3] = -1
+    return full[:, 1 : k + 1]
+
+
+@pytest.mark.parametrize("dtype", ["float32", "int16", "float64"])
+@pytest.mark.parametrize("factor", [1.0, 0.1, float(np.float32(0.0833))])
+@pytest.mark.parametrize("scale", [1.0, 1e-3, 0.0254])
+def test_point_passes_are_the_same(dtype: str, factor: float, scale: float) -> None:
+    words = _words(np.random.default_rng(7), dtype)
+    out = {}
+    for how in ("small", "compiled"):
+        with forced(how):
+            raw, gaps = raw_and_gaps(words, factor)
+            kept = raw.copy()
+            capture = build_capture(
+                path=Path("x.c3d"),
+                fmt="c3d",
+                rate=100.0,
+                labels=tuple("abcdefg"),
+                raw=raw,
+                gaps=gaps,
+                scale=scale,
+                units="mm",
+                notes=(),
+            )
+        out[how] = kept, gaps, capture.positions, capture.gaps
+    for a, b in zip(out["small"], out["compiled"], strict=True):
+        assert a.dtype == b.dtype and a.shape == b.shape
+        assert a.tobytes() == b.tobytes()  # NaN included, to the bit
+    assert out["small"][3].any() and not out["small"][3].all()
