@@ -265,6 +265,7 @@ def _readings(label: str) -> tuple[tuple[str | None, str], ...]:
     return tuple(out)
 
 
+@lru_cache(maxsize=4096)
 def side_of(label: str) -> str | None:
     """The side a label names explicitly, else None: a word (``RightArm``, ``WristRight``), a
     separated letter (``R_Wrist``, ``Hand.L``, ``Bip01 R Hand``) or a capital letter before a

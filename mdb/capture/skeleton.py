@@ -19,6 +19,7 @@ pelvis); the neck and head are the main chain of the attachment's child that has
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,9 +90,17 @@ def distance(sample: NDArray[np.float64], a: int, b: int) -> float:
     """Median over the sampled frames of the distance between points ``a`` and ``b``, metres
     (0 where they are never seen together). A median of per-frame distances, not the distance
     of median positions, which shrinks for a body that walks and turns."""
-    d = np.linalg.norm(sample[:, b] - sample[:, a], axis=1)
+    v = sample[:, b] - sample[:, a]
+    d = np.sqrt(np.add.reduce(v * v, axis=1))  # np.linalg.norm(v, axis=1), without its checks
     d = d[np.isfinite(d)]
-    return float(np.median(d)) if d.size else 0.0
+    if not d.size:
+        return 0.0
+    # np.median(d) (its partition and mean of the middle), without its ~20 us of overhead
+    k = d.size // 2
+    if d.size % 2:
+        return float(np.partition(d, k)[k])
+    middle = np.partition(d, (k - 1, k))
+    return float((middle[k - 1] + middle[k]) / 2.0)
 
 
 def _main_chain(start: int, kids: list[list[int]], sizes: list[int], keep: set[int]) -> list[int]:
@@ -105,12 +114,25 @@ def _main_chain(start: int, kids: list[list[int]], sizes: list[int], keep: set[i
         chain.append(node)
 
 
-def _distinct(chain: list[int], sample: NDArray[np.float64]) -> list[int]:
+def _distinct(chain: list[int], dist: Callable[[int, int], float]) -> list[int]:
     out = [chain[0]]
     for j in chain[1:]:
-        if distance(sample, out[-1], j) >= SAME_POINT_M:
+        if dist(out[-1], j) >= SAME_POINT_M:
             out.append(j)
     return out
+
+
+def _distances(sample: NDArray[np.float64]) -> Callable[[int, int], float]:
+    """:func:`distance` on ``sample``, each pair computed once (a chain's segments are
+    measured to find its distinct joints, its length and its two longest segments)."""
+    known: dict[tuple[int, int], float] = {}
+
+    def dist(a: int, b: int) -> float:
+        if (a, b) not in known:
+            known[(a, b)] = distance(sample, a, b)
+        return known[(a, b)]
+
+    return dist
 
 
 def find_arm(capture: Capture, side: str) -> SkeletonArm | None:
@@ -126,22 +148,22 @@ def find_arm(capture: Capture, side: str) -> SkeletonArm | None:
         if sides[i] is None and 0 <= p < i and sides[p] is not None and p != i:
             sides[i] = sides[p]
     mine = {i for i, s in enumerate(sides) if s == side}
-    sample = frame_sample(capture)
+    dist = _distances(frame_sample(capture))
     best: tuple[int, float, list[int], int] | None = None
     for j in sorted(mine):
         if parents[j] >= 0 and parents[j] in mine:
             continue
-        chain = _distinct(_main_chain(j, kids, sizes, mine), sample)
+        chain = _distinct(_main_chain(j, kids, sizes, mine), dist)
         if len(chain) < 3 or _depth(parents, j) < 2:  # legs hang from the root itself
             continue
-        length = sum(distance(sample, a, b) for a, b in zip(chain, chain[1:], strict=False))
+        length = sum(dist(a, b) for a, b in zip(chain, chain[1:], strict=False))
         key = (_depth(parents, j), length)
         if best is None or key > (best[0], best[1]):
             best = (key[0], key[1], chain, j)
     if best is None:
         return None
     chain, attach = best[2], best[3]
-    seg = [distance(sample, a, b) for a, b in zip(chain, chain[1:], strict=False)]
+    seg = [dist(a, b) for a, b in zip(chain, chain[1:], strict=False)]
     k = max(range(len(seg) - 1), key=lambda i: seg[i] + seg[i + 1]) if len(seg) >= 2 else 0
     shoulder, elbow = chain[k], chain[k + 1]
     wrist = chain[k + 2] if k + 2 < len(chain) else chain[-1]
