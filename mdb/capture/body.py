@@ -112,9 +112,11 @@ def rigid_fill(
     """
     out = np.array(point, dtype=np.float64)
     filled = np.zeros(len(out), dtype=bool)
+    have = np.isfinite(out).all(axis=1)
+    if have.all():  # no gap to fill (the usual shoulder): the references are not needed
+        return out, filled
     origin, axes = _triad(np.asarray(refs, dtype=np.float64))
     ref_ok = np.isfinite(axes).all(axis=(1, 2))
-    have = np.isfinite(out).all(axis=1)
     known, todo = np.flatnonzero(have & ref_ok), np.flatnonzero(~have & ref_ok)
     if len(known) == 0 or len(todo) == 0:
         return out, filled
