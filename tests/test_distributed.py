@@ -124,7 +124,8 @@ def test_cli_on_a_running_scheduler(runner, tmp_path, folder, local, client):
 
 @pytest.fixture(scope="module")
 def small(folder: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Four files of ``folder``, in two batches of 2: [131_01, Truncated] [gait, tennis_serve]."""
+    """Four files of ``folder``, in two batches of 2, largest first (the ingest's order):
+    [131_01 (716 kB), tennis_serve (685 kB)] [gait (407 kB), Truncated (88 B)]."""
     small = tmp_path_factory.mktemp("small")
     for name in ("131_01.bvh", "Truncated.trc", "gait.c3d", "tennis_serve.c3d"):
         shutil.copy(folder / name, small / name)
@@ -163,12 +164,12 @@ def test_a_batch_whose_worker_dies_twice_fails_alone(tmp_path, folder, small, lo
     hook = CrashHook(path=str(small / "tennis_serve.c3d"), times=2, counter=str(tmp_path / "n"))
     db = tmp_path / "dead.sqlite"
     summary = dask_ingest(db, small, DaskRunner(client, batch=2, crash_hook=hook))
-    lost = [str(small / "gait.c3d"), str(small / "tennis_serve.c3d")]
-    assert failures(summary)[1:] == [
+    lost = [str(small / "131_01.bvh"), str(small / "tennis_serve.c3d")]
+    assert [f for f in failures(summary) if "Truncated" not in f[0]] == [
         (p, f"{p}: the worker died while processing its batch (twice)") for p in lost
     ]
-    assert summary.ingested == [str(small / "131_01.bvh")]
-    assert dump(db) == subset(dump(local[0]), folder, small, {"131_01"})
+    assert summary.ingested == [str(small / "gait.c3d")]
+    assert dump(db) == subset(dump(local[0]), folder, small, {"gait"})
 
 
 def test_unreachable_scheduler_is_one_line_error():

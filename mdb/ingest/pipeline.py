@@ -452,6 +452,10 @@ def _ingest(  # noqa: PLR0915 - walk, hash, name, record, index: the ingest's st
     stored_names = store.capture_names()
     names = assign_names([Path(k) for k, _, _ in todo], stored_names)
     names.update({Path(k): stored_names[Path(k)] for k, _, _ in todo if Path(k) in stored_names})
+    # Largest files first, for every runner: workers that take them first do not end the run
+    # on one long file, and results come back about in this order, so the store writes them
+    # as they come instead of waiting for a small file handed out last.
+    todo.sort(key=lambda item: (-item[2], item[0]))
 
     def record(key: str, result: Result) -> None:
         if isinstance(result, str):
@@ -531,7 +535,7 @@ def _run_pool(
 
     Workers are forked from this process once it has loaded the compiled kernels (numba's
     start-up, ~1 s, is paid once instead of once per worker), where the OS can fork; files
-    are handed out largest first, so that one long file does not end the run alone.
+    are handed out in input order (largest first, :func:`ingest`).
     """
     import multiprocessing
 
@@ -542,10 +546,7 @@ def _run_pool(
     retry: list[WorkItem] = []
     pool_of = partial(ProcessPoolExecutor, mp_context=ctx, initializer=load_compiled)
     with pool_of(max_workers=min(workers, len(todo))) as pool:
-        largest_first = sorted(todo, key=lambda item: -item[2])
-        submitted = {
-            item[0]: pool.submit(safe_process, *item, options, describe) for item in largest_first
-        }
+        submitted = {item[0]: pool.submit(safe_process, *item, options, describe) for item in todo}
         for item in todo:
             try:
                 record(item[0], submitted[item[0]].result())
