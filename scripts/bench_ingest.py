@@ -335,14 +335,16 @@ def main() -> None:
         big = make_set(originals, BIG_FACTOR * args.copies, Path(tmp))
         big_frames = frames * BIG_FACTOR
         big_runs = {w: cli_ingest([Path(tmp)], w, 1) for w in (1, 2)}
-    text_runs: dict[str, tuple[int, int, float, str]] = {}
+    text_runs: dict[tuple[str, int], tuple[int, int, float, str]] = {}
     for fmt, rels in WRIST_TEXT.items():
-        with tempfile.TemporaryDirectory(prefix=f"mdb-bench-{fmt}-") as tmp:
-            text_files = [args.corpus / r for r in rels]
-            made = make_set(text_files, TEXT_COPIES[fmt], Path(tmp), text=True)
-            n = sum(read_capture(f).n_frames for f in text_files) * TEXT_COPIES[fmt]
-            seconds, _, line = cli_ingest([Path(tmp)], 2, 1)
-            text_runs[fmt] = (len(made), n, seconds, line)
+        text_files = [args.corpus / r for r in rels]
+        for factor in (1, BIG_FACTOR):  # as the C3D set, and its steady-state size
+            with tempfile.TemporaryDirectory(prefix=f"mdb-bench-{fmt}-") as tmp:
+                copies = TEXT_COPIES[fmt] * factor
+                made = make_set(text_files, copies, Path(tmp), text=True)
+                n = sum(read_capture(f).n_frames for f in text_files) * copies
+                seconds, _, line = cli_ingest([Path(tmp)], 2, 1)
+                text_runs[fmt, factor] = (len(made), n, seconds, line)
     corpus_runs = {w: cli_ingest([args.corpus], w, args.repeats) for w in (1, 2)}
     _, per_format = stages(walk([args.corpus]))
     isolation = isolation_cost(args.corpus)
@@ -439,13 +441,14 @@ def main() -> None:
         f"{AMASS_FRAMES / (frames / t_ezc3d) / 60:.1f} min for parsing only).",
         "",
         "**BVH and TRC end to end** (`mdb ingest --workers 2`, one run each; copies made "
-        "unique by trailing newlines; goal >= 50 000 frames/s):",
+        f"unique by trailing newlines; each set also {BIG_FACTOR}x larger, the steady state; "
+        "goal >= 50 000 frames/s):",
         "",
         "| format | files | frames | seconds | frames/s | summary |",
         "|---|---:|---:|---:|---:|---|",
         *(
             f"| {fmt} | {nf:,} | {n:,} | {sec:.2f} | **{n / sec:,.0f}** | {line} |"
-            for fmt, (nf, n, sec, line) in text_runs.items()
+            for (fmt, _), (nf, n, sec, line) in text_runs.items()
         ),
         f"({', '.join(r.rsplit('/', 1)[-1] for rels in WRIST_TEXT.values() for r in rels)}; "
         f"{TEXT_COPIES['bvh']} and {TEXT_COPIES['trc']} copies each.)",
