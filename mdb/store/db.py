@@ -10,7 +10,8 @@ import difflib
 import json
 import os
 import sqlite3
-from collections.abc import Iterator, Mapping, Sequence
+import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -223,6 +224,22 @@ def _target_path(rows: Sequence[Sequence[Any]], dims: int) -> TargetPath:
     return TargetPath(times, coords)
 
 
+def _until_unlocked(step: Callable[[], None], timeout: float) -> None:
+    """Run ``step``, again while SQLite answers "database is locked", for up to ``timeout``
+    seconds. Two processes opening a new database at once (two ``mdb ingest`` started
+    together) made one fail at once in one race of five to ten: switching the journal to WAL
+    does not wait on SQLite's busy handler."""
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            step()
+            return
+        except sqlite3.OperationalError as exc:
+            if "locked" not in str(exc) or time.monotonic() >= deadline:
+                raise
+            time.sleep(0.01)
+
+
 class Store:
     """An open mdb database. Use :func:`open_store` (or ``Store(path)``) as a context manager."""
 
@@ -238,10 +255,7 @@ class Store:
         try:
             self.conn.row_factory = sqlite3.Row
             self.conn.execute("PRAGMA foreign_keys = ON")
-            if where != ":memory:":
-                self.conn.execute("PRAGMA journal_mode = WAL")
-            self.conn.execute("PRAGMA synchronous = NORMAL")
-            migrate(self.conn, where)
+            _until_unlocked(lambda: self._set_up(where), timeout)
         except sqlite3.Error as exc:
             self.conn.close()
             if isinstance(exc, sqlite3.OperationalError):  # a full disk, no permission, a lock
@@ -250,6 +264,12 @@ class Store:
         except BaseException:
             self.conn.close()
             raise
+
+    def _set_up(self, where: str) -> None:
+        if where != ":memory:":
+            self.conn.execute("PRAGMA journal_mode = WAL")
+        self.conn.execute("PRAGMA synchronous = NORMAL")
+        migrate(self.conn, where)
 
     def close(self) -> None:
         self.conn.close()

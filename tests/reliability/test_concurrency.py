@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import multiprocessing
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 from mdb.check import check
 from mdb.ingest import IngestOptions, ingest
@@ -62,3 +64,28 @@ def test_two_ingests_at_once_both_finish_correctly(big_folder, tmp_path):
     with Store(db) as s:
         assert [(c.name, c.n_targets) for c in s.clips()] == expected
         assert check(s).problems == []
+
+
+def _open_new(path: str, answers: Any) -> None:
+    try:
+        with Store(path) as s:
+            s.clips()
+        answers.put("ok")
+    except Exception as exc:  # noqa: BLE001 - the answer is what the parent checks
+        answers.put(f"{type(exc).__name__}: {exc}")
+
+
+def test_two_processes_creating_one_database_both_open_it(tmp_path):
+    # Two `mdb ingest` started together on a new database: switching the journal to WAL does
+    # not wait on SQLite's busy handler, and one of them failed at once with "database is
+    # locked" in one race of five to ten before the store retried it.
+    ctx = multiprocessing.get_context("fork")
+    answers = ctx.Queue()
+    for i in range(80):
+        path = str(tmp_path / f"db{i}.sqlite")
+        procs = [ctx.Process(target=_open_new, args=(path, answers)) for _ in range(2)]
+        for p in procs:
+            p.start()
+        for p in procs:
+            p.join(timeout=60)
+        assert [answers.get(timeout=5) for _ in procs] == ["ok", "ok"], path
