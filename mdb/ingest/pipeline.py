@@ -8,16 +8,17 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import itertools
 import logging
 import os
 import sqlite3
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence, Sized
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from functools import partial
-from pathlib import Path
+from pathlib import Path, PurePath
 from typing import TYPE_CHECKING, Any, Protocol, TypeAlias
 
 from mdb.dppla.solve import BandArg
@@ -421,41 +422,23 @@ def _ingest(  # noqa: PLR0915 - walk, hash, name, record, index: the ingest's st
     options = options or IngestOptions()
     t0 = time.perf_counter()
     summary = IngestSummary()
-    fingerprint = options.fingerprint()
-    todo: list[WorkItem] = []
-    seen: set[str] = set()
     again: set[str] = set()  # stored with other options, made again
     files, summary.skipped = scan(paths)
-    for p in files:
-        key = str(p)
-        try:
-            sha, size = file_hash(p)
-        except OSError as exc:
-            summary.failed.append(Failure(key, f"{key}: cannot read ({exc.strerror})"))
-            continue
-        # this file is stored, or a byte-identical copy of it (stored, or earlier in this run)
-        stored = store.captures_with_hash(sha)
-        if sha in seen or any(opts == fingerprint for _, opts in stored):
-            summary.unchanged.append(key)
-            if progress:
-                progress(key)
-            continue
-        seen.add(sha)
-        if stored:  # the same bytes, made into tracks with other options: make them again
-            same = [path for path, _ in stored if path == key]
-            where = same[0] if same else stored[0][0]
-            key = where if Path(where).is_file() else key
-            again.add(key)
-        todo.append((key, sha, size))
-    # Names never move: a stored capture keeps its name; only new paths get one, and a new
-    # path whose stem is taken gets the qualified name.
-    stored_names = store.capture_names()
-    names = assign_names([Path(k) for k, _, _ in todo], stored_names)
-    names.update({Path(k): stored_names[Path(k)] for k, _, _ in todo if Path(k) in stored_names})
-    # Largest files first, for every runner: workers that take them first do not end the run
-    # on one long file, and results come back about in this order, so the store writes them
-    # as they come instead of waiting for a small file handed out last.
-    todo.sort(key=lambda item: (-item[2], item[0]))
+    todo: list[WorkItem] = []  # what _to_process has given so far
+    names: dict[PurePath, str] = {}
+
+    def taken() -> Iterator[WorkItem]:
+        for item in _to_process(store, files, options, summary, progress, again):
+            todo.append(item)
+            yield item
+        # Names never move: a stored capture keeps its name; only new paths get one, and a
+        # new path whose stem is taken gets the qualified name. Set before the first record:
+        # runners take every item before they record one.
+        stored_names = store.capture_names()
+        names.update(assign_names([Path(k) for k, _, _ in todo], stored_names))
+        names.update(
+            {Path(k): stored_names[Path(k)] for k, _, _ in todo if Path(k) in stored_names}
+        )
 
     def record(key: str, result: Result) -> None:
         if isinstance(result, str):
@@ -482,9 +465,15 @@ def _ingest(  # noqa: PLR0915 - walk, hash, name, record, index: the ingest's st
         if progress:
             progress(key)
 
-    if todo:
-        (runner or run_local)(todo, options, keep_options(store), record)
+    if runner is None:  # the pool's workers start on the first files while the rest hash
+        run_local(taken(), options, lambda: keep_options(store), record, most=len(files))
+    else:
+        items = list(taken())
+        if items:
+            runner(items, options, keep_options(store), record)
     summary.ingested.sort()
+    summary.unchanged.sort()
+    summary.failed.sort(key=lambda f: f.path)
     summary.reprocessed.sort()
     summary.clips.sort()
     summary.tracks.sort(key=lambda t: t.clip)
@@ -503,29 +492,86 @@ def _ingest(  # noqa: PLR0915 - walk, hash, name, record, index: the ingest's st
     return summary
 
 
-def run_local(
-    todo: list[WorkItem],
+def _to_process(
+    store: Store,
+    files: list[Path],
     options: IngestOptions,
-    describe: DescriptorOptions,
+    summary: IngestSummary,
+    progress: Callable[[str], None] | None,
+    again: set[str],
+) -> Iterator[WorkItem]:
+    """The files to process, hashed one at a time as they are taken, largest first (ties by
+    path: workers that take the long files first do not end the run on one of them, and
+    results come back about in this order, so the store writes each as it comes). A file
+    already stored with the same options, or a byte-identical copy of one stored or taken
+    before, is counted unchanged here; one that cannot be read, failed."""
+    fingerprint = options.fingerprint()
+    seen: set[str] = set()
+    sized = []
+    for p in files:
+        try:
+            sized.append((p.stat().st_size, p))
+        except OSError as exc:
+            summary.failed.append(Failure(str(p), f"{p}: cannot read ({exc.strerror})"))
+    for _, p in sorted(sized, key=lambda sp: (-sp[0], str(sp[1]))):
+        key = str(p)
+        try:
+            sha, size = file_hash(p)
+        except OSError as exc:
+            summary.failed.append(Failure(key, f"{key}: cannot read ({exc.strerror})"))
+            continue
+        # this file is stored, or a byte-identical copy of it (stored, or earlier in this run)
+        stored = store.captures_with_hash(sha)
+        if sha in seen or any(opts == fingerprint for _, opts in stored):
+            summary.unchanged.append(key)
+            if progress:
+                progress(key)
+            continue
+        seen.add(sha)
+        if stored:  # the same bytes, made into tracks with other options: make them again
+            same = [path for path, _ in stored if path == key]
+            where = same[0] if same else stored[0][0]
+            key = where if Path(where).is_file() else key
+            again.add(key)
+        yield key, sha, size
+
+
+def run_local(
+    todo: Iterable[WorkItem],
+    options: IngestOptions,
+    describe: DescriptorOptions | Callable[[], DescriptorOptions],
     record: Recorder,
+    *,
+    most: int | None = None,
 ) -> None:
     """The default :class:`Runner`: ``options.workers`` processes here (None: one per core).
 
     With one worker, or one file, files are processed in this process. A run of several files
-    takes the compiled kernels for every file (:func:`load_compiled`).
+    takes the compiled kernels for every file (:func:`load_compiled`). ``todo`` may be an
+    iterator that hashes as it goes (the ingest's, with ``most`` items at most): the pool's
+    workers start once it has given two items, and every item is taken before the first is
+    recorded; ``describe`` may then be a function, called once there is something to do.
     """
     workers = options.workers or os.cpu_count() or 1
-    if len(todo) > 1:
+    items = iter(todo)
+    head = list(itertools.islice(items, 2))
+    if not head:
+        return
+    settings = describe() if callable(describe) else describe
+    if len(head) > 1:
         load_compiled()
-    if workers <= 1 or len(todo) <= 1:
-        for key, sha, size in todo:
-            record(key, safe_process(key, sha, size, options, describe))
+    if workers <= 1 or len(head) <= 1:
+        for key, sha, size in [*head, *items]:
+            record(key, safe_process(key, sha, size, options, settings))
     else:
-        _run_pool(todo, options, describe, workers, record)
+        if isinstance(todo, Sized):
+            most = len(todo)
+        workers = min(workers, most) if most is not None else workers
+        _run_pool(itertools.chain(head, items), options, settings, workers, record)
 
 
 def _run_pool(
-    todo: list[WorkItem],
+    todo: Iterable[WorkItem],
     options: IngestOptions,
     describe: DescriptorOptions,
     workers: int,
@@ -545,9 +591,13 @@ def _run_pool(
     ctx = multiprocessing.get_context("fork" if fork else "spawn")
     retry: list[WorkItem] = []
     pool_of = partial(ProcessPoolExecutor, mp_context=ctx, initializer=load_compiled)
-    with pool_of(max_workers=min(workers, len(todo))) as pool:
-        submitted = {item[0]: pool.submit(safe_process, *item, options, describe) for item in todo}
-        for item in todo:
+    with pool_of(max_workers=workers) as pool:
+        taken: list[WorkItem] = []
+        submitted = {}
+        for item in todo:  # each handed out as soon as it is hashed
+            taken.append(item)
+            submitted[item[0]] = pool.submit(safe_process, *item, options, describe)
+        for item in taken:
             try:
                 record(item[0], submitted[item[0]].result())
             except BrokenProcessPool:
