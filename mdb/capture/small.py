@@ -43,7 +43,7 @@ def use_small(size: int, limit: int | None = None) -> bool:
     """Whether a job of ``size`` (bytes, or another unit with its ``limit``) goes to the Python
     path: it is small, and the compiled kernels are not loaded (then they are the faster)."""
     most = SMALL_MAX_BYTES if limit is None else limit
-    return size <= most and _KERNELS not in sys.modules
+    return size <= most and not compiled_loaded()
 
 
 def scan_lines(buf: NDArray[np.uint8]) -> tuple[bool, NDArray[np.int64]]:

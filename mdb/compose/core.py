@@ -57,6 +57,9 @@ __all__ = [
 HEADING_SPAN = 0.25
 #: Two wrists closer than this horizontally (metres) give no facing direction (``rotate``).
 FACING_SPAN = 0.05
+#: A join's velocity jump and jerk are measured over its window and this many output frames
+#: either side.
+MEASURE_PAD = 1.5
 
 
 def _check(name: str, t: NDArray[np.float64], c: NDArray[np.float64]) -> None:
@@ -358,7 +361,7 @@ def _blend_ratio(prev: TargetPath, after: TargetPath, rate: float) -> float:
     limit = _pooled(frame_derivatives(*prev, rate), frame_derivatives(*after, rate))[0]
     blend = choose_blend(prev, after, prev.end, _spacing(prev, after), limit)
     t, p = _smoothed([prev, after], [blend])
-    pad = 1.5 / rate
+    pad = MEASURE_PAD / rate
     jump = frame_derivatives(t, p, rate).dv_within(blend.t0 - pad, blend.t1 + pad)
     return jump / limit if limit > 0 else 0.0 if jump == 0 else math.inf
 
@@ -438,7 +441,7 @@ def _join(
     gap_before, gap_after = placement.gaps[s][k - 1]
     # the plain chain crosses a gap along the next piece's first segment: measure it all
     bridge = float(placed[k].times[1]) if gap_after > 1e-12 else tj
-    pad = 1.5 / rate
+    pad = MEASURE_PAD / rate
     a0, a1 = blend.t0 - pad, max(blend.t1, bridge) + pad
     corner = float(
         np.linalg.norm(segment_velocity(*placed[k], 0) - segment_velocity(*placed[k - 1], -2))

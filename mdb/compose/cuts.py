@@ -112,11 +112,6 @@ def ranked_cuts(
     return out
 
 
-def choose_cut(previous: list[TargetPath], following: list[TargetPath], limit: float) -> Cut:
-    """The cut of least cost of one join (:func:`ranked_cuts`' first)."""
-    return ranked_cuts(previous, following, limit, 1)[0]
-
-
 def cut_start(paths: list[TargetPath], seconds: float) -> list[TargetPath]:
     """A piece's sides less their first ``seconds``."""
     return [p.excerpt(p.start + seconds, p.end) for p in paths] if seconds else paths

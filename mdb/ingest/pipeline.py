@@ -564,8 +564,7 @@ def run_local(
         for key, sha, size in [*head, *items]:
             record(key, safe_process(key, sha, size, options, settings))
     else:
-        if isinstance(todo, Sized):
-            most = len(todo)
+        most = len(todo) if isinstance(todo, Sized) else most
         workers = min(workers, most) if most is not None else workers
         _run_pool(itertools.chain(head, items), options, settings, workers, record)
 

@@ -25,11 +25,16 @@ from mdb.compose.cuts import (
     TRIM_COST,
     WINDOW,
     WINDOW_POINTS,
-    choose_cut,
+    Cut,
     ranked_cuts,
 )
 from mdb.errors import InvalidInputError
 from mdb.targets import TargetPath, path_at
+
+
+def choose_cut(previous: list[TargetPath], following: list[TargetPath], limit: float) -> Cut:
+    """The cheapest cut of one join."""
+    return ranked_cuts(previous, following, limit, 1)[0]
 
 
 def _line(times: list[float], points: list[list[float]]) -> TargetPath:
