@@ -23,17 +23,18 @@ def pid_step(
     kd: np.ndarray,
     kidt: np.ndarray,
     integral: np.ndarray,
-    limit: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
     bound: np.ndarray,
     tau: np.ndarray,
 ) -> None:  # pragma: no cover - compiled
-    """``tau = clip(Kp e + Kd (qd_ref - qd) + I + ff + bias, +-limit)`` for ``(d,)`` arrays;
+    """``tau = clip(Kp e + Kd (qd_ref - qd) + I + ff + bias, lower, upper)`` for ``(d,)`` arrays;
     ``I`` (in place) integrates ``Ki dt e`` while the output is not saturated, within
     ``+-bound``."""
     for i in range(q.shape[0]):
         e = q_ref[i] - q[i]
         raw = kp[i] * e + kd[i] * (qd_ref[i] - qd[i]) + integral[i] + ff[i] + bias[i]
-        out = min(max(raw, -limit[i]), limit[i])
+        out = min(max(raw, lower[i]), upper[i])
         tau[i] = out
         if out == raw:
             integral[i] = min(max(integral[i] + kidt[i] * e, -bound[i]), bound[i])

@@ -7,7 +7,9 @@ wrist Jacobian at the measured posture and moves the joint reference by
          + h k_null (I - J+ J) (q_rest - q_ref)
 
 (``J+`` the damped pseudo-inverse): the path's own displacement, a correction of the sensed
-wrist error, and a slow pull of the redundant elbow swivel toward rest. The period's
+wrist error, and a slow pull of the redundant elbow swivel toward rest. A joint whose step
+would pass its range is held at its limit and the step solved again over the others (joint
+clamping, :meth:`ArmController._clamped`). The period's
 reference is a cubic Hermite from the current reference to the new one, whose end velocity
 is the mean of this step and the next one of the path (``J+ (x_des(t + 2h) - x_des(t + h))``):
 its velocity is continuous, so its acceleration can be fed forward (:mod:`mdb.smm.player`).
@@ -218,8 +220,17 @@ class ArmController:
         if size > h * g.correction_speed:  # a large error is closed at a bounded speed
             correction *= h * g.correction_speed / size
         dx = x_next - x_now + correction
-        dqp = pinv @ dx + null @ ((h * g.null) * (self._rest[pos] - ref[pos]))
-        dqp_next = np.zeros_like(dqp) if x_after is None else pinv @ (x_after - x_next)
+        pull = (h * g.null) * (self._rest[pos] - ref[pos])
+        dqp = pinv @ dx + null @ pull
+        step = ref[pos] + dqp
+        lo, hi = self._lo[pos], self._hi[pos]
+        if (step < lo).any() or (step > hi).any():  # some joint would pass its limit
+            dqp, free, sub = self._clamped(jac, ref[pos], dqp, dx, pull, lo, hi)
+            dqp_next = np.zeros_like(dqp)
+            if x_after is not None and sub is not None:
+                dqp_next[free] = sub @ (x_after - x_next)
+        else:
+            dqp_next = np.zeros_like(dqp) if x_after is None else pinv @ (x_after - x_next)
         new[pos] = ref[pos] + dqp
         v_end = np.zeros_like(ref)
         v_end[pos] = (dqp + dqp_next) / (2.0 * h)
@@ -242,6 +253,44 @@ class ArmController:
         self.q_ref = clipped
         self.v_ref = v_end
         return segment
+
+    def _clamped(
+        self,
+        jac: NDArray[np.float64],
+        ref: NDArray[np.float64],
+        dqp: NDArray[np.float64],
+        dx: NDArray[np.float64],
+        pull: NDArray[np.float64],
+        lo: NDArray[np.float64],
+        hi: NDArray[np.float64],
+    ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64] | None]:
+        """The position joints' step with those that would pass a limit held at it and the
+        wrist's displacement ``dx`` solved again by the others (joint clamping): the arm's
+        redundancy keeps the wrist on its path where one joint has run out of range, instead
+        of the clipped joint's share of the motion being lost.
+
+        Returns:
+            The step ``(p,)``, the joints left free ``(p,)``, and the free joints' damped
+            pseudo-inverse ``(free, 3)`` (None when none is free).
+        """
+        dqp = dqp.copy()
+        free = np.ones(dqp.size, dtype=bool)
+        sub: NDArray[np.float64] | None = None
+        for _ in range(dqp.size):
+            step = ref + dqp
+            out = free & ((step < lo) | (step > hi))
+            if not out.any():
+                break
+            free &= ~out
+            dqp[out] = np.clip(step[out], lo[out], hi[out]) - ref[out]
+            if not free.any():
+                sub = None
+                break
+            jf = jac[:, free]
+            sub = damped_pinv(jf, self.gains.damping)
+            rest = dx - jac[:, ~free] @ dqp[~free]
+            dqp[free] = sub @ rest + (np.eye(jf.shape[1]) - sub @ jf) @ pull[free]
+        return dqp, free, sub
 
 
 def _as_slice(index: NDArray[np.int64]) -> NDArray[np.int64] | slice:

@@ -12,7 +12,10 @@
   The tracked point is the site <side>_wrist, on the pronation axis, so only the shoulder and
   the elbow move it; <side>_hand marks the hand's direction. <side>_workspace is the ball
   that retargeting fits a captured path into. Motors are torque sources whose ctrlrange is the
-  joint's torque limit (N m, near adult isometric strength). Armature stands for the
+  joint's torque limit in each direction (N m, near adult isometric strength; the shoulder
+  adducts with twice the torque it abducts with, extends with 5/4 of its flexion torque and
+  rotates inwards with 3/2 of its outward torque, the ratios of normal shoulders measured by
+  Ivey et al., Arch Phys Med Rehabil 1985, 66:384). Armature stands for the
   reflected inertia of the muscles and keeps stiff PD control stable at the 2 ms step.
   The segments do not collide (no contacts): the controller, not contact, keeps them apart.
 -->
@@ -87,16 +90,16 @@
   </worldbody>
 
   <actuator>
-    <motor name="r_shoulder_flex" joint="r_shoulder_flex" ctrlrange="-60 60"/>
-    <motor name="r_shoulder_abd" joint="r_shoulder_abd" ctrlrange="-55 55"/>
-    <motor name="r_shoulder_rot" joint="r_shoulder_rot" ctrlrange="-35 35"/>
+    <motor name="r_shoulder_flex" joint="r_shoulder_flex" ctrlrange="-75 60"/>
+    <motor name="r_shoulder_abd" joint="r_shoulder_abd" ctrlrange="-110 55"/>
+    <motor name="r_shoulder_rot" joint="r_shoulder_rot" ctrlrange="-35 52.5"/>
     <motor name="r_elbow" joint="r_elbow" ctrlrange="-60 60"/>
     <motor name="r_pronation" joint="r_pronation" ctrlrange="-8 8"/>
     <motor name="r_wrist_flex" joint="r_wrist_flex" ctrlrange="-10 10"/>
     <motor name="r_wrist_dev" joint="r_wrist_dev" ctrlrange="-8 8"/>
-    <motor name="l_shoulder_flex" joint="l_shoulder_flex" ctrlrange="-60 60"/>
-    <motor name="l_shoulder_abd" joint="l_shoulder_abd" ctrlrange="-55 55"/>
-    <motor name="l_shoulder_rot" joint="l_shoulder_rot" ctrlrange="-35 35"/>
+    <motor name="l_shoulder_flex" joint="l_shoulder_flex" ctrlrange="-75 60"/>
+    <motor name="l_shoulder_abd" joint="l_shoulder_abd" ctrlrange="-110 55"/>
+    <motor name="l_shoulder_rot" joint="l_shoulder_rot" ctrlrange="-35 52.5"/>
     <motor name="l_elbow" joint="l_elbow" ctrlrange="-60 60"/>
     <motor name="l_pronation" joint="l_pronation" ctrlrange="-8 8"/>
     <motor name="l_wrist_flex" joint="l_wrist_flex" ctrlrange="-10 10"/>

@@ -74,7 +74,10 @@ class Arm:
         position: ``(m,)`` int64, indices into ``joints`` of the joints that move the wrist.
         site: the wrist site's id.
         lower, upper: ``(d,)`` float64 joint limits, radians.
-        torque: ``(d,)`` float64 torque limits (the motors' ctrlrange upper bound), N m.
+        torque: ``(d,)`` float64 torque limits in the positive direction (the motors'
+            ctrlrange upper bound), N m.
+        torque_lower: ``(d,)`` float64 torque limits in the negative direction (the
+            ctrlrange lower bound, negative), N m.
         rest: ``(d,)`` float64 rest posture, radians (keyframe ``rest`` or ``qpos0``).
         centre: ``(3,)`` float64 workspace ball centre, metres (world frame).
         radius: workspace ball radius, metres.
@@ -94,6 +97,7 @@ class Arm:
     lower: NDArray[np.float64]
     upper: NDArray[np.float64]
     torque: NDArray[np.float64]
+    torque_lower: NDArray[np.float64]
     rest: NDArray[np.float64]
     centre: NDArray[np.float64]
     radius: float
@@ -175,7 +179,8 @@ def _arm(model: mujoco.MjModel, side: str, site: int, ws: int) -> Arm:
         site=site,
         lower=lower,
         upper=upper,
-        torque=np.abs(model.actuator_ctrlrange[actuators, 1]).astype(np.float64),
+        torque=np.array(model.actuator_ctrlrange[actuators, 1], dtype=np.float64),
+        torque_lower=np.array(model.actuator_ctrlrange[actuators, 0], dtype=np.float64),
         rest=rest,
         centre=np.array(data.site_xpos[ws], dtype=np.float64),
         radius=float(model.site_size[ws, 0]),

@@ -2,9 +2,10 @@
 
 ``tau = Kp (q_ref - q) + Kd (qd_ref - qd) + I + tau_ff``, with ``I`` integrating ``Ki e dt``
 and ``tau_ff`` the player's feed-forward (by default the inverse dynamics of the reference).
-Anti-windup: ``I`` is clamped to ``windup`` times the torque limit, and does not integrate
-while the output is saturated (conditional integration). The output is clipped to the
-torque limit.
+Anti-windup: ``I`` is clamped to ``windup`` times the larger torque limit, and does not
+integrate while the output is saturated (conditional integration). The output is clipped to
+the torque limits, which may differ by direction (a shoulder adducts with twice the torque it
+abducts with).
 
 Default gains, per joint role (Kp N m/rad, Ki N m/(rad s), Kd N m s/rad); "soft" is the
 human-like option (``feedforward=True``). They were chosen for a critically damped to
@@ -86,16 +87,25 @@ class Pid:
 
     Args:
         gains: per-joint gains, d of them.
-        limit: ``(d,)`` torque limits, N m.
+        limit: ``(d,)`` torque limits in the positive direction, N m.
         dt: the control period, seconds (one physics step).
+        lower: ``(d,)`` torque limits in the negative direction (negative numbers), N m;
+            None: ``-limit``.
     """
 
-    def __init__(self, gains: PidGains, limit: NDArray[np.float64], dt: float) -> None:
+    def __init__(
+        self,
+        gains: PidGains,
+        limit: NDArray[np.float64],
+        dt: float,
+        lower: NDArray[np.float64] | None = None,
+    ) -> None:
         self.gains = gains
         self.limit = np.asarray(limit, dtype=np.float64)
+        self.lower = -self.limit if lower is None else np.asarray(lower, dtype=np.float64)
         self.dt = dt
         self.integral = np.zeros_like(self.limit)
-        self._bound = gains.windup * self.limit
+        self._bound = gains.windup * np.maximum(self.limit, -self.lower)
         self._tau = np.zeros_like(self.limit)
         self._kernel: Callable[..., None] | None = None
         self._kidt = gains.ki * dt
@@ -110,9 +120,10 @@ class Pid:
         bias: NDArray[np.float64],
     ) -> NDArray[np.float64]:
         """Torques for references and measurements ``(d,)`` rad and rad/s: ``clip(Kp e +
-        Kd (qd_ref - qd) + I + feedforward + bias, +-limit)``, the integral ``I`` advancing by
-        ``Ki dt e`` only while the output does not saturate (conditional anti-windup), within
-        ``+-windup limit``. Compiled (one call per physics step; ``mdb.smm._kernels``).
+        Kd (qd_ref - qd) + I + feedforward + bias, lower, limit)``, the integral ``I`` advancing
+        by ``Ki dt e`` only while the output does not saturate (conditional anti-windup),
+        within ``+-windup`` times the larger limit. Compiled (one call per physics step;
+        ``mdb.smm._kernels``).
 
         Returns:
             The torques ``(d,)`` N m, in an array reused by the next call.
@@ -124,7 +135,7 @@ class Pid:
         g = self.gains
         self._kernel(
             q_ref, qd_ref, q, qd, feedforward, bias, g.kp, g.kd, self._kidt,
-            self.integral, self.limit, self._bound, self._tau,
+            self.integral, self.lower, self.limit, self._bound, self._tau,
         )  # fmt: skip
         return self._tau
 

@@ -515,6 +515,7 @@ def _simulate(  # noqa: PLR0915 - the hot loop binds its state to locals
         PidGains.default(joints, feedforward=feedforward),
         np.concatenate([a.torque for a in all_arms]),
         dt,
+        lower=np.concatenate([a.torque_lower for a in all_arms]),
     )
     if not feedforward and not inverse_dynamics:
         pid.reset(data.qfrc_bias[dadr].copy())
