@@ -79,6 +79,7 @@ def load_set(
     out = []
     for group, by_file in sorted(groups.items()):
         stem = f"{folder.name}-{group}" if group else folder.name
+        stem += "-body" if frame == "body" else ""  # never the other frame's cached database
         db = work / f"{stem}.db"
         if fresh:
             for p in work.glob(f"{stem}.db*"):
@@ -376,7 +377,8 @@ def report(
     out = [
         f"Measured {now} on {platform.node()} ({platform.machine()}, {os.cpu_count()} cores, "
         f"Python {platform.python_version()}, load average {load:.1f}); command "
-        f"`scripts/eval_labelled.py {' '.join(str(p) for p in a.sets)}`; "
+        f"`scripts/eval_labelled.py {' '.join(str(p) for p in a.sets)}"
+        f"{' --frame body' if a.frame == 'body' else ''}`; "
         f"{secs:.0f} s. P@4: of the first min(4, k) results; P@k: k = the label's size - 1; "
         f"mAP over the first {a.depth} results; "
         "ms: median per query (mdb: one `query` call with k results; baselines: a scan of the "

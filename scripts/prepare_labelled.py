@@ -92,10 +92,21 @@ def bandai(gitdir: Path, out: Path) -> None:
             "content x style: takes 006-010 of each (development set)",
         ),
     }
+    # bandai1's task (content across styles, one take per style) on set 2's development
+    # takes: one database per take, so a query's relevant clips are its content's other styles
+    by_content: dict[str, list[str]] = defaultdict(list)
+    for key, paths in groups["2"].items():
+        by_content[key.split("/")[0]].extend(sorted(paths)[5:10])
+    sets["bandai1-dev"] = (
+        by_content,
+        slice(None),
+        "content across styles, as bandai1, on set 2's takes 006-010 (development set): "
+        "one database per take, its 7 styles the class members",
+    )
     for name, (g, sl, how) in sets.items():
         root = out / name
         root.mkdir(parents=True, exist_ok=True)
-        rows = []
+        rows: list[tuple[str, ...]] = []
         for label, paths in sorted(g.items()):
             chosen = sorted(paths)[sl]
             if len(chosen) < 2:
@@ -104,7 +115,10 @@ def bandai(gitdir: Path, out: Path) -> None:
                 dest = root / Path(p).name
                 if not dest.exists():
                     dest.write_bytes(git(gitdir, "show", f"HEAD:{p}"))
-                rows.append((dest.name, label))
+                if name == "bandai1-dev":
+                    rows.append((dest.name, label, "take" + dest.stem.rsplit("_", 1)[1]))
+                else:
+                    rows.append((dest.name, label))
         licence = "CC BY-NC 4.0 (dataset/Bandai-Namco-Research-Motiondataset-*/LICENSE)"
         write_set(
             root,
