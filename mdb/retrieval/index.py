@@ -67,12 +67,20 @@ class LoadedIndex:
     count: int
     factory: str
     rebuilt: str | None  # why it was rebuilt, or None if the file was current
-    prefix: PrefixBound | None = None  # the exact fast path of large flat indexes
     nlist: int = 0  # IVF lists, 0 for a flat index
+    _prefix: list[PrefixBound | None] = dataclasses.field(default_factory=list, repr=False)
+
+    @property
+    def prefix(self) -> PrefixBound | None:
+        """The exact fast path of a large flat index (None for others), made on first use:
+        an ingest that only brings the index files up to date never pays for it (0.17 s at
+        40 000 segment vectors)."""
+        if not self._prefix:
+            large = self.factory == "Flat" and self.count >= PREFIX_MIN
+            self._prefix.append(PrefixBound.of(self.index) if large else None)
+        return self._prefix[0]
 
     def __post_init__(self) -> None:
-        if self.prefix is None and self.factory == "Flat" and self.count >= PREFIX_MIN:
-            self.prefix = PrefixBound.of(self.index)
         if self.factory.startswith("IVF"):
             import faiss
 
