@@ -24,7 +24,7 @@ import numpy as np
 
 from harness import ROOT, stamp, table, write_section
 from mdb.ingest import IngestOptions, ingest
-from mdb.smm.player import clip_tracks, play_tracks
+from mdb.smm.player import ArmTrack, clip_tracks, play_tracks
 from mdb.store import Store
 
 CORPUS = Path(os.environ.get("MDB_CORPUS", ROOT.parent / "shared" / "data" / "captures"))
@@ -33,6 +33,25 @@ FILES = [
     CORPUS / "bvh11-cmu131" / "131_02.bvh",
     CORPUS / "PyMO" / "AV_8Walk_Meredith_HVHA_Rep1.bvh",
 ]
+
+
+def first(track: ArmTrack, seconds: float) -> ArmTrack:
+    """The first ``seconds`` of a track, its target frames cut to match (the last sample kept
+    is a target)."""
+    keep = track.times <= track.times[0] + seconds
+    n = int(keep.sum())
+    frames = None
+    if track.target_frames is not None:
+        f = track.target_frames[track.target_frames < n]
+        frames = np.append(f, n - 1) if f[-1] != n - 1 else f
+    return ArmTrack(
+        track.side,
+        track.times[keep],
+        track.samples[keep],
+        frames,
+        shoulder=None if track.shoulder is None else track.shoulder[keep],
+        name=track.name,
+    )
 
 
 def main() -> None:
@@ -51,19 +70,7 @@ def main() -> None:
         world = [c.name for c in store.clips() if c.frame != "body"]
         for clip in clips:
             (track,) = clip_tracks(store, clip.name, both=False)
-            keep = track.times <= track.times[0] + args.seconds
-            frames = None
-            if track.target_frames is not None:
-                f = track.target_frames[track.target_frames < keep.sum()]
-                frames = np.append(f, keep.sum() - 1) if f[-1] != keep.sum() - 1 else f
-            part = type(track)(
-                track.side,
-                track.times[keep],
-                track.samples[keep],
-                frames,
-                shoulder=None if track.shoulder is None else track.shoulder[keep],
-                name=track.name,
-            )
+            part = first(track, args.seconds)
             for rate in args.rates:
                 for controller in ("knn", "dls"):
                     rms, mx, out, speed = [], [], [], []

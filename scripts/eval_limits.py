@@ -9,7 +9,7 @@ Ingests the bundled captures (default options, body frame), takes the serve's ri
   random postures), RMS and max, and that floor where the played arm errs by over 50 mm;
 * the serve (and the CMU walks 131_01 and 131_03) played with the exact Jacobian (dls) and
   the learned inverse (knn, ``--seeds``) under variants of the model's torque limits, with
-  and without joint clamping (``ArmController._clamped``).
+  and without joint clamping (``KinematicGains.clamp``).
 
     .venv/bin/python scripts/eval_limits.py [--seeds 0 1 2] [--no-floor] [--no-write]
 
@@ -22,16 +22,14 @@ import argparse
 import re
 import statistics
 import tempfile
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
-from eval_body import FILES
+from eval_body import FILES, first
 
 from harness import ROOT, stamp, table, write_section
 from mdb.ingest import IngestOptions, ingest
-from mdb.smm.controllers import ArmController
+from mdb.smm.controllers import KinematicGains
 from mdb.smm.model import find_arms, humanoid_xml, load_model
 from mdb.smm.player import ArmTrack, PlayResult, clip_tracks, play_tracks
 from mdb.store import Store
@@ -44,6 +42,8 @@ SYMMETRIC = {
     "shoulder_rot": (35.0, 35.0),
 }
 LARGE_MM = 50.0
+#: the first seconds of each clip played, as eval_body.py
+SECONDS = 20.0
 
 
 def with_limits(xml: str, limits: dict[str, tuple[float, float]]) -> str:
@@ -63,33 +63,12 @@ def scaled(limits: dict[str, tuple[float, float]], k: float) -> dict[str, tuple[
     return {role: (k * a, k * b) for role, (a, b) in limits.items()} | {"elbow": (60 * k, 60 * k)}
 
 
-@contextmanager
-def clamping(on: bool) -> Iterator[None]:
-    """Joint clamping on (the default) or off (the reference only clipped at the limits)."""
-    kept = ArmController._clamped
-    if not on:
-
-        def clip_only(self, jac, ref, dqp, *_):  # type: ignore[no-untyped-def]
-            from mdb.smm.inverse import damped_pinv
-
-            return dqp, np.ones(dqp.size, dtype=bool), damped_pinv(jac, self.gains.damping)
-
-        ArmController._clamped = clip_only  # type: ignore[method-assign]
-    try:
-        yield
-    finally:
-        ArmController._clamped = kept  # type: ignore[method-assign]
-
-
-def first(track: ArmTrack, seconds: float = 20.0) -> ArmTrack:
-    keep = track.times <= track.times[0] + seconds
-    n = int(keep.sum())
-    frames = None
-    if track.target_frames is not None:
-        f = track.target_frames[track.target_frames < n]
-        frames = np.append(f, n - 1) if f[-1] != n - 1 else f
-    shoulder = None if track.shoulder is None else track.shoulder[keep]
-    return ArmTrack(track.side, track.times[keep], track.samples[keep], frames, shoulder=shoulder)
+def played(track: ArmTrack, controller: str, xml: str, clamp: bool, seed: int = 0) -> float:
+    """RMS error (mm at the capture's size) of ``track`` played on the model ``xml``, with
+    joint clamping on or off."""
+    gains = KinematicGains(clamp=clamp)
+    r = play_tracks([track], controller=controller, seed=seed, xml=xml, up="z", gains=gains)
+    return rms_mm(r)
 
 
 def rms_mm(r: PlayResult) -> float:
@@ -140,7 +119,7 @@ def main() -> None:
     work = Path(tempfile.mkdtemp(prefix="mdb-eval-limits-"))
     with Store(work / "db.sqlite") as store:
         ingest(store, [f for f in FILES if f.exists()], IngestOptions(workers=1))
-        tracks = {c: first(clip_tracks(store, c, both=False)[0]) for c in CLIPS}
+        tracks = {c: first(clip_tracks(store, c, both=False)[0], SECONDS) for c in CLIPS}
     model = humanoid_xml()
     old = with_limits(model, SYMMETRIC)
     variants = [
@@ -162,15 +141,11 @@ def main() -> None:
     rows = []
     for name, xml, clamp, walks in variants:
         cells = [name]
-        with clamping(clamp):
-            for clip in CLIPS if walks else CLIPS[:1]:
-                dls = rms_mm(play_tracks([tracks[clip]], controller="dls", xml=xml, up="z"))
-                knn = [
-                    rms_mm(play_tracks([tracks[clip]], controller="knn", seed=s, xml=xml, up="z"))
-                    for s in args.seeds
-                ]
-                spread = f"{statistics.median(knn):.1f} ({min(knn):.1f}-{max(knn):.1f})"
-                cells += [f"{dls:.1f}", spread]
+        for clip in CLIPS if walks else CLIPS[:1]:
+            dls = played(tracks[clip], "dls", xml, clamp)
+            knn = [played(tracks[clip], "knn", xml, clamp, s) for s in args.seeds]
+            spread = f"{statistics.median(knn):.1f} ({min(knn):.1f}-{max(knn):.1f})"
+            cells += [f"{dls:.1f}", spread]
         rows.append(cells + [""] * (len(header) - len(cells)))
         print(" | ".join(rows[-1]), flush=True)
     seeds = " ".join(str(s) for s in args.seeds)

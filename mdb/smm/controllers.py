@@ -64,6 +64,10 @@ class KinematicGains:
         hand_damping: of the hand-direction pseudo-inverse (dimensionless, a unit vector's
             change per radian).
         hand_speed: the forearm and wrist joints' reference speed limit, rad/s.
+        clamp: joint clamping (:meth:`ArmController._clamped`): a joint whose step would pass
+            its range is held at its limit and the others re-solve the wrist's step; False
+            only clips the reference at the limits (the behaviour before 2026-12-22, kept to
+            measure what clamping buys: docs/smm.md, "Which limit binds").
         correction_speed: the wrist-error correction's speed limit, m/s (the correction
             ``k_task (x_des - x)`` is scaled down to it, an error over 25 mm at the defaults):
             a large error, after a jump of the path or a push, is closed at about a fast human
@@ -79,6 +83,7 @@ class KinematicGains:
     hand_damping: float = 0.05
     hand_speed: float = 20.0
     correction_speed: float = 2.0
+    clamp: bool = True
 
     def at_scale(self, scale: float) -> KinematicGains:
         """The gains for a path played at ``scale`` times the capture's size: ``damping`` is
@@ -224,7 +229,7 @@ class ArmController:
         dqp = pinv @ dx + null @ pull
         step = ref[pos] + dqp
         lo, hi = self._lo[pos], self._hi[pos]
-        if (step < lo).any() or (step > hi).any():  # some joint would pass its limit
+        if g.clamp and ((step < lo).any() or (step > hi).any()):  # a joint would pass its limit
             dqp, free, sub = self._clamped(jac, ref[pos], dqp, dx, pull, lo, hi)
             dqp_next = np.zeros_like(dqp)
             if x_after is not None and sub is not None:

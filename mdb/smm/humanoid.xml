@@ -14,8 +14,9 @@
   that retargeting fits a captured path into. Motors are torque sources whose ctrlrange is the
   joint's torque limit in each direction (N m, near adult isometric strength; the shoulder
   adducts with twice the torque it abducts with, extends with 5/4 of its flexion torque and
-  rotates inwards with 3/2 of its outward torque, the ratios of normal shoulders measured by
-  Ivey et al., Arch Phys Med Rehabil 1985, 66:384). Armature stands for the
+  rotates inwards with 3/2 of its outward torque, the ratios of normal shoulders in
+  "Isokinetic testing of shoulder strength: normal values", Arch Phys Med Rehabil 1985,
+  66(6):384-386, PubMed 4004537). Armature stands for the
   reflected inertia of the muscles and keeps stiff PD control stable at the 2 ms step.
   The segments do not collide (no contacts): the controller, not contact, keeps them apart.
 -->

@@ -32,10 +32,8 @@ def _step(humanoid, clamp: bool):
     """One control period from a posture with the abduction at its lower end (within the
     margin), asked for a wrist displacement that a further adduction would give."""
     model, data, arm = humanoid
-    gains = KinematicGains(damping=1e-4, null=0.0)
+    gains = KinematicGains(damping=1e-4, null=0.0, clamp=clamp)
     control = ArmController(arm, ExactInverse(model, arm), gains)
-    if not clamp:  # the reference only clipped at the limits, as before joint clamping
-        control._clamped = lambda jac, ref, dqp, *_: (dqp, np.ones(dqp.size, bool), None)  # type: ignore[method-assign]
     q = arm.rest.copy()
     abd = arm.joints.index("r_shoulder_abd")
     q[arm.position] = [0.6, arm.lower[abd] + gains.margin, 0.3, 1.2]
