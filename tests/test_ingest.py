@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import time
 from pathlib import Path
 
 import jsonschema
@@ -101,6 +102,43 @@ def test_workers_give_the_same_store(tmp_path, captures):
             return [(c.name, c.n_targets, round(c.rms, 12)) for c in s.clips()]
 
     assert clips(1) == clips(2)
+
+
+def test_captures_are_stored_while_later_files_still_hash(tmp_path, captures, monkeypatch):
+    """The parent writes each result once its stem's files are hashed, not after the whole
+    collection; the store is the one a run that writes at the end gives."""
+    import mdb.ingest.pipeline as pipeline
+
+    for i in range(3):
+        shutil.copy(captures / "131_01.bvh", captures / f"other{i}.bvh")
+        with (captures / f"other{i}.bvh").open("a") as f:
+            f.write("\n" * (i + 1))  # a unique copy, smaller than the C3D files
+    events: list[str] = []
+    hash_file = pipeline.file_hash
+
+    def slow_hash(path: Path) -> tuple[str, int]:
+        if path.stem.startswith("other"):
+            time.sleep(0.5)  # the first results come back meanwhile
+        events.append("hash")
+        return hash_file(path)
+
+    write = Store.write_capture
+
+    def logged_write(self, info, name, tracks):
+        events.append("write")
+        write(self, info, name, tracks)
+
+    monkeypatch.setattr(pipeline, "file_hash", slow_hash)
+    monkeypatch.setattr(Store, "write_capture", logged_write)
+    with Store(tmp_path / "interleaved.sqlite") as s:
+        summary = ingest(s, [captures], IngestOptions(workers=2))
+        got = [(c.name, c.n_targets, round(c.rms, 12)) for c in s.clips()]
+    assert len(summary.ingested) == 6
+    assert events.index("write") < len(events) - 1 - events[::-1].index("hash")
+    monkeypatch.undo()
+    with Store(tmp_path / "one.sqlite") as s:
+        ingest(s, [captures], IngestOptions(workers=1))
+        assert got == [(c.name, c.n_targets, round(c.rms, 12)) for c in s.clips()]
 
 
 def test_failures_are_reported_and_do_not_stop_the_others(runner, tmp_path, captures, corpus):
@@ -259,3 +297,19 @@ def test_warm_up_loads_the_compiled_solver_before_workers_fork():
         "assert kr.cost_table.signatures and kr.penalized.signatures"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def _niceness() -> int:
+    return os.nice(0)
+
+
+@pytest.mark.skipif(not hasattr(os, "nice"), reason="no process priorities here")
+def test_pool_workers_run_below_the_ingest_process():
+    """The ingest process (hashing, handing out, writing) is what every result waits on."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from mdb.ingest.pipeline import WORKER_NICENESS, _start_worker
+
+    with ProcessPoolExecutor(1, initializer=_start_worker) as pool:
+        worker = pool.submit(_niceness).result()
+    assert worker == min(os.nice(0) + WORKER_NICENESS, 19)

@@ -6,6 +6,7 @@ per capture, so an interrupted ingest leaves the store consistent and a rerun co
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import itertools
@@ -13,8 +14,9 @@ import logging
 import os
 import sqlite3
 import time
+from collections import Counter, defaultdict, deque
 from collections.abc import Callable, Iterable, Iterator, Sequence, Sized
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from functools import partial
@@ -24,7 +26,7 @@ from typing import TYPE_CHECKING, Any, Protocol, TypeAlias
 from mdb.dppla.solve import BandArg
 from mdb.errors import MdbError, StoreError, one_line
 from mdb.retrieval.descriptors import DescriptorOptions, keep_options
-from mdb.store import CaptureInfo, Store, TrackRecord, assign_names
+from mdb.store import CaptureInfo, Namer, Store, TrackRecord, stem_key
 from mdb.targets import TargetPath, target_times
 
 if TYPE_CHECKING:
@@ -412,7 +414,7 @@ def ingest(
         ) from None
 
 
-def _ingest(  # noqa: PLR0915 - walk, hash, name, record, index: the ingest's steps in order
+def _ingest(
     store: Store,
     paths: Sequence[Path | str],
     options: IngestOptions | None,
@@ -422,55 +424,16 @@ def _ingest(  # noqa: PLR0915 - walk, hash, name, record, index: the ingest's st
     options = options or IngestOptions()
     t0 = time.perf_counter()
     summary = IngestSummary()
-    again: set[str] = set()  # stored with other options, made again
     files, summary.skipped = scan(paths)
-    todo: list[WorkItem] = []  # what _to_process has given so far
-    names: dict[PurePath, str] = {}
-
-    def taken() -> Iterator[WorkItem]:
-        for item in _to_process(store, files, options, summary, progress, again):
-            todo.append(item)
-            yield item
-        # Names never move: a stored capture keeps its name; only new paths get one, and a
-        # new path whose stem is taken gets the qualified name. Set before the first record:
-        # runners take every item before they record one.
-        stored_names = store.capture_names()
-        names.update(assign_names([Path(k) for k, _, _ in todo], stored_names))
-        names.update(
-            {Path(k): stored_names[Path(k)] for k, _, _ in todo if Path(k) in stored_names}
-        )
-
-    def record(key: str, result: Result) -> None:
-        if isinstance(result, str):
-            summary.failed.append(Failure(key, result))
-        else:
-            info, tracks = result
-            try:
-                store.write_capture(info, names[Path(key)], tracks)
-            except MdbError as exc:
-                summary.failed.append(Failure(key, f"{key}: {one_line(exc)}"))
-            else:
-                summary.ingested.append(key)
-                if key in again:
-                    summary.reprocessed.append(key)
-                summary.clips.extend(names[Path(key)] + t.suffix for t in tracks)
-                summary.tracks.extend(
-                    TrackChoice(
-                        names[Path(key)] + t.suffix, t.points, t.found, t.frame, t.frame_note
-                    )
-                    for t in tracks
-                )
-                summary.frames += info.frames
-                summary.notes.extend((key, note) for note in info.notes)
-        if progress:
-            progress(key)
-
+    run = _Recording(store, files, summary, progress)
+    taken = run.taken(_to_process(store, files, options, summary, progress, run.again))
     if runner is None:  # the pool's workers start on the first files while the rest hash
-        run_local(taken(), options, lambda: keep_options(store), record, most=len(files))
+        run_local(taken, options, lambda: keep_options(store), run.record, most=len(files))
     else:
-        items = list(taken())
+        items = list(taken)
         if items:
-            runner(items, options, keep_options(store), record)
+            runner(items, options, keep_options(store), run.record)
+    run.store_named()  # every name is known once every file is hashed
     summary.ingested.sort()
     summary.unchanged.sort()
     summary.failed.sort(key=lambda f: f.path)
@@ -492,6 +455,87 @@ def _ingest(  # noqa: PLR0915 - walk, hash, name, record, index: the ingest's st
     return summary
 
 
+class _Recording:
+    """An ingest's names and writes: results are stored in the order the runner gives them,
+    each as soon as its clip name is known.
+
+    Names never move: a stored capture keeps its name; only new paths get one, and a new
+    path whose stem is taken gets the qualified name (:class:`mdb.store.Namer`). A stem's new
+    paths are named once all its files are hashed, so the store writes while the rest hash
+    instead of after the whole collection.
+    """
+
+    def __init__(
+        self,
+        store: Store,
+        files: list[Path],
+        summary: IngestSummary,
+        progress: Callable[[str], None] | None,
+    ) -> None:
+        self.store, self.summary, self.progress = store, summary, progress
+        self.again: set[str] = set()  # stored with other options, made again
+        self.stored_names = store.capture_names()
+        self.namer = Namer(self.stored_names)
+        self.unhashed = Counter(stem_key(p) for p in files)
+        self.unnamed: dict[str, list[PurePath]] = defaultdict(list)  # new paths by stem
+        self.names: dict[PurePath, str] = {}
+        self.waiting: deque[tuple[str, Result]] = deque()  # results in order, until named
+
+    def taken(self, examined: Iterable[tuple[Path, WorkItem | None]]) -> Iterator[WorkItem]:
+        """The items to process of ``examined`` (every file, in order), naming each stem's
+        new paths once its last file is examined."""
+        for path, item in examined:
+            if item is not None:
+                key = Path(item[0])
+                if key in self.stored_names:
+                    self.names[key] = self.stored_names[key]
+                else:
+                    self.unnamed[stem_key(key)].append(key)
+            stem = stem_key(path)
+            self.unhashed[stem] -= 1
+            if not self.unhashed[stem]:
+                self.names.update(self.namer.name(self.unnamed.pop(stem, [])))
+                self.store_named()
+            if item is not None:
+                yield item
+
+    def record(self, key: str, result: Result) -> None:
+        """The :data:`Recorder` runners call."""
+        self.waiting.append((key, result))
+        self.store_named()
+
+    def store_named(self) -> None:
+        """Store the waiting results, in order, up to the first whose name is not known."""
+        waiting = self.waiting
+        while waiting and (isinstance(waiting[0][1], str) or Path(waiting[0][0]) in self.names):
+            self._write(*waiting.popleft())
+
+    def _write(self, key: str, result: Result) -> None:
+        summary = self.summary
+        if isinstance(result, str):
+            summary.failed.append(Failure(key, result))
+        else:
+            info, tracks = result
+            name = self.names[Path(key)]
+            try:
+                self.store.write_capture(info, name, tracks)
+            except MdbError as exc:
+                summary.failed.append(Failure(key, f"{key}: {one_line(exc)}"))
+            else:
+                summary.ingested.append(key)
+                if key in self.again:
+                    summary.reprocessed.append(key)
+                summary.clips.extend(name + t.suffix for t in tracks)
+                summary.tracks.extend(
+                    TrackChoice(name + t.suffix, t.points, t.found, t.frame, t.frame_note)
+                    for t in tracks
+                )
+                summary.frames += info.frames
+                summary.notes.extend((key, note) for note in info.notes)
+        if self.progress:
+            self.progress(key)
+
+
 def _to_process(
     store: Store,
     files: list[Path],
@@ -499,12 +543,13 @@ def _to_process(
     summary: IngestSummary,
     progress: Callable[[str], None] | None,
     again: set[str],
-) -> Iterator[WorkItem]:
-    """The files to process, hashed one at a time as they are taken, largest first (ties by
-    path: workers that take the long files first do not end the run on one of them, and
-    results come back about in this order, so the store writes each as it comes). A file
-    already stored with the same options, or a byte-identical copy of one stored or taken
-    before, is counted unchanged here; one that cannot be read, failed."""
+) -> Iterator[tuple[Path, WorkItem | None]]:
+    """Every file with what to process of it, hashed one at a time as they are taken,
+    largest first (ties by path: workers that take the long files first do not end the run
+    on one of them, and results come back about in this order, so the store writes each as
+    it comes). A file already stored with the same options, or a byte-identical copy of one
+    stored or taken before, is counted unchanged here; one that cannot be read, failed: both
+    come with None."""
     fingerprint = options.fingerprint()
     seen: set[str] = set()
     sized = []
@@ -513,12 +558,14 @@ def _to_process(
             sized.append((p.stat().st_size, p))
         except OSError as exc:
             summary.failed.append(Failure(str(p), f"{p}: cannot read ({exc.strerror})"))
+            yield p, None
     for _, p in sorted(sized, key=lambda sp: (-sp[0], str(sp[1]))):
         key = str(p)
         try:
             sha, size = file_hash(p)
         except OSError as exc:
             summary.failed.append(Failure(key, f"{key}: cannot read ({exc.strerror})"))
+            yield p, None
             continue
         # this file is stored, or a byte-identical copy of it (stored, or earlier in this run)
         stored = store.captures_with_hash(sha)
@@ -526,6 +573,7 @@ def _to_process(
             summary.unchanged.append(key)
             if progress:
                 progress(key)
+            yield p, None
             continue
         seen.add(sha)
         if stored:  # the same bytes, made into tracks with other options: make them again
@@ -533,7 +581,7 @@ def _to_process(
             where = same[0] if same else stored[0][0]
             key = where if Path(where).is_file() else key
             again.add(key)
-        yield key, sha, size
+        yield p, (key, sha, size)
 
 
 def run_local(
@@ -549,8 +597,9 @@ def run_local(
     With one worker, or one file, files are processed in this process. A run of several files
     takes the compiled kernels for every file (:func:`load_compiled`). ``todo`` may be an
     iterator that hashes as it goes (the ingest's, with ``most`` items at most): the pool's
-    workers start once it has given two items, and every item is taken before the first is
-    recorded; ``describe`` may then be a function, called once there is something to do.
+    workers start once it has given two items, and results are recorded in order as they
+    come, between the items taken (with one worker, after every item is taken); ``describe``
+    may then be a function, called once there is something to do.
     """
     workers = options.workers or os.cpu_count() or 1
     items = iter(todo)
@@ -579,7 +628,7 @@ def _run_pool(
     """Process ``todo`` in worker processes, writing results in input order as they come.
 
     Workers are forked from this process once it has loaded the compiled kernels (numba's
-    start-up, ~1 s, is paid once instead of once per worker), where the OS can fork; files
+    start-up, ~0.6 s, is paid once instead of once per worker), where the OS can fork; files
     are handed out in input order (largest first, :func:`ingest`).
     """
     import multiprocessing
@@ -589,18 +638,23 @@ def _run_pool(
         _warm_up(options, describe)
     ctx = multiprocessing.get_context("fork" if fork else "spawn")
     retry: list[WorkItem] = []
-    pool_of = partial(ProcessPoolExecutor, mp_context=ctx, initializer=load_compiled)
+    pool_of = partial(ProcessPoolExecutor, mp_context=ctx, initializer=_start_worker)
     with pool_of(max_workers=workers) as pool:
-        taken: list[WorkItem] = []
-        submitted = {}
-        for item in todo:  # each handed out as soon as it is hashed
-            taken.append(item)
-            submitted[item[0]] = pool.submit(safe_process, *item, options, describe)
-        for item in taken:
+        submitted: deque[tuple[WorkItem, Future[Result]]] = deque()
+
+        def record_first() -> None:
+            item, future = submitted.popleft()
             try:
-                record(item[0], submitted[item[0]].result())
+                record(item[0], future.result())
             except BrokenProcessPool:
                 retry.append(item)
+
+        for item in todo:  # each handed out as soon as it is hashed
+            submitted.append((item, pool.submit(safe_process, *item, options, describe)))
+            while submitted and submitted[0][1].done():  # results in order, as they come
+                record_first()
+        while submitted:
+            record_first()
     # A worker died (killed, out of memory): try each remaining file alone, once.
     for item in retry:
         with pool_of(max_workers=1) as pool:
@@ -608,6 +662,21 @@ def _run_pool(
                 record(item[0], pool.submit(safe_process, *item, options, describe).result())
             except BrokenProcessPool:
                 record(item[0], f"{item[0]}: the worker process died while reading it")
+
+
+#: how much lower the pool's workers run than the ingest process (``nice``): the process
+#: that hashes files, hands them out and writes the store is the one every result waits on;
+#: three processes on two cores gave it two thirds of a core
+WORKER_NICENESS = 10
+
+
+def _start_worker() -> None:
+    """A pool worker's initializer: a lower priority (:data:`WORKER_NICENESS`), then the
+    compiled kernels."""
+    if hasattr(os, "nice"):
+        with contextlib.suppress(OSError):  # not permitted: the same priority then
+            os.nice(WORKER_NICENESS)
+    load_compiled()
 
 
 def load_compiled() -> None:

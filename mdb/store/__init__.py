@@ -21,7 +21,7 @@ from mdb.store.db import (
     sort_key,
 )
 from mdb.store.migrations import SCHEMA_VERSION
-from mdb.store.names import assign_names, wrist_names, wrist_side
+from mdb.store.names import Namer, assign_names, stem_key, wrist_names, wrist_side
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -31,6 +31,7 @@ __all__ = [
     "ClipData",
     "Descriptor",
     "DescriptorRow",
+    "Namer",
     "Store",
     "TrackRecord",
     "assign_names",
@@ -42,6 +43,7 @@ __all__ = [
     "open_store",
     "ready_for_reading",
     "sort_key",
+    "stem_key",
     "wrist_names",
     "wrist_side",
 ]

@@ -14,6 +14,50 @@ def qualified(path: PurePath, depth: int, *, suffix: bool = False) -> str:
     return "/".join([*parents, path.name if suffix else path.stem])
 
 
+def stem_key(path: PurePath) -> str:
+    """What clip naming groups paths by: the stem, ignoring case."""
+    return path.stem.casefold()
+
+
+class Namer:
+    """Names for new capture paths, given in groups, after the names already stored.
+
+    :meth:`name` gives the names :func:`assign_names` gives, for one or several groups of
+    paths at a time, where a group is every new path of a stem: an ingest names each stem's
+    files as soon as it has hashed all of them, and stores their captures from then on, instead
+    of waiting for the whole collection. Paths named here count as stored for later groups.
+    """
+
+    def __init__(self, taken: dict[PurePath, str]) -> None:
+        self._by_stem: dict[str, list[PurePath]] = defaultdict(list)
+        for p in taken:
+            self._by_stem[stem_key(p)].append(p)
+        self._taken = set(taken)
+        self._used = {name.casefold() for name in taken.values()}
+
+    def name(self, paths: Iterable[PurePath]) -> dict[PurePath, str]:
+        """Names for ``paths`` (those not named before), which must hold every new path of
+        each of their stems."""
+        new = sorted(set(paths) - self._taken)
+        stems = {stem_key(p) for p in new}
+        for p in new:
+            self._by_stem[stem_key(p)].append(p)
+        shortest: dict[PurePath, str] = {}
+        for stem in stems:
+            shortest.update(_shortest_unique(self._by_stem[stem], set(new)))
+        out: dict[PurePath, str] = {}
+        for p in new:
+            name = shortest[p]
+            base, i = name, 2
+            while name.casefold() in self._used:  # paths equal up to case, or a stored clash
+                name = f"{base}~{i}"
+                i += 1
+            self._used.add(name.casefold())
+            out[p] = name
+        self._taken.update(new)
+        return out
+
+
 def assign_names(paths: Iterable[PurePath], taken: dict[PurePath, str]) -> dict[PurePath, str]:
     """Names for new capture paths, given the names already stored for other paths.
 
@@ -24,24 +68,7 @@ def assign_names(paths: Iterable[PurePath], taken: dict[PurePath, str]) -> dict[
     given stays valid; the rule depends only on the set of paths, so an interrupted ingest
     rerun gives the names a clean run gives.
     """
-    new = sorted(set(paths) - set(taken))
-    by_stem: dict[str, list[PurePath]] = defaultdict(list)
-    for p in [*new, *taken]:
-        by_stem[p.stem.casefold()].append(p)
-    used = {name.casefold() for name in taken.values()}
-    shortest: dict[PurePath, str] = {}
-    for stem in {p.stem.casefold() for p in new}:
-        shortest.update(_shortest_unique(by_stem[stem], set(new)))
-    out: dict[PurePath, str] = {}
-    for p in new:
-        name = shortest[p]
-        base, i = name, 2
-        while name.casefold() in used:  # paths equal up to case, or a stored clash
-            name = f"{base}~{i}"
-            i += 1
-        used.add(name.casefold())
-        out[p] = name
-    return out
+    return Namer(taken).name(paths)
 
 
 def _shortest_unique(group: list[PurePath], wanted: set[PurePath]) -> dict[PurePath, str]:

@@ -11,7 +11,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mdb import StoreError, UnknownClipError
-from mdb.store import SCHEMA_VERSION, CaptureInfo, Store, TrackRecord, assign_names
+from mdb.store import (
+    SCHEMA_VERSION,
+    CaptureInfo,
+    Namer,
+    Store,
+    TrackRecord,
+    assign_names,
+    stem_key,
+)
 from tests.conftest import ROOT
 
 
@@ -50,9 +58,33 @@ def info(path: str = "/data/a.c3d", sha: str = "abc") -> CaptureInfo:
     )
 
 
-def test_schema_file_is_the_packaged_one():
-    packaged = (ROOT / "mdb" / "store" / "store.sql").read_text()
-    assert packaged == (ROOT / "schemas" / "store.sql").read_text()
+def test_schema_files_are_the_packaged_ones():
+    packaged = sorted((ROOT / "mdb" / "store").glob("store*.sql"))
+    assert len(packaged) == SCHEMA_VERSION
+    for path in packaged:
+        assert path.read_text() == (ROOT / "schemas" / path.name).read_text(), path.name
+
+
+def test_the_generation_changes_with_every_write_of_descriptors(store):
+    """Once per track's descriptors (schema 7), and on every delete."""
+    import dataclasses
+
+    from mdb.retrieval.descriptors import track_descriptors
+
+    tr = track(n=600)
+    tr = dataclasses.replace(tr, indices=np.arange(0, 600, 6))
+    times = tr.start_time + tr.indices / tr.rate
+    descriptors = track_descriptors(times, tr.samples[tr.indices])
+    described = dataclasses.replace(tr, descriptors=descriptors)
+    assert len(described.descriptors) > 1
+    seen = [store.generation()]
+    store.write_capture(info(path="/d/a.c3d"), "a", [described])
+    seen.append(store.generation())
+    store.write_capture(info(path="/d/b.c3d"), "b", [described])
+    seen.append(store.generation())
+    store.remove("a")
+    seen.append(store.generation())
+    assert len(set(seen)) == len(seen)
 
 
 def test_new_store_has_current_version_wal_and_foreign_keys(store):
@@ -194,6 +226,35 @@ def test_names_equal_the_rule_path_by_path(specs, n_taken):
     paths = list(dict.fromkeys(PurePath("/", *d, stem + ext) for d, stem, ext in specs))
     taken = assign_names(paths[:n_taken], {})
     assert assign_names(paths, taken) == _names_one_by_one(paths, taken)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.lists(_PART, min_size=0, max_size=3),
+            st.sampled_from(["walk", "Walk", "run", "w"]),
+            st.sampled_from([".c3d", ".csv", ".bvh"]),
+        ),
+        min_size=1,
+        max_size=12,
+    ),
+    st.integers(0, 12),
+    st.randoms(use_true_random=False),
+)
+def test_names_given_stem_by_stem_equal_those_given_at_once(specs, n_taken, rnd):
+    """An ingest names each stem's files once it has hashed them all, in any stem order."""
+    paths = list(dict.fromkeys(PurePath("/", *d, stem + ext) for d, stem, ext in specs))
+    taken = assign_names(paths[:n_taken], {})
+    groups: dict[str, list[PurePath]] = {}
+    for p in paths:
+        groups.setdefault(stem_key(p), []).append(p)
+    order = list(groups)
+    rnd.shuffle(order)
+    namer, by_groups = Namer(taken), {}
+    for stem in order:
+        by_groups.update(namer.name(groups[stem]))
+    assert by_groups == assign_names(paths, taken)
 
 
 def test_many_same_stem_files_are_named_in_linear_time():
