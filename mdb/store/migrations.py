@@ -41,6 +41,7 @@ MIGRATIONS: dict[int, Callable[[sqlite3.Connection], None]] = {
     4: _script("store-4.sql"),
     5: _script("store-5.sql"),
     6: _script("store-6.sql"),
+    7: _script("store-7.sql"),
 }
 SCHEMA_VERSION = max(MIGRATIONS)
 
