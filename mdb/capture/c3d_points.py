@@ -19,7 +19,7 @@ import re
 import struct
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -97,20 +97,25 @@ def _parameters(section: bytes, processor: int) -> dict[tuple[str, str], Value]:
             character value is not UTF-8, or a parameter names an unknown group.
     """
     end = ">" if processor == _MIPS else "<"
+    order: Literal["big", "little"] = "big" if processor == _MIPS else "little"
     groups: dict[int, str] = {}
     raw: list[tuple[int, str, int, bytes, tuple[int, ...]]] = []
     pos, n = 0, len(section)
+    # bytes indexed directly (an int each), signed where C3D says so: a few struct calls per
+    # entry were half of this function's time
     while pos + 2 <= n:
-        name_len = abs(struct.unpack_from("b", section, pos)[0])
+        name_len = section[pos]
+        name_len = 256 - name_len if name_len > 127 else name_len  # abs() of a signed byte
         if name_len == 0:
             break
-        group_id = struct.unpack_from("b", section, pos + 1)[0]
+        group_id = section[pos + 1]
+        group_id = group_id - 256 if group_id > 127 else group_id
         name_bytes = section[pos + 2 : pos + 2 + name_len]
         at = pos + 2 + name_len
         if at + 2 > n or not _PRINTABLE.fullmatch(name_bytes):
             raise Unsupported(f"parameter entry at byte {pos} is malformed")
         name = name_bytes.decode("ascii").upper()
-        step = struct.unpack_from(end + "h", section, at)[0]
+        step = int.from_bytes(section[at : at + 2], order, signed=True)
         if step < 0:
             raise Unsupported(f"parameter {name} has a negative offset")
         if group_id < 0:
@@ -118,7 +123,8 @@ def _parameters(section: bytes, processor: int) -> dict[tuple[str, str], Value]:
         elif group_id > 0:
             if at + 4 > n:
                 raise Unsupported(f"parameter {name} runs past the section")
-            kind = struct.unpack_from("b", section, at + 2)[0]
+            kind = section[at + 2]
+            kind = kind - 256 if kind > 127 else kind
             n_dims = section[at + 3]
             dims = tuple(section[at + 4 : at + 4 + n_dims])
             start = at + 4 + n_dims
