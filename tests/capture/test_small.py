@@ -174,7 +174,10 @@ def test_flat_numbers_read_the_same(tokens) -> None:
 @SETTINGS
 @given(
     st.binary(max_size=64)
-    | st.lists(st.sampled_from([b"a", b"\n", b"\r", b"\x0b", b"\xe2"])).map(b"".join)
+    | st.lists(
+        # printable, tab, LF, CR, the bytes splitlines also breaks at, a harmless high byte
+        st.sampled_from([b"a", b"\t", b"\n", b"\r", b"\x0b", b"\x1c", b"\x85", b"\xe2", b"\xc3"])
+    ).map(b"".join)
 )
 def test_line_scan_is_the_same(data: bytes) -> None:
     buf = np.frombuffer(data, dtype=np.uint8)
