@@ -9,15 +9,16 @@ it as a duplicate). In one run it measures:
 - ezc3d alone parsing the set in this process (``ezc3d.c3d(path)``, the peer), and mdb's
   C3D reader alone (``read_capture``: the numpy reader, ezc3d for files it hands over);
 - ``mdb ingest --workers 1`` and ``--workers 2`` on the set into a fresh database, as a
-  command (start-up included), median of ``--repeats``, and once each on a set
-  ``BIG_FACTOR`` times larger (the steady rate the projections use);
+  command (start-up included), median of ``--repeats``, and on a set ``BIG_FACTOR`` times
+  larger (the steady rate the projections use: one run with 1 worker, the median of
+  ``--repeats`` with 2);
 - each stage of that ingest in this process (hash, parse, tracks, DPPLA, descriptors, SQLite);
 - the cost of isolation: ``read_capture_isolated`` on a file that goes to the reader child
   against ``read_capture`` in-process;
 - a worker's start-up: a forked worker of a warm parent (what ingest does) and a spawned one;
 - ``mdb ingest one.c3d`` (one file, wall time of the command);
 - the corpus' wrist-bearing BVH and TRC files (:data:`WRIST_TEXT`), copied to about 100 000
-  frames each, through ``mdb ingest --workers 2`` (one run each);
+  frames each, through ``mdb ingest --workers 2`` (medians of ``--repeats`` runs);
 - the whole corpus (all formats) with 1 and 2 workers, and frames/s per format for parsing.
 
 Writes a section of ``docs/benchmarks.md``.
@@ -133,6 +134,11 @@ def make_set(files: list[Path], copies: int, folder: Path, *, text: bool = False
     return out
 
 
+def _span(frames: int, times: list[float]) -> str:
+    """The frames/s of the slowest and the fastest of ``times``."""
+    return f"{frames / max(times):,.0f}-{frames / min(times):,.0f} frames/s"
+
+
 def median_time(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
     """Median wall seconds and median CPU seconds (this process) of ``fn()``."""
     times, cpu = [], []
@@ -169,9 +175,11 @@ def _numpy_reads(path: Path) -> bool:
     return True
 
 
-def cli_ingest(paths: list[Path], workers: int, repeats: int) -> tuple[float, float, str]:
+def cli_ingest(
+    paths: list[Path], workers: int, repeats: int
+) -> tuple[float, float, str, list[float]]:
     """Median wall seconds and CPU seconds (the command and its workers) of ``mdb ingest
-    --workers N`` into a fresh database, and its summary line."""
+    --workers N`` into a fresh database, its summary line, and every run's wall seconds."""
     times, cpu, line = [], [], ""
     for _ in range(repeats):
         with tempfile.TemporaryDirectory() as tmp:
@@ -187,7 +195,7 @@ def cli_ingest(paths: list[Path], workers: int, repeats: int) -> tuple[float, fl
             if proc.returncode not in (0, 1):
                 raise SystemExit(proc.stderr)
             line = proc.stdout.strip().splitlines()[-1] if proc.stdout.strip() else ""
-    return statistics.median(times), statistics.median(cpu), line
+    return statistics.median(times), statistics.median(cpu), line, times
 
 
 def stages(files: list[Path]) -> tuple[dict[str, float], dict[str, tuple[int, float]]]:
@@ -334,8 +342,9 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="mdb-bench-big-") as tmp:
         big = make_set(originals, BIG_FACTOR * args.copies, Path(tmp))
         big_frames = frames * BIG_FACTOR
-        big_runs = {w: cli_ingest([Path(tmp)], w, 1) for w in (1, 2)}
-    text_runs: dict[tuple[str, int], tuple[int, int, float, str]] = {}
+        # the rate the goal is judged at: a median, the shared host's noise being large
+        big_runs = {w: cli_ingest([Path(tmp)], w, 1 if w == 1 else args.repeats) for w in (1, 2)}
+    text_runs: dict[tuple[str, int], tuple[int, int, float, str, list[float]]] = {}
     for fmt, rels in WRIST_TEXT.items():
         text_files = [args.corpus / r for r in rels]
         for factor in (1, BIG_FACTOR):  # as the C3D set, and its steady-state size
@@ -343,8 +352,8 @@ def main() -> None:
                 copies = TEXT_COPIES[fmt] * factor
                 made = make_set(text_files, copies, Path(tmp), text=True)
                 n = sum(read_capture(f).n_frames for f in text_files) * copies
-                seconds, _, line = cli_ingest([Path(tmp)], 2, 1)
-                text_runs[fmt, factor] = (len(made), n, seconds, line)
+                seconds, _, line, times = cli_ingest([Path(tmp)], 2, args.repeats)
+                text_runs[fmt, factor] = (len(made), n, seconds, line, times)
     corpus_runs = {w: cli_ingest([args.corpus], w, args.repeats) for w in (1, 2)}
     _, per_format = stages(walk([args.corpus]))
     isolation = isolation_cost(args.corpus)
@@ -383,7 +392,7 @@ def main() -> None:
         f"{c_numpy / c_ezc3d:.2f}x |",
     ]
     for w in (1, 2):
-        seconds, cpu_s, line = runs[w]
+        seconds, cpu_s, line, _ = runs[w]
         lines.append(
             f"| `mdb ingest --workers {w}` (whole command, fresh database) | {seconds:.2f} | "
             f"{frames / seconds:,.0f} | {seconds / t_ezc3d:.2f}x | {cpu_s:.2f} | "
@@ -427,10 +436,12 @@ def main() -> None:
         "(goal <= 0.8 s).",
         "",
         f"**Steady state**: the same files, {BIG_FACTOR * args.copies} copies each "
-        f"({len(big):,} files, {big_frames:,} frames), one run each: `--workers 1` "
-        f"{big_runs[1][0]:.2f} s ({big_frames / big_runs[1][0]:,.0f} frames/s), `--workers 2` "
-        f"{big_runs[2][0]:.2f} s (**{fps_big:,.0f} frames/s**; CPU {big_runs[2][1]:.2f} s), "
-        "where the fixed costs (start-up, numba's kernels, the index) weigh less.",
+        f"({len(big):,} files, {big_frames:,} frames): `--workers 1` "
+        f"{big_runs[1][0]:.2f} s ({big_frames / big_runs[1][0]:,.0f} frames/s, one run), "
+        f"`--workers 2` {big_runs[2][0]:.2f} s (**{fps_big:,.0f} frames/s**, the median of "
+        f"{len(big_runs[2][3])} runs: {_span(big_frames, big_runs[2][3])}; CPU "
+        f"{big_runs[2][1]:.2f} s), where the fixed costs (start-up, numba's kernels, the "
+        "index) weigh less.",
         "",
         f"Projection at the steady 2-worker rate ({fps_big:,.0f} frames/s): a CMU-size "
         f"collection (~2 600 clips, ~4.5 M frames) in **{CMU_FRAMES / fps_big / 60:.1f} min**, "
@@ -440,15 +451,17 @@ def main() -> None:
         f"{CMU_FRAMES / (frames / t_ezc3d) / 60:.1f} and "
         f"{AMASS_FRAMES / (frames / t_ezc3d) / 60:.1f} min for parsing only).",
         "",
-        "**BVH and TRC end to end** (`mdb ingest --workers 2`, one run each; copies made "
+        f"**BVH and TRC end to end** (`mdb ingest --workers 2`, medians of {args.repeats} "
+        "runs, frames/s of the slowest and fastest in brackets; copies made "
         f"unique by trailing newlines; each set also {BIG_FACTOR}x larger, the steady state; "
         "goal >= 50 000 frames/s):",
         "",
         "| format | files | frames | seconds | frames/s | summary |",
         "|---|---:|---:|---:|---:|---|",
         *(
-            f"| {fmt} | {nf:,} | {n:,} | {sec:.2f} | **{n / sec:,.0f}** | {line} |"
-            for (fmt, _), (nf, n, sec, line) in text_runs.items()
+            f"| {fmt} | {nf:,} | {n:,} | {sec:.2f} | **{n / sec:,.0f}** ({_span(n, times)}) "
+            f"| {line} |"
+            for (fmt, _), (nf, n, sec, line, times) in text_runs.items()
         ),
         f"({', '.join(r.rsplit('/', 1)[-1] for rels in WRIST_TEXT.values() for r in rels)}; "
         f"{TEXT_COPIES['bvh']} and {TEXT_COPIES['trc']} copies each.)",
