@@ -209,19 +209,20 @@ def _names_one_by_one(paths, taken):
 _PART = st.sampled_from(["a", "b", "A", "sub", "s1"])
 
 
-@settings(max_examples=300, deadline=None)
-@given(
-    st.lists(
-        st.tuples(
-            st.lists(_PART, min_size=0, max_size=3),
-            st.sampled_from(["walk", "Walk", "run", "w"]),
-            st.sampled_from([".c3d", ".csv", ".C3D", ".bvh"]),
-        ),
-        min_size=1,
-        max_size=12,
+#: lists of (folders, stem, extension) for paths that clash in every way names can
+_SPECS = st.lists(
+    st.tuples(
+        st.lists(_PART, min_size=0, max_size=3),
+        st.sampled_from(["walk", "Walk", "run", "w"]),
+        st.sampled_from([".c3d", ".csv", ".C3D", ".bvh"]),
     ),
-    st.integers(0, 12),
+    min_size=1,
+    max_size=12,
 )
+
+
+@settings(max_examples=300, deadline=None)
+@given(_SPECS, st.integers(0, 12))
 def test_names_equal_the_rule_path_by_path(specs, n_taken):
     paths = list(dict.fromkeys(PurePath("/", *d, stem + ext) for d, stem, ext in specs))
     taken = assign_names(paths[:n_taken], {})
@@ -229,19 +230,7 @@ def test_names_equal_the_rule_path_by_path(specs, n_taken):
 
 
 @settings(max_examples=300, deadline=None)
-@given(
-    st.lists(
-        st.tuples(
-            st.lists(_PART, min_size=0, max_size=3),
-            st.sampled_from(["walk", "Walk", "run", "w"]),
-            st.sampled_from([".c3d", ".csv", ".bvh"]),
-        ),
-        min_size=1,
-        max_size=12,
-    ),
-    st.integers(0, 12),
-    st.randoms(use_true_random=False),
-)
+@given(_SPECS, st.integers(0, 12), st.randoms(use_true_random=False))
 def test_names_given_stem_by_stem_equal_those_given_at_once(specs, n_taken, rnd):
     """An ingest names each stem's files once it has hashed them all, in any stem order."""
     paths = list(dict.fromkeys(PurePath("/", *d, stem + ext) for d, stem, ext in specs))
