@@ -498,6 +498,11 @@ class _Recording:
                 self.store_named()
             if item is not None:
                 yield item
+        # every file examined: whatever is still unnamed (a key other than its file's path,
+        # where the same bytes are stored under another) is named now, all together
+        self.names.update(self.namer.name([p for group in self.unnamed.values() for p in group]))
+        self.unnamed.clear()
+        self.store_named()
 
     def record(self, key: str, result: Result) -> None:
         """The :data:`Recorder` runners call."""
