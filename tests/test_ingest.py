@@ -313,3 +313,40 @@ def test_pool_workers_run_below_the_ingest_process():
     with ProcessPoolExecutor(1, initializer=_start_worker) as pool:
         worker = pool.submit(_niceness).result()
     assert worker == min(os.nice(0) + WORKER_NICENESS, 19)
+
+
+def _dies_on_victim(path: str, *args, **kwargs):
+    """``safe_process`` in a forked worker, which dies on the file named victim."""
+    from mdb.ingest.pipeline import process_file
+
+    if Path(path).stem == "victim":
+        os._exit(3)
+    return process_file(path, *args, **kwargs)
+
+
+def test_a_worker_that_dies_while_files_are_handed_out_is_replaced(tmp_path, captures, monkeypatch):
+    """The pool breaks while the parent still hashes: the next files go to a new pool, the
+    files the dead one held are tried alone, and only the culprit fails."""
+    import mdb.ingest.pipeline as pipeline
+
+    shutil.copy(captures / "tennis_serve.c3d", captures / "victim.c3d")
+    with (captures / "victim.c3d").open("ab") as f:
+        f.write(b"\0" * 4096)  # the largest: handed out first
+    for i in range(3):
+        shutil.copy(captures / "131_01.bvh", captures / f"other{i}.bvh")
+        with (captures / f"other{i}.bvh").open("a") as f:
+            f.write("\n" * (i + 1))
+    hash_file = pipeline.file_hash
+
+    def slow_hash(path: Path) -> tuple[str, int]:
+        if path.stem != "victim":
+            time.sleep(0.3)  # the worker dies meanwhile
+        return hash_file(path)
+
+    monkeypatch.setattr(pipeline, "file_hash", slow_hash)
+    monkeypatch.setattr(pipeline, "safe_process", _dies_on_victim)
+    with Store(tmp_path / "db.sqlite") as s:
+        summary = ingest(s, [captures], IngestOptions(workers=2))
+    assert [f.path for f in summary.failed] == [str(captures / "victim.c3d")]
+    assert "worker process died" in summary.failed[0].error
+    assert len(summary.ingested) == 6

@@ -634,7 +634,9 @@ def _run_pool(
 
     Workers are forked from this process once it has loaded the compiled kernels (numba's
     start-up, ~0.6 s, is paid once instead of once per worker), where the OS can fork; files
-    are handed out in input order (largest first, :func:`ingest`).
+    are handed out in input order (largest first, :func:`ingest`). A worker that dies (killed,
+    out of memory) breaks its pool: the files handed out after go to a new pool, and those
+    the broken one held are tried alone, once each.
     """
     import multiprocessing
 
@@ -644,23 +646,32 @@ def _run_pool(
     ctx = multiprocessing.get_context("fork" if fork else "spawn")
     retry: list[WorkItem] = []
     pool_of = partial(ProcessPoolExecutor, mp_context=ctx, initializer=_start_worker)
-    with pool_of(max_workers=workers) as pool:
-        submitted: deque[tuple[WorkItem, Future[Result]]] = deque()
+    pools = [pool_of(max_workers=workers)]  # the last one takes the new items
+    submitted: deque[tuple[WorkItem, Future[Result]]] = deque()
 
-        def record_first() -> None:
-            item, future = submitted.popleft()
-            try:
-                record(item[0], future.result())
-            except BrokenProcessPool:
-                retry.append(item)
+    def record_first() -> None:
+        item, future = submitted.popleft()
+        try:
+            record(item[0], future.result())
+        except BrokenProcessPool:
+            retry.append(item)
 
+    try:
         for item in todo:  # each handed out as soon as it is hashed
-            submitted.append((item, pool.submit(safe_process, *item, options, describe)))
+            try:
+                future = pools[-1].submit(safe_process, *item, options, describe)
+            except BrokenProcessPool:  # a worker died while files were still handed out
+                pools.append(pool_of(max_workers=workers))
+                future = pools[-1].submit(safe_process, *item, options, describe)
+            submitted.append((item, future))
             while submitted and submitted[0][1].done():  # results in order, as they come
                 record_first()
         while submitted:
             record_first()
-    # A worker died (killed, out of memory): try each remaining file alone, once.
+    finally:
+        for pool in pools:
+            pool.shutdown()
+    # A worker died (killed, out of memory): try each file it took down alone, once.
     for item in retry:
         with pool_of(max_workers=1) as pool:
             try:
