@@ -278,6 +278,27 @@ def read_bytes(path: Path, display: str) -> bytes:
     return data
 
 
+def read_buffer(path: Path, display: str) -> NDArray[np.uint8]:
+    """The bytes of a text file as a ``(n_bytes,)`` uint8 array, read straight into it (no
+    ``bytes`` object in between: a large array is backed by huge pages, so a 60 MB file takes
+    0.03 s here instead of 0.04); raise a CaptureError if missing, empty or binary."""
+    size = file_size(path, display)
+    buf = np.empty(size, dtype=np.uint8)
+    try:
+        with path.open("rb", buffering=0) as f:
+            view, got = buf.data, 0
+            while got < size and (step := f.readinto(view[got:])):
+                got += step
+            rest = f.read()  # the file grew since its size was taken
+    except OSError as exc:
+        raise fail(display, f"cannot read the file ({exc.strerror or exc})") from None
+    if got < size or rest:  # it changed while it was read: what it holds now
+        buf = np.frombuffer(buf[:got].tobytes() + rest, dtype=np.uint8)
+    if not np.all(buf[:4096]):
+        raise fail(display, "is a binary file, not text")
+    return buf
+
+
 def decode(data: bytes) -> str:
     """UTF-8 (a BOM dropped), falling back to Latin-1."""
     try:
@@ -313,26 +334,36 @@ class TextFile:
     :meth:`table`, so that a large numeric body is never decoded, split and re-encoded.
 
     ``lines`` (all of them, as :func:`read_lines` gives them) is decoded only when asked for.
+    ``data`` is the file's bytes, a ``(n_bytes,)`` uint8 array (:func:`read_buffer`).
     """
 
     def __init__(self, path: Path, display: str) -> None:
         from mdb.capture import small
 
-        self.data = read_bytes(path, display)
+        self.data = read_buffer(path, display)
         self._lines: list[str] | None = None
-        self._buf = np.frombuffer(self.data, dtype=np.uint8)
         if small.use_small(len(self.data)):
             scan_lines = small.scan_lines
         else:
             from mdb.capture._kernels import scan_lines
         # Where lines end in LF or CRLF only, the byte lines are those of splitlines().
-        plain, self._starts = scan_lines(self._buf)
+        plain, self._starts = scan_lines(self.data)
         self.plain = bool(plain)
+
+    def has(self, byte: bytes) -> bool:
+        """Whether the file holds ``byte`` (one byte) anywhere."""
+        from mdb.capture import small
+
+        if small.use_small(len(self.data)):
+            return bool(np.any(self.data == byte[0]))
+        from mdb.capture._kernels import has_byte
+
+        return bool(has_byte(self.data, byte[0]))
 
     @property
     def lines(self) -> list[str]:
         if self._lines is None:
-            self._lines = decode(self.data).splitlines()
+            self._lines = decode(self.data.tobytes()).splitlines()
         return self._lines
 
     def head(self, n: int) -> list[str]:
@@ -340,12 +371,12 @@ class TextFile:
         if not self.plain:
             return self.lines[:n]
         end = int(self._starts[min(n, len(self._starts) - 1)])
-        return decode(self.data[:end]).splitlines()[:n]
+        return decode(self.data[:end].tobytes()).splitlines()[:n]
 
     def body(self, first_line: int) -> NDArray[np.uint8]:
         """The bytes from line ``first_line`` on, as a uint8 view (the file must be plain)."""
         start = int(self._starts[min(first_line, len(self._starts) - 1)])
-        return self._buf[start:]
+        return self.data[start:]
 
     def line_at(self, offset: int) -> int:
         """The index of the line holding byte ``offset`` (the file must be plain)."""
@@ -366,7 +397,7 @@ class TextFile:
                 self.lines[first_line:], delimiter=delimiter, n_cols=n_cols, empty=empty
             )
         starts = self._starts[min(first_line, len(self._starts) - 1) :]
-        return _parse_bytes(self._buf, starts, delimiter=delimiter, n_cols=n_cols, empty=empty)
+        return _parse_bytes(self.data, starts, delimiter=delimiter, n_cols=n_cols, empty=empty)
 
 
 def parse_table(

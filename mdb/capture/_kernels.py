@@ -90,6 +90,101 @@ def _number(buf, lo, hi, pow10):  # type: ignore[no-untyped-def]  # noqa: C901 -
     return (-value if neg else value), 0
 
 
+# Eight bytes at a time (SWAR): bytes XOR '0' are 0-9 exactly at the digits.
+_ZEROS = np.uint64(0x3030303030303030)
+_ADD_118 = np.uint64(0x7676767676767676)  # a byte >= 10 gains its high bit
+_HIGH = np.uint64(0x8080808080808080)
+_LOW7 = np.uint64(0x7F7F7F7F7F7F7F7F)  # x has a zero byte where ~((x & 7F) + 7F | x | 7F) has 80
+_LFS = np.uint64(0x0A0A0A0A0A0A0A0A)
+_BYTE_INDEX = np.uint64(0x0001020304050607)
+_LOW_PAIRS = np.uint64(0x000000FF000000FF)
+_PAIRS_1 = np.uint64(100 + (1_000_000 << 32))
+_PAIRS_2 = np.uint64(1 + (10_000 << 32))
+_POW10_INT = np.array([10**k for k in range(9)], dtype=np.uint64)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _load8(buf, p):  # type: ignore[no-untyped-def]
+    """``buf[p:p + 8]`` as a little-endian uint64: one load once compiled (unsigned indices
+    need no test for negative ones)."""
+    q = np.uint64(p)
+    word = np.uint64(0)
+    for k in range(8):
+        word |= np.uint64(buf[q + np.uint64(k)]) << np.uint64(8 * k)
+    return word
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _leading_digits(t):  # type: ignore[no-untyped-def]
+    """How many bytes of ``t`` (bytes XOR '0', first byte lowest) lead as digits, 0-8."""
+    high = ((t + _ADD_118) | t) & _HIGH  # carries only climb above the first non-digit
+    if high == 0:
+        return 8
+    return _byte_index(high & (~high + np.uint64(1)))  # the first non-digit byte
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _byte_index(bit):  # type: ignore[no-untyped-def]
+    """Which byte (0-7) holds ``bit``, a word with the high bit of one byte set."""
+    return np.int64(((bit >> np.uint64(7)) * _BYTE_INDEX) >> np.uint64(56))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _digits_value(t, n):  # type: ignore[no-untyped-def]
+    """The integer that the first ``n`` (0-8) digit bytes of ``t`` spell."""
+    if n == 0:
+        return np.uint64(0)
+    v = t << np.uint64(8 * (8 - n))  # the digits to the top, zeros (leading zeros) below
+    v = v * np.uint64(10) + (v >> np.uint64(8))
+    return ((v & _LOW_PAIRS) * _PAIRS_1 + ((v >> np.uint64(16)) & _LOW_PAIRS) * _PAIRS_2) >> (
+        np.uint64(32)
+    )
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _plain_cell(buf, pos, end, delim, pow10):  # type: ignore[no-untyped-def]
+    """The usual cell, ``[-+]`` then at most 7 digits, a point and at most 7 digits (or digits
+    alone), ending at the delimiter or the line's end (a CR before it allowed), read 8 bytes
+    at a time.
+
+    Returns ``(value, stop)``: ``stop`` is where the cell ends, or -1 for any other cell (the
+    caller's byte loop reads those). At most 14 digits and 10**7 are exact doubles, so the value
+    is Clinger's exact one, as ``float()`` gives it.
+    """
+    n = buf.shape[0]
+    c = buf[np.uint64(pos)]
+    p = pos + 1 if c == 45 or c == 43 else pos
+    if p + 8 > n:
+        return 0.0, -1
+    t = _load8(buf, p) ^ _ZEROS
+    ni = _leading_digits(t)
+    if ni == 8:
+        return 0.0, -1
+    q = p + ni
+    if q < end and buf[np.uint64(q)] == 46:  # .
+        if q + 9 > n:
+            return 0.0, -1
+        t2 = _load8(buf, q + 1) ^ _ZEROS
+        nf = _leading_digits(t2)
+        stop = q + 1 + nf
+        if nf == 8 or ni + nf == 0:
+            return 0.0, -1
+        value = float(_digits_value(t, ni) * _POW10_INT[nf] + _digits_value(t2, nf)) / pow10[nf]
+    else:
+        stop = q
+        if ni == 0:
+            return 0.0, -1
+        value = float(_digits_value(t, ni))
+    if stop < end and buf[np.uint64(stop)] != delim:
+        if buf[np.uint64(stop)] == 13 and stop + 1 == end:  # CRLF: the CR is a space
+            stop = end
+        else:
+            return 0.0, -1
+    elif stop > end:
+        return 0.0, -1
+    return (-value if c == 45 else value), stop
+
+
 @njit(cache=True, nogil=True)
 def parse_table(buf, starts, delim, n_cols, max_hard):  # type: ignore[no-untyped-def]  # noqa: C901, PLR0915 - a compiled kernel: one loop nest
     """Parse lines of delimited numbers, in one pass over the bytes.
@@ -117,13 +212,26 @@ def parse_table(buf, starts, delim, n_cols, max_hard):  # type: ignore[no-untype
     hard = np.zeros((max_hard, 4), dtype=np.int64)
     n_hard = 0
     pow10 = _POW10
+    flat = values.reshape(-1)
     for r in range(n_lines):
+        base = r * n_cols
         pos = starts[r]
         end = starts[r + 1]
         if end > pos and buf[end - 1] == 10:
             end -= 1
         col = 0
         while True:
+            if pos < end and col < n_cols:  # the usual cell first
+                value, stop = _plain_cell(buf, pos, end, delim, pow10)
+                if stop >= 0:
+                    flat[np.uint64(base + col)] = value
+                    blank[r] = False
+                    pos = stop
+                    col += 1
+                    if pos >= end:
+                        break
+                    pos += 1  # past the delimiter
+                    continue
             # leading spaces
             while (
                 pos < end
@@ -340,6 +448,20 @@ def forward_kinematics(motion, parents, offsets, kinds, axes, columns, counts): 
 
 
 @njit(cache=True, nogil=True)
+def has_byte(buf, byte):  # type: ignore[no-untyped-def]
+    """Whether ``byte`` occurs in ``buf``: blocks of 4 KiB compared without a branch (the
+    compiler vectorises them), 3x faster than ``np.any(buf == byte)``, which builds a mask."""
+    n = buf.shape[0]
+    for lo in range(0, n, 4096):
+        found = False
+        for i in range(lo, min(n, lo + 4096)):
+            found |= buf[i] == byte
+        if found:
+            return True
+    return False
+
+
+@njit(cache=True, nogil=True)
 def scan_lines(buf):  # type: ignore[no-untyped-def]
     """Line starts of ``buf`` and whether its lines are plain.
 
@@ -367,9 +489,20 @@ def scan_lines(buf):  # type: ignore[no-untyped-def]
     starts = np.empty(count + (1 if trailing else 2), dtype=np.int64)
     starts[0] = 0
     k = 1
-    for i in range(n - 1 if trailing else n):
-        if buf[i] == 10:
-            starts[k] = i + 1
+    stop = n - 1 if trailing else n
+    i = 0
+    while i + 8 <= stop:  # 8 bytes at a time: the LFs are the zero bytes of x
+        x = _load8(buf, i) ^ _LFS
+        zero = ~(((x & _LOW7) + _LOW7) | x | _LOW7)
+        while zero != 0:
+            lowest = zero & (~zero + np.uint64(1))
+            starts[k] = i + _byte_index(lowest) + 1
+            k += 1
+            zero ^= lowest
+        i += 8
+    for j in range(i, stop):
+        if buf[j] == 10:
+            starts[k] = j + 1
             k += 1
     starts[k] = n
     crlf = 0  # CRs right before an LF

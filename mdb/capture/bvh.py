@@ -356,7 +356,7 @@ def read_bvh(  # noqa: C901, PLR0915 - the reader's steps, each a call; the chec
     head = text.head(1)
     if not head or head[0].strip().upper() != "HIERARCHY":
         raise fail(display, "is not a BVH file (no HIERARCHY on the first line)")
-    found = _MOTION.search(text.data) if text.plain else None
+    found = _MOTION.search(text.data.data) if text.plain else None
     motion_at: int | None
     if found is not None:  # decode the hierarchy and the motion header only
         motion_at = text.line_at(found.start())

@@ -168,3 +168,24 @@ def test_units_override_and_unknown(tmp_path: Path) -> None:
     np.testing.assert_allclose(cap.positions[0, 0], [0.01, 0.02, 0.03])
     with pytest.raises(CaptureError, match="unknown units 'furlong'"):
         read_capture(path, units="furlong")
+
+
+@pytest.mark.parametrize("suffix", [".trc", ".csv", ".bvh"])
+def test_binary_text_file_is_one_line_error(tmp_path: Path, suffix: str) -> None:
+    path = tmp_path / f"bin{suffix}"
+    path.write_bytes(b"time,a_x,a_y,a_z\n0,1\x00,2,3\n")
+    with pytest.raises(CaptureError, match=r"bin\.\w+: is a binary file, not text$"):
+        read_capture(path)
+
+
+def test_text_file_read_as_it_is_when_its_size_changed(tmp_path: Path, monkeypatch) -> None:
+    """A file that grew or shrank after its size was taken is read as it is then."""
+    from mdb.capture import _common
+
+    path = tmp_path / "grew.csv"
+    path.write_text("time,a_x,a_y,a_z\n0,1,2,3\n0.01,4,5,6\n")
+    size = path.stat().st_size
+    for told in (size - 7, size + 7):
+        monkeypatch.setattr(_common, "file_size", lambda p, d, told=told: told)
+        buf = _common.read_buffer(path, "grew.csv")
+        assert buf.tobytes() == path.read_bytes()

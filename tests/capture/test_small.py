@@ -101,7 +101,7 @@ CELLS = st.one_of(
 
 
 @st.composite
-def tables(draw) -> tuple[bytes, int, int, frozenset[str]]:
+def tables(draw) -> tuple[bytes, int, int, frozenset[str], int]:
     delim = draw(st.sampled_from([",", "\t", " ", ";"]))
     n_cols = draw(st.integers(1, 6))
     rows = draw(st.lists(st.lists(CELLS, max_size=8), max_size=12))
@@ -111,19 +111,22 @@ def tables(draw) -> tuple[bytes, int, int, frozenset[str]]:
         text = text.rstrip("\n")
     data = text.encode("utf-8") if draw(st.booleans()) else text.encode("latin-1", "replace")
     empty = draw(st.sampled_from([frozenset(), _EMPTY]))
-    return data, ord(delim), n_cols, empty
+    # bytes after the last line: the compiled parser reads 8 bytes at a time where 8 remain
+    # in the buffer, so that its word path sees the cells at the end too
+    pad = draw(st.sampled_from([0, 16]))
+    return data, ord(delim), n_cols, empty, pad
 
 
-def _parse(data: bytes, delim: int, n_cols: int, empty: frozenset[str], how: str):
-    buf = np.frombuffer(data, dtype=np.uint8)
-    starts = kr.scan_lines(buf)[1]
+def _parse(data: bytes, delim: int, n_cols: int, empty: frozenset[str], pad: int, how: str):
+    buf = np.frombuffer(data + b"7" * pad, dtype=np.uint8)
+    starts = kr.scan_lines(buf[: len(data)])[1]
     with forced(how):
         return _parse_bytes(buf, starts, delimiter=chr(delim), n_cols=n_cols, empty=empty)
 
 
 @SETTINGS
 @given(tables())
-def test_table_cells_read_the_same(table: tuple[bytes, int, int, frozenset[str]]) -> None:
+def test_table_cells_read_the_same(table: tuple[bytes, int, int, frozenset[str], int]) -> None:
     a, b = _parse(*table, how="small"), _parse(*table, how="compiled")
     assert (a is None) == (b is None)
     if isinstance(a, TextTable) and isinstance(b, TextTable):
@@ -138,8 +141,40 @@ def test_the_compiled_parsers_own_cells_are_those_it_takes(cell: str) -> None:
     data = cell.strip(" \t\r").encode("utf-8")
     if not data or b"," in data or b"\n" in data:
         return
-    *_, n_hard = kr.parse_table(np.frombuffer(data, np.uint8), np.array([0, len(data)]), 44, 1, 4)
-    assert small._hard(data) == (n_hard == 1), data
+    for pad in (b"", b"\n" * 16):  # the word path needs 8 bytes left in the buffer
+        buf = np.frombuffer(data + pad, np.uint8)
+        *_, n_hard = kr.parse_table(buf, np.array([0, len(data)]), 44, 1, 4)
+        assert small._hard(data) == (n_hard == 1), data
+
+
+# The cells of the compiled parser's 8-byte path, and those just outside it (8 digits).
+_DIGITS = st.text("0123456789", max_size=8)
+USUAL = st.builds(
+    lambda sign, whole, point, frac: sign + whole + point + frac,
+    st.sampled_from(["", "-", "+"]),
+    _DIGITS,
+    st.sampled_from(["", "."]),
+    _DIGITS,
+).filter(lambda c: any(ch.isdigit() for ch in c) and ("." in c or c.lstrip("+-").isdigit()))
+
+
+@SETTINGS
+@given(st.lists(st.lists(USUAL, min_size=1, max_size=6), min_size=1, max_size=8), st.booleans())
+def test_usual_cells_equal_float(rows: list[list[str]], crlf: bool) -> None:
+    """Every cell the 8-byte path may take (and its neighbours) reads as ``float()`` reads it."""
+    end = "\r\n" if crlf else "\n"
+    data = "".join(",".join(r) + end for r in rows).encode() + b"9" * 16
+    buf = np.frombuffer(data, np.uint8)
+    starts = kr.scan_lines(buf)[1][:-1]  # the padding is no line
+    with forced("compiled"):
+        table = _parse_bytes(buf, starts, delimiter=",", n_cols=6, empty=frozenset())
+    assert table is not None
+    values = table.values
+    for i, row in enumerate(rows):
+        assert table.fields[i] == len(row)
+        want = np.array([float(c) for c in row])
+        np.testing.assert_array_equal(values[i, : len(row)], want, strict=True)
+        np.testing.assert_array_equal(np.signbit(values[i, : len(row)]), np.signbit(want))
 
 
 def test_too_many_hard_cells_give_none_on_both_paths() -> None:
@@ -147,7 +182,8 @@ def test_too_many_hard_cells_give_none_on_both_paths() -> None:
     for cell, hard in (("1.00000000000000001", True), ("1.5", False), ("NA", True), ("1e30", True)):
         for n_lines in (300, 400):  # 900 and 1200 cells
             data = ("\n".join([",".join([cell] * 3)] * n_lines) + "\n").encode()
-            a, b = _parse(data, 44, 3, _EMPTY, "small"), _parse(data, 44, 3, _EMPTY, "compiled")
+            a = _parse(data, 44, 3, _EMPTY, 0, "small")
+            b = _parse(data, 44, 3, _EMPTY, 0, "compiled")
             assert (a is None) == (b is None) == (hard and n_lines == 400), (cell, n_lines)
 
 
