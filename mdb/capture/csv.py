@@ -96,16 +96,21 @@ def read_csv(  # noqa: C901, PLR0915 - the column styles, tried in order
     except csv.Error as exc:
         raise fail(display, f"unreadable CSV header ({exc})") from None
     width = len(header)
-    quoted = text.has(b'"') and any('"' in ln for ln in text.lines[1:])
-    table_text: TextTable | None = None
+    # The numbers first: a quote in a data row makes its cell no number (or splits it into
+    # more cells than the header's), so quotes are looked for only where the table fails.
+    table_text = text.table(1, delimiter=delim, n_cols=width, empty=_EMPTY)
+    rows_fit = (
+        table_text is not None and table_text.fields[~table_text.blank].max(initial=0) <= width
+    )
+    quoted = not rows_fit and text.has(b'"') and any('"' in ln for ln in text.lines[1:])
     if quoted:
+        table_text = None
         try:
             rows = list(csv.reader(text.lines[1:], delimiter=delim))
         except csv.Error as exc:  # an unbalanced quote can swallow the rest of the file
             raise fail(display, f"unreadable CSV ({exc})") from None
         body = [r for r in rows if any(c.strip() for c in r)]
     else:
-        table_text = text.table(1, delimiter=delim, n_cols=width, empty=_EMPTY)
         if table_text is not None:
             keep = ~table_text.blank
             body = [[]] * int(keep.sum())  # rows split only if the per-cell path is needed

@@ -189,3 +189,14 @@ def test_text_file_read_as_it_is_when_its_size_changed(tmp_path: Path, monkeypat
         monkeypatch.setattr(_common, "file_size", lambda p, d, told=told: told)
         buf = _common.read_buffer(path, "grew.csv")
         assert buf.tobytes() == path.read_bytes()
+
+
+def test_csv_quoted_cells_read_as_unquoted(tmp_path: Path) -> None:
+    """Quoted numbers (some spreadsheets quote every cell) read as the bare numbers do."""
+    rows = ["time,a_x,a_y,a_z", "0,1,2,3", "0.01,4,5,6", "0.02,7,8,9"]
+    bare, quoted = tmp_path / "bare.csv", tmp_path / "quoted.csv"
+    bare.write_text("\n".join(rows) + "\n")
+    quoted.write_text("\n".join(",".join(f'"{c}"' for c in r.split(",")) for r in rows) + "\n")
+    a, b = read_capture(bare), read_capture(quoted)
+    np.testing.assert_array_equal(a.positions, b.positions)
+    assert a.rate == b.rate == 100.0
