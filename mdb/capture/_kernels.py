@@ -142,14 +142,13 @@ def _digits_value(t, n):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _plain_cell(buf, pos, end, delim, pow10):  # type: ignore[no-untyped-def]
-    """The usual cell, ``[-+]`` then at most 7 digits, a point and at most 7 digits (or digits
-    alone), ending at the delimiter or the line's end (a CR before it allowed), read 8 bytes
-    at a time.
+def _plain_number(buf, pos, pow10):  # type: ignore[no-untyped-def]
+    """The usual number at ``buf[pos]``, ``[-+]`` then at most 7 digits, a point and at most 7
+    digits (or digits alone), read 8 bytes at a time; the caller checks what follows it.
 
-    Returns ``(value, stop)``: ``stop`` is where the cell ends, or -1 for any other cell (the
-    caller's byte loop reads those). At most 14 digits and 10**7 are exact doubles, so the value
-    is Clinger's exact one, as ``float()`` gives it.
+    Returns ``(value, stop)``: ``stop`` is where the number ends, or -1 for anything else (the
+    callers' byte loops read those). At most 14 digits and 10**7 are exact doubles, so the
+    value is Clinger's exact one, as ``float()`` gives it.
     """
     n = buf.shape[0]
     c = buf[np.uint64(pos)]
@@ -160,29 +159,34 @@ def _plain_cell(buf, pos, end, delim, pow10):  # type: ignore[no-untyped-def]
     ni = _leading_digits(t)
     if ni == 8:
         return 0.0, -1
-    q = p + ni
-    if q < end and buf[np.uint64(q)] == 46:  # .
+    q = p + ni  # < n
+    if buf[np.uint64(q)] == 46:  # .
         if q + 9 > n:
             return 0.0, -1
         t2 = _load8(buf, q + 1) ^ _ZEROS
         nf = _leading_digits(t2)
-        stop = q + 1 + nf
         if nf == 8 or ni + nf == 0:
             return 0.0, -1
         value = float(_digits_value(t, ni) * _POW10_INT[nf] + _digits_value(t2, nf)) / pow10[nf]
+        stop = q + 1 + nf
     else:
-        stop = q
         if ni == 0:
             return 0.0, -1
         value = float(_digits_value(t, ni))
-    if stop < end and buf[np.uint64(stop)] != delim:
-        if buf[np.uint64(stop)] == 13 and stop + 1 == end:  # CRLF: the CR is a space
-            stop = end
-        else:
-            return 0.0, -1
-    elif stop > end:
-        return 0.0, -1
+        stop = q
     return (-value if c == 45 else value), stop
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _plain_cell(buf, pos, end, delim, pow10):  # type: ignore[no-untyped-def]
+    """:func:`_plain_number` as a whole cell: ending at the delimiter or at the line's end
+    (a CR before it allowed). Returns ``(value, stop)``, ``stop`` -1 for any other cell."""
+    value, stop = _plain_number(buf, pos, pow10)
+    if stop == end or (0 <= stop < end and buf[np.uint64(stop)] == delim):
+        return value, stop
+    if 0 <= stop and stop + 1 == end and buf[np.uint64(stop)] == 13:  # CRLF: the CR is a space
+        return value, end
+    return 0.0, -1
 
 
 @njit(cache=True, nogil=True)
@@ -365,6 +369,14 @@ def parse_flat(buf):  # type: ignore[no-untyped-def]
         if c == 32 or c == 9 or c == 10 or c == 13 or c == 11 or c == 12:
             i += 1
             continue
+        value, stop = _plain_number(buf, i, pow10)  # the usual token first
+        if stop >= 0:
+            c = buf[np.uint64(stop)] if stop < n else np.uint8(32)
+            if c == 32 or c == 9 or c == 10 or c == 13 or c == 11 or c == 12:
+                out[k] = value
+                k += 1
+                i = stop
+                continue
         lo = i
         while i < n:
             c = buf[i]

@@ -177,6 +177,20 @@ def test_usual_cells_equal_float(rows: list[list[str]], crlf: bool) -> None:
         np.testing.assert_array_equal(np.signbit(values[i, : len(row)]), np.signbit(want))
 
 
+@SETTINGS
+@given(st.lists(st.tuples(USUAL, st.sampled_from([" ", "\t", "\n", "\r\n", "  "])), min_size=1))
+def test_usual_flat_numbers_equal_float(tokens: list[tuple[str, str]]) -> None:
+    """The BVH motion parser's 8-byte path reads each token as ``float()`` does."""
+    data = "".join(c + s for c, s in tokens).encode()
+    for pad in (b"", b" " * 16):
+        values, bad, *_ = kr.parse_flat(np.frombuffer(data + pad, np.uint8))
+        if bad != -1:  # the parser stops at a token it leaves to float(): 16 digits
+            assert sum(ch.isdigit() for ch in tokens[bad][0]) > 15
+        want = np.array([float(c) for c, _ in tokens[: len(values)]])
+        np.testing.assert_array_equal(values, want, strict=True)
+        np.testing.assert_array_equal(np.signbit(values), np.signbit(want))
+
+
 def test_too_many_hard_cells_give_none_on_both_paths() -> None:
     """More hard cells than max(1024, lines): None, and the readers' per-cell path."""
     for cell, hard in (("1.00000000000000001", True), ("1.5", False), ("NA", True), ("1e30", True)):
