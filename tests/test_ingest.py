@@ -141,6 +141,42 @@ def test_captures_are_stored_while_later_files_still_hash(tmp_path, captures, mo
         assert got == [(c.name, c.n_targets, round(c.rms, 12)) for c in s.clips()]
 
 
+def test_hashing_in_a_helper_process_gives_the_same_store(tmp_path, captures, monkeypatch):
+    """Large collections are hashed in a forked helper: the same store as hashing here, an
+    unreadable file the same failure, and a helper that dies leaves the hashing to this
+    process."""
+    import mdb.ingest.pipeline as pipeline
+
+    def stored(name: str) -> list[tuple[str, int, float]]:
+        with Store(tmp_path / f"{name}.sqlite") as s:
+            summary = ingest(s, [captures], IngestOptions(workers=2))
+            assert len(summary.ingested) == 3 and not summary.failed
+            return [(c.name, c.n_targets, round(c.rms, 12)) for c in s.clips()]
+
+    here = stored("here")
+    monkeypatch.setattr(pipeline, "HELPER_HASH_BYTES", 0)
+    monkeypatch.setattr(pipeline, "_HASH_BATCH_FILES", 2)
+    assert stored("helper") == here
+
+    folder = tmp_path / "a folder.c3d"  # open() fails on a folder, whoever runs the tests
+    folder.mkdir()
+    sized = [(1, captures / "gait.c3d"), (1, folder), (1, captures / "131_01.bvh")]
+    got = list(pipeline._hashes(sized))
+    assert got[0] == pipeline.file_hash(captures / "gait.c3d")
+    assert isinstance(got[1], OSError) and got[1].strerror
+    assert got[2] == pipeline.file_hash(captures / "131_01.bvh")
+
+    parent, real = os.getpid(), pipeline.file_hash
+
+    def dies_in_the_helper(path: Path) -> tuple[str, int]:
+        if os.getpid() != parent:
+            os._exit(1)
+        return real(path)
+
+    monkeypatch.setattr(pipeline, "file_hash", dies_in_the_helper)
+    assert stored("helper-died") == here
+
+
 def test_failures_are_reported_and_do_not_stop_the_others(runner, tmp_path, captures, corpus):
     shutil.copy(corpus / "BTKData/C3DSamples/others/Empty.c3d", captures / "empty.c3d")
     (captures / "junk.trc").write_text("not a trc file\n")

@@ -564,14 +564,14 @@ def _to_process(
         except OSError as exc:
             summary.failed.append(Failure(str(p), f"{p}: cannot read ({exc.strerror})"))
             yield p, None
-    for _, p in sorted(sized, key=lambda sp: (-sp[0], str(sp[1]))):
+    sized.sort(key=lambda sp: (-sp[0], str(sp[1])))
+    for p, hashed in zip((p for _, p in sized), _hashes(sized), strict=True):
         key = str(p)
-        try:
-            sha, size = file_hash(p)
-        except OSError as exc:
-            summary.failed.append(Failure(key, f"{key}: cannot read ({exc.strerror})"))
+        if isinstance(hashed, OSError):
+            summary.failed.append(Failure(key, f"{key}: cannot read ({hashed.strerror})"))
             yield p, None
             continue
+        sha, size = hashed
         # this file is stored, or a byte-identical copy of it (stored, or earlier in this run)
         stored = store.captures_with_hash(sha)
         if sha in seen or any(opts == fingerprint for _, opts in stored):
@@ -587,6 +587,57 @@ def _to_process(
             key = where if Path(where).is_file() else key
             again.add(key)
         yield p, (key, sha, size)
+
+
+#: Files adding up to this many bytes are hashed in a helper process, forked before the
+#: compiled kernels load: it hashes while this process loads them (about 0.6 s, with a core
+#: idle), then beside the workers, and this process only reads the digests.
+HELPER_HASH_BYTES = 64 * 2**20
+_HASH_BATCH_BYTES = 8 * 2**20  # files per task: up to this many bytes, at most 64 files
+_HASH_BATCH_FILES = 64
+
+
+def _hash_batch(paths: list[str]) -> list[tuple[str, int] | OSError]:
+    """:func:`file_hash` of each path, or the OSError that stopped it."""
+    out: list[tuple[str, int] | OSError] = []
+    for path in paths:
+        try:
+            out.append(file_hash(Path(path)))
+        except OSError as exc:
+            out.append(exc)
+    return out
+
+
+def _hashes(sized: list[tuple[int, Path]]) -> Iterator[tuple[str, int] | OSError]:
+    """:func:`file_hash` of each file of ``(size, path)``, in order, or the OSError that
+    stopped it: in a helper process where they add up to :data:`HELPER_HASH_BYTES` and the
+    OS can fork (else, or if the helper dies, here)."""
+    import multiprocessing
+
+    paths = [str(p) for _, p in sized]
+    if sum(n for n, _ in sized) < HELPER_HASH_BYTES or (
+        "fork" not in multiprocessing.get_all_start_methods()
+    ):
+        yield from (r for p in paths for r in _hash_batch([p]))
+        return
+    batches: list[list[str]] = [[]]
+    size = 0
+    for n, p in sized:
+        if batches[-1] and (size >= _HASH_BATCH_BYTES or len(batches[-1]) >= _HASH_BATCH_FILES):
+            batches.append([])
+            size = 0
+        batches[-1].append(str(p))
+        size += n
+    helper = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"))
+    try:
+        futures = [helper.submit(_hash_batch, batch) for batch in batches]
+        for batch, future in zip(batches, futures, strict=True):
+            try:
+                yield from future.result()
+            except BrokenProcessPool:  # the helper died (killed): the rest here
+                yield from _hash_batch(batch)
+    finally:
+        helper.shutdown(wait=False, cancel_futures=True)
 
 
 def run_local(
