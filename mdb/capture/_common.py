@@ -91,9 +91,13 @@ def guess_units(positions: NDArray[np.float64]) -> tuple[str, str]:
     Returns:
         ``(unit, note)``: the guessed unit and a sentence for ``Capture.notes``.
     """
-    flat = positions.reshape(-1, 3)
-    if flat.shape[0] > _GUESS_SAMPLE:  # percentiles of an even sample decide as well
-        flat = flat[:: flat.shape[0] // _GUESS_SAMPLE]
+    n_rows = math.prod(positions.shape[:-1])
+    step = n_rows // _GUESS_SAMPLE if n_rows > _GUESS_SAMPLE else 1  # an even sample decides
+    if positions.ndim == 3 and not positions.flags.c_contiguous:  # a view: no whole copy
+        index = np.arange(0, n_rows, step)
+        flat = positions[index // positions.shape[1], index % positions.shape[1]]
+    else:
+        flat = positions.reshape(-1, 3)[::step]
     flat = flat[all_xyz(np.isfinite(flat))]
     if flat.shape[0] == 0:
         return "mm", "units unknown and no valid data; assumed mm"
@@ -167,7 +171,7 @@ def build_capture(
     Args:
         raw: ``(n_frames, n_points, 3)`` coordinates in the file's units; an array that owns
             its float64 data becomes the positions (scaled and NaN-filled in place), else it
-            is copied.
+            is copied (a view, e.g. of a reader's table, in the same pass).
         gaps: ``(n_frames, n_points)`` True where a point is missing; non-finite values are
             added to it here.
         scale: metres per file unit.
@@ -178,12 +182,13 @@ def build_capture(
 
     own = raw.dtype == np.float64 and raw.flags.owndata and raw.flags.writeable
     fits = raw.ndim == 3 and gaps.shape == raw.shape[:2] and gaps.dtype == bool
-    if own and fits and small.compiled_loaded():
+    if raw.dtype == np.float64 and fits and small.compiled_loaded():
         from mdb.capture._kernels import finish_positions
 
-        # the same values as below, in one pass over the points
-        positions, found = raw, np.empty(gaps.shape, dtype=bool)
-        finish_positions(raw, gaps, scale, found)
+        # the same values as below, in one pass over the points (a view copied as it goes)
+        positions = raw if own else np.empty(raw.shape)
+        found = np.empty(gaps.shape, dtype=bool)
+        finish_positions(raw, gaps, scale, found, positions, not own)
         gaps = found
     else:
         gaps = gaps | ~all_xyz(np.isfinite(raw))

@@ -184,7 +184,7 @@ def _plain_cell(buf, pos, end, delim, pow10):  # type: ignore[no-untyped-def]
     value, stop = _plain_number(buf, pos, pow10)
     if stop == end or (0 <= stop < end and buf[np.uint64(stop)] == delim):
         return value, stop
-    if 0 <= stop and stop + 1 == end and buf[np.uint64(stop)] == 13:  # CRLF: the CR is a space
+    if stop >= 0 and stop + 1 == end and buf[np.uint64(stop)] == 13:  # CRLF: the CR is a space
         return value, end
     return 0.0, -1
 
@@ -561,12 +561,13 @@ def c3d_raw_gaps(words, factor, raw, gaps):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, nogil=True)
-def finish_positions(raw, gaps, scale, out_gaps):  # type: ignore[no-untyped-def]
-    """:func:`mdb.capture._common.build_capture`'s positions in one pass, in place.
+def finish_positions(raw, gaps, scale, out_gaps, out, copy):  # type: ignore[no-untyped-def]
+    """:func:`mdb.capture._common.build_capture`'s positions in one pass.
 
-    ``raw`` ``(n, k, 3)`` float64 becomes the positions: NaN where ``out_gaps`` ``(n, k)``
-    is set (``gaps`` or a coordinate not finite), else the value times ``scale`` (not
-    multiplied where it is 1.0).
+    ``out`` ``(n, k, 3)`` float64 gets the positions from ``raw`` (the same array, or with
+    ``copy`` another, e.g. where ``raw`` is a strided view of a reader's table): NaN where
+    ``out_gaps`` ``(n, k)`` is set (``gaps`` or a coordinate of ``raw`` not finite), else the
+    value times ``scale`` (in place, not multiplied where it is 1.0).
     """
     n, k = raw.shape[0], raw.shape[1]
     scaled = scale != 1.0
@@ -576,10 +577,14 @@ def finish_positions(raw, gaps, scale, out_gaps):  # type: ignore[no-untyped-def
             gap = gaps[f, j] or not (np.isfinite(x) and np.isfinite(y) and np.isfinite(z))
             out_gaps[f, j] = gap
             if gap:
-                raw[f, j, 0] = np.nan
-                raw[f, j, 1] = np.nan
-                raw[f, j, 2] = np.nan
+                out[f, j, 0] = np.nan
+                out[f, j, 1] = np.nan
+                out[f, j, 2] = np.nan
             elif scaled:
-                raw[f, j, 0] = x * scale
-                raw[f, j, 1] = y * scale
-                raw[f, j, 2] = z * scale
+                out[f, j, 0] = x * scale
+                out[f, j, 1] = y * scale
+                out[f, j, 2] = z * scale
+            elif copy:
+                out[f, j, 0] = x
+                out[f, j, 1] = y
+                out[f, j, 2] = z

@@ -26,7 +26,6 @@ from mdb.capture._common import (
     MAX_FRAMES,
     UNIT_SCALE,
     TextFile,
-    TextTable,
     build_capture,
     check_frame_count,
     check_rate,
@@ -157,13 +156,13 @@ def read_csv(  # noqa: C901, PLR0915 - the column styles, tried in order
             table[r, : len(row)] = [_cell(c, display, r + 2) for c in row]
 
     index = np.array([[columns[lab][a] for a in "xyz"] for lab in labels])
-    # (n_frames, n_points, 3), C-ordered and its own (build_capture scales it in place): a
-    # slice's copy where the columns run in order, 2.5x faster than gathering them
-    raw = np.empty((table.shape[0], len(labels), 3))
+    # (n_frames, n_points, 3): a view of the table where the columns run in order (the
+    # positions are copied from it as they are scaled), else gathered into a C-ordered array
     first = int(index[0, 0])
     if np.array_equal(index.ravel(), np.arange(first, first + index.size)):
-        raw.reshape(table.shape[0], -1)[...] = table[:, first : first + index.size]
+        raw = table[:, first : first + index.size].reshape(table.shape[0], len(labels), 3)
     else:
+        raw = np.empty((table.shape[0], len(labels), 3))
         np.take(table, index, axis=1, out=raw)
     gaps = np.zeros(raw.shape[:2], dtype=bool)  # build_capture adds the points not finite
 

@@ -173,9 +173,8 @@ def read_trc(  # noqa: C901, PLR0915 - the header's fields, then the rows: one f
         extra = int(table.extra[keep].sum())
     if extra:
         notes.append(f"{extra} rows hold values beyond the {len(names)} named markers; ignored")
-    # its own contiguous copy (not a view of the table's columns): build_capture then
-    # scales it in place, and the passes over it run on contiguous memory
-    raw = np.ascontiguousarray(coords.reshape(n_rows, len(names), 3))
+    # a view of the table's columns: build_capture copies it as it scales it
+    raw = coords.reshape(n_rows, len(names), 3)
     zeros = all_xyz(raw == 0.0)
     gaps = zeros  # build_capture adds the points that are not finite
     if zeros.any():
