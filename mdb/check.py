@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from mdb.retrieval.descriptors import stored_options
+from mdb.retrieval.descriptors import PATH_POINTS, stored_options
 from mdb.store import SCHEMA_VERSION, Store
 
 
@@ -96,13 +96,21 @@ def _check_clips(store: Store, report: CheckReport) -> tuple[list[str], bool]:
             f"{n_old} clip(s) stored before body frames (schema 5) are in the room's frame: "
             "ingest their files again (`mdb ingest PATH`) to bring them into the body frame"
         )
-    no_path = conn.execute(
-        "SELECT COUNT(*) FROM descriptors WHERE kind = 'clip' AND path IS NULL"
-    ).fetchone()[0]
+    no_path, other_size = conn.execute(
+        "SELECT COALESCE(SUM(path IS NULL), 0), COALESCE(SUM(length(path) != ?), 0) "
+        "FROM descriptors WHERE kind = 'clip'",
+        (PATH_POINTS * 3 * 4,),  # (points, 3) float32
+    ).fetchone()
     if no_path:
         report.notes.append(
             f"{no_path} clip descriptor(s) stored before schema 6 have no re-rank path, so "
             "queries read those clips' targets instead: `mdb reindex` adds the paths"
+        )
+    if other_size:
+        report.notes.append(
+            f"{other_size} clip descriptor(s) keep a re-rank path of another length than the "
+            f"{PATH_POINTS} points the re-rank compares (stored by an earlier mdb), so queries "
+            "read those clips' targets instead: `mdb reindex` writes the paths anew"
         )
     for _, name, frames, dims, k, n_t, first, last, blob, n_clip in rows:
         if n_t != k or first != 0 or last != frames - 1:

@@ -278,10 +278,11 @@ def variants() -> dict[str, Variant]:
     """The ablation, one change a row (keys for ``--variants``)."""
     d = DescriptorOptions()
     t = replace(d, trim=True)
-    pen, pts, band = (
+    pen, pts, band, cands = (
         "mdb.retrieval.rerank.PENALTY",
         "mdb.retrieval.rerank.POINTS",
         "mdb.retrieval.rerank.BAND",
+        "mdb.retrieval.query.RERANK_CANDIDATES",
     )
     out = [
         ("default", Variant("**mdb default** (index + re-rank, penalty 0.05)", d, "dtw")),
@@ -290,6 +291,17 @@ def variants() -> dict[str, Variant]:
             "old",
             Variant("re-rank as before (64 points, no penalty)", d, "dtw", ((pts, 64), (pen, 0.0))),
         ),
+        (
+            "p32c50",
+            Variant(
+                "re-rank before 2026-12-22 (32 points, 50 candidates)",
+                d,
+                "dtw",
+                ((pts, 32), (cands, 50)),
+            ),
+        ),
+        ("p32", Variant("re-rank, 32 points", d, "dtw", ((pts, 32),))),
+        ("c50", Variant("re-rank, 50 candidates", d, "dtw", ((cands, 50),))),
         ("nopen", Variant("re-rank, no penalty", d, "dtw", ((pen, 0.0),))),
         ("pen.2", Variant("re-rank, penalty 0.2", d, "dtw", ((pen, 0.2),))),
         ("band.2", Variant("re-rank, band 0.2", d, "dtw", ((band, 0.2),))),
@@ -311,7 +323,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("sets", nargs="+", type=Path)
     ap.add_argument(
         "--variants",
-        default="default,index,old,nopen,pen.2,band.2,trim,trim+dtw,scale+dtw,time,arc",
+        default="default,index,p32c50,p32,c50,old,nopen,pen.2,band.2,trim,trim+dtw,scale+dtw,time,arc",
     )
     ap.add_argument("--baselines", default="arc32,arc32 scaled,dtw scaled,time32")
     ap.add_argument("--depth", type=int, default=50)

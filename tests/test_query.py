@@ -441,6 +441,17 @@ def test_rerank_paths_are_stored_and_old_rows_fall_back(db, tmp_path, monkeypatc
         assert reads and sum(reads) >= len(names)  # read from the targets instead
         reindex(s)
         assert not any("re-rank path" in n for n in check(s).notes)
+        # paths of another length (32 points, stored before 2026-12-22) are not used either
+        s.conn.execute("UPDATE descriptors SET path = substr(path, 1, 32 * 12) WHERE kind = 'clip'")
+        assert any("another length" in n and "mdb reindex" in n for n in check(s).notes)
+        reads.clear()
+        monkeypatch.setattr(rerank_module, "CACHE", rerank_module.PathCache())
+        for n in names:
+            got = query(s, n, k=4).to_json()["results"]
+            assert [r["name"] for r in got] == [r["name"] for r in want[n]], n
+        assert reads  # read from the targets
+        reindex(s)
+        assert not any("re-rank path" in n for n in check(s).notes)
         blobs = s.conn.execute("SELECT path FROM descriptors WHERE kind = 'clip'").fetchall()
         assert all(b[0] is not None for b in blobs)
 
@@ -474,3 +485,30 @@ def test_a_still_query_keeps_the_index_order(tmp_path):
         again = query(s, "probe0", k=3, rerank="dtw").results
         assert [m.name for m in again] == [m.name for m in plain]
         assert {m.name for m in plain[:2]} == {"probe1", "probe2"}
+
+
+def test_whole_clip_rerank_scores_more_candidates_than_parts(db, monkeypatch):
+    """The whole-clip re-rank takes at least RERANK_CANDIDATES of the index's nearest (its
+    order is a coarse filter); part queries fetch what they did before, and without the
+    re-rank a whole-clip query fetches only what its results need."""
+    from mdb.retrieval import index as mindex
+    from mdb.retrieval import query as mquery
+
+    fetched: list[int] = []
+    search = mindex.search
+    monkeypatch.setattr(
+        mindex, "search", lambda loaded, q, k: fetched.append(k) or search(loaded, q, k)
+    )
+    with Store(db) as s:
+        name = s.names()[0]
+        query(s, name, k=4)
+        assert fetched == [mquery.RERANK_CANDIDATES]
+        fetched.clear()
+        query(s, name, k=4, rerank=None)
+        assert fetched == [2 * 4 + 1]
+        fetched.clear()
+        times, _ = s.targets_of(name)
+        start = float(times[0])
+        query(s, Part(name, start, start + min(1.0, float(times[-1]) - start)), k=4)
+        assert fetched[0] == 50  # the part's own search; sub-window probes may follow
+        assert set(fetched[1:]) <= {mquery.SUB_FETCH}

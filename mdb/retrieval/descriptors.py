@@ -304,8 +304,10 @@ def segments(times: NDArray[np.float64]) -> list[Segment]:
     return out
 
 
-#: Points of a clip descriptor's re-rank path (``mdb.retrieval.rerank.POINTS``).
-PATH_POINTS = 32
+#: Points of a clip descriptor's re-rank path (``mdb.retrieval.rerank.POINTS``): 64, as
+#: many as the DTW baseline of docs/retrieval.md (32 until 2026-12-22: 64 raised P@4 on the
+#: development sets' Bandai-Namco halves, "Labelled motions").
+PATH_POINTS = 64
 
 
 def span_path(

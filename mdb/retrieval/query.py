@@ -25,6 +25,10 @@ from mdb.targets import TargetPath, excerpt
 Rerank = Literal["dtw"] | None
 #: Candidates fetched from the index per result wanted, before filtering and re-ranking.
 OVERFETCH = 5
+#: Whole-clip candidates the re-rank re-scores at least: the index's order is a coarse
+#: filter (in the body frame its first 50 missed relevant clips the DTW re-rank would have
+#: ranked first; docs/retrieval.md "Labelled motions").
+RERANK_CANDIDATES = 100
 #: Points of the resampled target path that DTW compares (``mdb.retrieval.localise.POINTS``).
 DTW_POINTS = 64
 
@@ -142,8 +146,9 @@ def search_targets(
     fetch = 2 * k + 1  # the query clip itself may come first; copies fold into one result
     if part:
         fetch = max(k * OVERFETCH, REFINE_CANDIDATES)
-    if rerank:
-        fetch = max(fetch, k * OVERFETCH, 50)
+    if rerank:  # parts: 50, as before the whole-clip re-rank took more (rows of the
+        # query's own clip are dropped from what is fetched)
+        fetch = max(fetch, k * OVERFETCH, 50 if part else RERANK_CANDIDATES)
     turns = PROBE_TURNS if part and options.rotation else (0.0,)
     if part:
         vectors = np.stack([describe(times, coords, options, turn=a) for a in turns])

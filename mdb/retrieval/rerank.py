@@ -61,7 +61,7 @@ def envelope(Q: NDArray[np.float64], w: int) -> tuple[NDArray[np.float64], NDArr
 
 
 #: Paths held per database generation, at most this many (then the cache starts afresh):
-#: 100 000 clips x 32 points x 3 float32 = 38 MB.
+#: 100 000 clips x 64 points x 3 float32 = 77 MB.
 CACHE_CLIPS = 100_000
 
 
