@@ -386,3 +386,40 @@ def test_a_worker_that_dies_while_files_are_handed_out_is_replaced(tmp_path, cap
     assert [f.path for f in summary.failed] == [str(captures / "victim.c3d")]
     assert "worker process died" in summary.failed[0].error
     assert len(summary.ingested) == 6
+
+
+def test_an_ingest_stopped_early_stops_the_hashing_helper(tmp_path, captures, monkeypatch):
+    """Closing the hashes early (an error or Ctrl-C in the ingest) drops the helper's batches
+    not started: it ends after the one it holds, instead of hashing the whole collection
+    before the process can exit; the helper ignores SIGINT (the ingest handles it)."""
+    import signal
+
+    import mdb.ingest.pipeline as pipeline
+
+    log = tmp_path / "hashed.txt"
+    real = pipeline.file_hash
+
+    def slow(path: Path) -> tuple[str, int]:
+        time.sleep(0.1)
+        with log.open("a") as f:
+            f.write(f"{path}\n")
+        return real(path)
+
+    monkeypatch.setattr(pipeline, "file_hash", slow)  # forked: the helper has it too
+    monkeypatch.setattr(pipeline, "HELPER_HASH_BYTES", 0)
+    monkeypatch.setattr(pipeline, "_HASH_BATCH_FILES", 1)
+    files = sorted(captures.iterdir())
+    sized = [(1, files[i % len(files)]) for i in range(30)]
+    hashes = pipeline._hashes(sized)
+    assert next(hashes) == real(sized[0][1])
+    hashes.close()
+    done = len(log.read_text().splitlines())
+    time.sleep(0.3)
+    assert done == len(log.read_text().splitlines()) <= 4  # nothing hashes any more
+
+    assert signal.getsignal(signal.SIGINT) is not signal.SIG_IGN  # here, unchanged
+    pipeline._quiet_helper()
+    try:
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)

@@ -298,7 +298,7 @@ def read_buffer(path: Path, display: str) -> NDArray[np.uint8]:
     except OSError as exc:
         raise fail(display, f"cannot read the file ({exc.strerror or exc})") from None
     if got < size or rest:  # it changed while it was read: what it holds now
-        buf = np.frombuffer(buf[:got].tobytes() + rest, dtype=np.uint8)
+        buf = np.frombuffer(bytearray(buf[:got].tobytes() + rest), dtype=np.uint8)  # writable
     if not np.all(buf[:4096]):
         raise fail(display, "is a binary file, not text")
     return buf

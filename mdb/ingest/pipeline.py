@@ -12,6 +12,7 @@ import hashlib
 import itertools
 import logging
 import os
+import signal
 import sqlite3
 import time
 from collections import Counter, defaultdict, deque
@@ -628,7 +629,10 @@ def _hashes(sized: list[tuple[int, Path]]) -> Iterator[tuple[str, int] | OSError
             size = 0
         batches[-1].append(str(p))
         size += n
-    helper = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"))
+    helper = ProcessPoolExecutor(
+        max_workers=1, mp_context=multiprocessing.get_context("fork"), initializer=_quiet_helper
+    )
+    futures: list[Future[list[tuple[str, int] | OSError]]] = []
     try:
         futures = [helper.submit(_hash_batch, batch) for batch in batches]
         for batch, future in zip(batches, futures, strict=True):
@@ -636,8 +640,17 @@ def _hashes(sized: list[tuple[int, Path]]) -> Iterator[tuple[str, int] | OSError
                 yield from future.result()
             except BrokenProcessPool:  # the helper died (killed): the rest here
                 yield from _hash_batch(batch)
-    finally:
-        helper.shutdown(wait=False, cancel_futures=True)
+    finally:  # stopped early (an error, Ctrl-C): the batches not started are dropped, and
+        # the helper ends after the one it holds (shutdown's own cancel can miss them)
+        for future in futures:
+            future.cancel()
+        helper.shutdown(wait=True)
+
+
+def _quiet_helper() -> None:
+    """The hashing helper's initializer: Ctrl-C, sent to the whole process group, is the
+    ingest's to handle (it stops the helper through :func:`_hashes`), not the helper's."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def run_local(
