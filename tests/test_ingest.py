@@ -423,3 +423,25 @@ def test_an_ingest_stopped_early_stops_the_hashing_helper(tmp_path, captures, mo
         assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
     finally:
         signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def test_the_index_library_loads_while_the_last_results_come_in(tmp_path, captures, monkeypatch):
+    """Once every file is handed out, faiss is imported in a thread for the index refresh
+    that follows; the thread has ended when the pool is done (no import under way when a
+    later pool forks)."""
+    import threading
+
+    import mdb.ingest.pipeline as pipeline
+
+    seen: list[threading.Thread] = []
+
+    def slow_import() -> None:
+        seen.append(threading.current_thread())
+        time.sleep(0.2)
+
+    monkeypatch.setattr(pipeline, "_load_index_library", slow_import)
+    with Store(tmp_path / "db.sqlite") as s:
+        summary = ingest(s, [captures], IngestOptions(workers=2))
+    assert len(summary.ingested) == 3
+    assert len(seen) == 1 and seen[0] is not threading.current_thread()
+    assert not seen[0].is_alive()

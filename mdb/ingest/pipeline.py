@@ -14,6 +14,7 @@ import logging
 import os
 import signal
 import sqlite3
+import threading
 import time
 from collections import Counter, defaultdict, deque
 from collections.abc import Callable, Iterable, Iterator, Sequence, Sized
@@ -720,6 +721,7 @@ def _run_pool(
         except BrokenProcessPool:
             retry.append(item)
 
+    prefetch = threading.Thread(target=_load_index_library, daemon=True)
     try:
         for item in todo:  # each handed out as soon as it is hashed
             try:
@@ -730,11 +732,14 @@ def _run_pool(
             submitted.append((item, future))
             while submitted and submitted[0][1].done():  # results in order, as they come
                 record_first()
+        prefetch.start()  # every file handed out: this process mostly waits from here
         while submitted:
             record_first()
     finally:
         for pool in pools:
             pool.shutdown()
+        if prefetch.is_alive():
+            prefetch.join()  # before any fork below: no import under way in a child
     # A worker died (killed, out of memory): try each file it took down alone, once.
     for item in retry:
         with pool_of(max_workers=1) as pool:
@@ -742,6 +747,13 @@ def _run_pool(
                 record(item[0], pool.submit(safe_process, *item, options, describe).result())
             except BrokenProcessPool:
                 record(item[0], f"{item[0]}: the worker process died while reading it")
+
+
+def _load_index_library() -> None:
+    """Import faiss (about 0.13 s) while the last results come in, for the index refresh
+    that ends the ingest (it would else run with a core idle)."""
+    with contextlib.suppress(ImportError):
+        import faiss  # noqa: F401
 
 
 #: how much lower the pool's workers run than the ingest process (``nice``): the process
