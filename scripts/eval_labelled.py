@@ -342,7 +342,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     table = variants()
     rows: list[list[str]] = []
     sources: list[str] = []
+    margins: list[str] = []
     for folder in a.sets:
+        mdb_score: Score | None = None
+        baseline_scores: dict[str, Score] = {}
         parts = load_set(folder, a.work, a.fresh, a.frame)
         m = parts[0][0].manifest
         n_clips = sum(len(p.labels) for p, _ in parts)
@@ -363,6 +366,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 sc.merge(eval_mdb(store, p, v, a.depth))
             log(f"{folder.name} {v.name}: {sc.cells()} ({time.perf_counter() - t0:.0f} s)")
             rows.append([folder.name, v.name, *sc.cells()])
+            if key == "default":
+                mdb_score = sc
         if a.baselines:
             shapes = [baseline_shapes(store, list(p.labels)) for p, store in parts]
             for kind in a.baselines.split(","):
@@ -372,13 +377,44 @@ def main(argv: Sequence[str] | None = None) -> int:
                     sc.merge(eval_baseline(kind, sh[kind], p, a.depth))
                 log(f"{folder.name} {kind}: {sc.cells()} ({time.perf_counter() - t0:.0f} s)")
                 rows.append([folder.name, f"baseline {kind}", *sc.cells()])
+                baseline_scores[kind] = sc
+            if mdb_score is not None and baseline_scores:
+                margins.append(p4_margin(folder.name, mdb_score, baseline_scores))
         for _, store in parts:
             store.close()
     out = report(rows, sources, a, time.perf_counter() - t_start)
+    if margins:
+        out += [
+            "",
+            "P@4 of mdb's default minus the best baseline's (by P@4), with a 95 % interval: a "
+            f"paired bootstrap over the queries ({BOOTSTRAP} resamples, seed 0):",
+            "",
+            *margins,
+        ]
     print("\n".join(out))
     if a.write:
         write_section(DOC, a.section, "\n" + "\n".join(out) + "\n")
     return 0
+
+
+#: Resamples of the paired bootstrap of :func:`p4_margin`.
+BOOTSTRAP = 2000
+
+
+def p4_margin(name: str, mdb: Score, baselines: dict[str, Score]) -> str:
+    """A line: mdb's P@4 minus the best baseline's, with a 95 % paired bootstrap interval
+    over the queries (both scores hold one value per query, in the same order)."""
+    kind = max(baselines, key=lambda b: float(np.mean(baselines[b].p4)))
+    if len(mdb.p4) != len(baselines[kind].p4):  # a clip without a baseline shape
+        return f"- **{name}**: not paired ({len(mdb.p4)} and {len(baselines[kind].p4)} queries)"
+    diff = np.asarray(mdb.p4) - np.asarray(baselines[kind].p4)
+    rng = np.random.default_rng(0)
+    means = diff[rng.integers(0, len(diff), size=(BOOTSTRAP, len(diff)))].mean(axis=1)
+    lo, hi = np.percentile(means, [2.5, 97.5])
+    return (
+        f"- **{name}**: {diff.mean():+.4f} against `{kind}` [{lo:+.4f}, {hi:+.4f}]; "
+        f"{len(diff)} queries"
+    )
 
 
 def report(
