@@ -510,5 +510,5 @@ def test_whole_clip_rerank_scores_more_candidates_than_parts(db, monkeypatch):
         times, _ = s.targets_of(name)
         start = float(times[0])
         query(s, Part(name, start, start + min(1.0, float(times[-1]) - start)), k=4)
-        assert fetched[0] == 50  # the part's own search; sub-window probes may follow
+        assert fetched[0] == mquery.PART_FETCH == 50  # its own search; sub-windows may follow
         assert set(fetched[1:]) <= {mquery.SUB_FETCH}

@@ -145,10 +145,9 @@ def search_targets(
     loaded = mindex.load(store, "segment" if part else "clip")
     fetch = 2 * k + 1  # the query clip itself may come first; copies fold into one result
     if part:
-        fetch = max(k * OVERFETCH, REFINE_CANDIDATES)
-    if rerank:  # parts: 50, as before the whole-clip re-rank took more (rows of the
-        # query's own clip are dropped from what is fetched)
-        fetch = max(fetch, k * OVERFETCH, 50 if part else RERANK_CANDIDATES)
+        fetch = max(k * OVERFETCH, REFINE_CANDIDATES, PART_FETCH if rerank else 0)
+    elif rerank:
+        fetch = max(fetch, k * OVERFETCH, RERANK_CANDIDATES)
     turns = PROBE_TURNS if part and options.rotation else (0.0,)
     if part:
         vectors = np.stack([describe(times, coords, options, turn=a) for a in turns])
@@ -199,6 +198,9 @@ SUB_STEP = 0.25
 SUB_MAX = 16  # sub-windows per duration at most
 SUB_FETCH = 10
 SUB_CLIPS = 5
+#: Part queries with ``rerank="dtw"`` (the default) fetch at least this many segments, of
+#: which the query clip's own are dropped before the first REFINE_CANDIDATES are kept.
+PART_FETCH = 50
 #: Part queries: index candidates (segments) handed to the localisation ...
 REFINE_CANDIDATES = 40
 #: ... which searches the first this many distinct clips among them (at least k).
