@@ -13,7 +13,8 @@ IEEE operation on exact operands, so it equals Python's ``float()`` to the bit. 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from mdb._numba import njit
 
 _POW10 = np.array([10.0**k for k in range(23)])
 

@@ -10,7 +10,8 @@ Targets are nodes ``0..n-1``; a segment is an edge ``a -> b`` with ``1 <= b - a 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from mdb._numba import njit
 
 INF = np.inf
 

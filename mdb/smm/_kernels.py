@@ -8,7 +8,8 @@ the simulation loop's largest Python cost.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from mdb._numba import njit
 
 
 @njit(cache=True, nogil=True)
