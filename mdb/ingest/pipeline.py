@@ -592,7 +592,7 @@ def _to_process(
 
 
 #: Files adding up to this many bytes are hashed in a helper process, forked before the
-#: compiled kernels load: it hashes while this process loads them (about 0.6 s, with a core
+#: compiled kernels load: it hashes while this process loads them (about 0.45 s, with a core
 #: idle), then beside the workers, and this process only reads the digests.
 HELPER_HASH_BYTES = 64 * 2**20
 _HASH_BATCH_BYTES = 8 * 2**20  # files per task: up to this many bytes, at most 64 files
@@ -698,7 +698,7 @@ def _run_pool(
     """Process ``todo`` in worker processes, writing results in input order as they come.
 
     Workers are forked from this process once it has loaded the compiled kernels (numba's
-    start-up, ~0.6 s, is paid once instead of once per worker), where the OS can fork; files
+    start-up, ~0.45 s, is paid once instead of once per worker), where the OS can fork; files
     are handed out in input order (largest first, :func:`ingest`). A worker that dies (killed,
     out of memory) breaks its pool: the files handed out after go to a new pool, and those
     the broken one held are tried alone, once each.
