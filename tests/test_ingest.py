@@ -156,7 +156,18 @@ def test_hashing_in_a_helper_process_gives_the_same_store(tmp_path, captures, mo
     here = stored("here")
     monkeypatch.setattr(pipeline, "HELPER_HASH_BYTES", 0)
     monkeypatch.setattr(pipeline, "_HASH_BATCH_FILES", 2)
+    hashed_in = tmp_path / "hashed-in.txt"
+    real = pipeline.file_hash
+
+    def noting_the_process(path: Path) -> tuple[str, int]:
+        with hashed_in.open("a") as f:
+            f.write(f"{os.getpid()}\n")
+        return real(path)
+
+    monkeypatch.setattr(pipeline, "file_hash", noting_the_process)
     assert stored("helper") == here
+    assert str(os.getpid()) not in hashed_in.read_text().split()  # all in the helper
+    monkeypatch.setattr(pipeline, "file_hash", real)
 
     folder = tmp_path / "a folder.c3d"  # open() fails on a folder, whoever runs the tests
     folder.mkdir()
@@ -166,7 +177,7 @@ def test_hashing_in_a_helper_process_gives_the_same_store(tmp_path, captures, mo
     assert isinstance(got[1], OSError) and got[1].strerror
     assert got[2] == pipeline.file_hash(captures / "131_01.bvh")
 
-    parent, real = os.getpid(), pipeline.file_hash
+    parent = os.getpid()
 
     def dies_in_the_helper(path: Path) -> tuple[str, int]:
         if os.getpid() != parent:
@@ -175,6 +186,48 @@ def test_hashing_in_a_helper_process_gives_the_same_store(tmp_path, captures, mo
 
     monkeypatch.setattr(pipeline, "file_hash", dies_in_the_helper)
     assert stored("helper-died") == here
+
+
+def test_forks_only_from_a_process_with_one_thread(tmp_path, captures, monkeypatch):
+    """The hashing helper leaves no thread here, so the workers are forked from a process
+    with one; where a caller's thread runs, nothing is forked (the files are hashed here and
+    the workers spawned), with the same store."""
+    import threading
+
+    import mdb.ingest.pipeline as pipeline
+
+    monkeypatch.setattr(pipeline, "HELPER_HASH_BYTES", 0)
+    threads_at_fork: list[int] = []
+    real_fork = os.fork
+
+    def fork() -> int:
+        n = threading.active_count()
+        pid = real_fork()
+        if pid:
+            threads_at_fork.append(n)
+        return pid
+
+    monkeypatch.setattr(os, "fork", fork)
+
+    def stored(name: str) -> list[tuple[str, int, float]]:
+        with Store(tmp_path / f"{name}.sqlite") as s:
+            summary = ingest(s, [captures], IngestOptions(workers=2))
+            assert len(summary.ingested) == 3 and not summary.failed
+            return [(c.name, c.n_targets, round(c.rms, 12)) for c in s.clips()]
+
+    forked = stored("forked")
+    assert threads_at_fork == [1, 1, 1]  # the helper, then the two workers
+
+    threads_at_fork.clear()
+    stop = threading.Event()
+    caller = threading.Thread(target=stop.wait)
+    caller.start()
+    try:
+        assert stored("spawned") == forked
+    finally:
+        stop.set()
+        caller.join()
+    assert threads_at_fork == []
 
 
 def test_failures_are_reported_and_do_not_stop_the_others(runner, tmp_path, captures, corpus):

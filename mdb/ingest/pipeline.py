@@ -32,6 +32,8 @@ from mdb.store import CaptureInfo, Namer, Store, TrackRecord, stem_key
 from mdb.targets import TargetPath, target_times
 
 if TYPE_CHECKING:
+    from multiprocessing.connection import Connection
+
     import numpy as np
     from numpy.typing import NDArray
 
@@ -595,7 +597,7 @@ def _to_process(
 #: compiled kernels load: it hashes while this process loads them (about 0.45 s, with a core
 #: idle), then beside the workers, and this process only reads the digests.
 HELPER_HASH_BYTES = 64 * 2**20
-_HASH_BATCH_BYTES = 8 * 2**20  # files per task: up to this many bytes, at most 64 files
+_HASH_BATCH_BYTES = 8 * 2**20  # files per batch: up to this many bytes, at most 64 files
 _HASH_BATCH_FILES = 64
 
 
@@ -610,16 +612,27 @@ def _hash_batch(paths: list[str]) -> list[tuple[str, int] | OSError]:
     return out
 
 
+def can_fork() -> bool:
+    """Whether this process may fork a child that runs mdb's code: the OS can fork, and no
+    other thread runs here (a lock another thread holds at the fork stays held in the child
+    forever; a caller's threads, e.g. a Dask client's, and the pools' own)."""
+    import multiprocessing
+
+    return "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
+
+
 def _hashes(sized: list[tuple[int, Path]]) -> Iterator[tuple[str, int] | OSError]:
     """:func:`file_hash` of each file of ``(size, path)``, in order, or the OSError that
-    stopped it: in a helper process where they add up to :data:`HELPER_HASH_BYTES` and the
-    OS can fork (else, or if the helper dies, here)."""
+    stopped it: in a helper process where they add up to :data:`HELPER_HASH_BYTES` and
+    :func:`can_fork` (else, or from where the helper died, here).
+
+    The helper is a bare forked process that sends each batch's digests down a pipe: it
+    starts no thread here, so the workers forked later are forked from a process with one.
+    """
     import multiprocessing
 
     paths = [str(p) for _, p in sized]
-    if sum(n for n, _ in sized) < HELPER_HASH_BYTES or (
-        "fork" not in multiprocessing.get_all_start_methods()
-    ):
+    if sum(n for n, _ in sized) < HELPER_HASH_BYTES or not can_fork():
         yield from (r for p in paths for r in _hash_batch([p]))
         return
     batches: list[list[str]] = [[]]
@@ -630,27 +643,36 @@ def _hashes(sized: list[tuple[int, Path]]) -> Iterator[tuple[str, int] | OSError
             size = 0
         batches[-1].append(str(p))
         size += n
-    helper = ProcessPoolExecutor(
-        max_workers=1, mp_context=multiprocessing.get_context("fork"), initializer=_quiet_helper
-    )
-    futures: list[Future[list[tuple[str, int] | OSError]]] = []
+    ctx = multiprocessing.get_context("fork")
+    digests, send = ctx.Pipe(duplex=False)
+    helper = ctx.Process(target=_hash_in_helper, args=(batches, send), daemon=True)
+    helper.start()
+    send.close()  # the helper's end: the pipe reads as ended once the helper has
     try:
-        futures = [helper.submit(_hash_batch, batch) for batch in batches]
-        for batch, future in zip(batches, futures, strict=True):
+        for i in range(len(batches)):
             try:
-                yield from future.result()
-            except BrokenProcessPool:  # the helper died (killed): the rest here
-                yield from _hash_batch(batch)
-    finally:  # stopped early (an error, Ctrl-C): the batches not started are dropped, and
-        # the helper ends after the one it holds (shutdown's own cancel can miss them)
-        for future in futures:
-            future.cancel()
-        helper.shutdown(wait=True)
+                got: list[tuple[str, int] | OSError] = digests.recv()
+            except (EOFError, OSError):  # the helper died (killed): the rest here
+                yield from (r for rest in batches[i:] for r in _hash_batch(rest))
+                return
+            yield from got
+    finally:  # done, or stopped early (an error, Ctrl-C): no helper is left hashing
+        if helper.is_alive():
+            helper.terminate()
+        helper.join()
+        digests.close()
+
+
+def _hash_in_helper(batches: list[list[str]], send: Connection) -> None:
+    """The hashing helper: each batch's :func:`_hash_batch`, in order, down ``send``."""
+    _quiet_helper()
+    for batch in batches:
+        send.send(_hash_batch(batch))
 
 
 def _quiet_helper() -> None:
-    """The hashing helper's initializer: Ctrl-C, sent to the whole process group, is the
-    ingest's to handle (it stops the helper through :func:`_hashes`), not the helper's."""
+    """Ctrl-C, sent to the whole process group, is the ingest's to handle (it stops the
+    hashing helper through :func:`_hashes`, and the pool's workers), not its children's."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
@@ -698,14 +720,15 @@ def _run_pool(
     """Process ``todo`` in worker processes, writing results in input order as they come.
 
     Workers are forked from this process once it has loaded the compiled kernels (numba's
-    start-up, ~0.45 s, is paid once instead of once per worker), where the OS can fork; files
-    are handed out in input order (largest first, :func:`ingest`). A worker that dies (killed,
-    out of memory) breaks its pool: the files handed out after go to a new pool, and those
-    the broken one held are tried alone, once each.
+    start-up, ~0.45 s, is paid once instead of once per worker) where :func:`can_fork`, else
+    spawned (each then loads the kernels itself); files are handed out in input order
+    (largest first, :func:`ingest`). A worker that dies (killed, out of memory) breaks its
+    pool: the files handed out after go to a new pool, and those the broken one held are
+    tried alone, once each.
     """
     import multiprocessing
 
-    fork = "fork" in multiprocessing.get_all_start_methods()
+    fork = can_fork()
     if fork:
         _warm_up(options, describe)
     ctx = multiprocessing.get_context("fork" if fork else "spawn")
@@ -727,6 +750,7 @@ def _run_pool(
             try:
                 future = pools[-1].submit(safe_process, *item, options, describe)
             except BrokenProcessPool:  # a worker died while files were still handed out
+                pools[-1].shutdown()  # its threads end before the next pool forks
                 pools.append(pool_of(max_workers=workers))
                 future = pools[-1].submit(safe_process, *item, options, describe)
             submitted.append((item, future))
@@ -736,8 +760,8 @@ def _run_pool(
         while submitted:
             record_first()
     finally:
-        for pool in pools:
-            pool.shutdown()
+        for pool in pools:  # stopped early (an error, Ctrl-C): only the files under way end
+            pool.shutdown(cancel_futures=True)
         if prefetch.is_alive():
             prefetch.join()  # before any fork below: no import under way in a child
     # A worker died (killed, out of memory): try each file it took down alone, once.
@@ -763,8 +787,10 @@ WORKER_NICENESS = 10
 
 
 def _start_worker() -> None:
-    """A pool worker's initializer: a lower priority (:data:`WORKER_NICENESS`), then the
-    compiled kernels."""
+    """A pool worker's initializer: Ctrl-C left to the ingest (which cancels the files not
+    started and waits for those under way), a lower priority (:data:`WORKER_NICENESS`), then
+    the compiled kernels."""
+    _quiet_helper()
     if hasattr(os, "nice"):
         with contextlib.suppress(OSError):  # not permitted: the same priority then
             os.nice(WORKER_NICENESS)

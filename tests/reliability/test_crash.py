@@ -111,3 +111,46 @@ def test_kill_between_commit_and_index_write(big_folder, tmp_path, monkeypatch):
         result = query(s, "take_00", k=3)
         assert result.rebuilt and "generation" in result.rebuilt[0]
         assert len(result.results) == 3
+
+
+def test_ctrl_c_during_ingest_stops_it_cleanly(big_folder, tmp_path, clean):
+    """Ctrl-C (SIGINT to the whole process group, as a terminal sends it) once a clip is
+    stored: click's one line and no traceback, no process of the ingest left behind (the
+    hashing helper, the workers), the store whole, and a rerun completing it."""
+    db = tmp_path / "db.sqlite"
+    code = (  # Ctrl-C handled as in a terminal; the hashing helper used, whatever the size
+        "import signal; signal.signal(signal.SIGINT, signal.default_int_handler); "
+        "import mdb.ingest.pipeline as p; p.HELPER_HASH_BYTES = 0; p._HASH_BATCH_FILES = 4; "
+        "from mdb.cli import main; main()"
+    )
+    cmd = [sys.executable, "-c", code, "--db", str(db), "ingest", str(big_folder)]
+    proc = subprocess.Popen(
+        [*cmd, "--workers", "2"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
+    deadline = time.monotonic() + 300
+    while stored(db) < 1 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    lines = err.decode().strip().splitlines()
+    assert proc.returncode == 1 and lines[-1] == "Aborted!", lines
+    assert "Traceback" not in err.decode()
+    deadline = time.monotonic() + 30
+    left = True
+    while left and time.monotonic() < deadline:  # the group empties as its processes exit
+        try:
+            os.killpg(proc.pid, 0)
+            time.sleep(0.05)
+        except ProcessLookupError:
+            left = False
+    assert not left, "a process of the ingest outlived it"
+    partial = len(clips(db))
+    assert 0 < partial < len(clean), f"Ctrl-C missed the ingest ({partial} clips stored)"
+    assert_whole(db)
+    with Store(db) as s:
+        rerun = ingest(s, [big_folder], IngestOptions(workers=2))
+        assert not rerun.failed and len(rerun.unchanged) == partial
+    assert clips(db) == clean
