@@ -141,6 +141,14 @@ def test_captures_are_stored_while_later_files_still_hash(tmp_path, captures, mo
         assert got == [(c.name, c.n_targets, round(c.rms, 12)) for c in s.clips()]
 
 
+def stored_with_two_workers(db: Path, captures: Path) -> list[tuple[str, int, float]]:
+    """The clips (name, K, RMS) of a 2-worker ingest of the three sample captures."""
+    with Store(db) as s:
+        summary = ingest(s, [captures], IngestOptions(workers=2))
+        assert len(summary.ingested) == 3 and not summary.failed
+        return [(c.name, c.n_targets, round(c.rms, 12)) for c in s.clips()]
+
+
 def test_hashing_in_a_helper_process_gives_the_same_store(tmp_path, captures, monkeypatch):
     """Large collections are hashed in a forked helper: the same store as hashing here, an
     unreadable file the same failure, and a helper that dies leaves the hashing to this
@@ -148,10 +156,7 @@ def test_hashing_in_a_helper_process_gives_the_same_store(tmp_path, captures, mo
     import mdb.ingest.pipeline as pipeline
 
     def stored(name: str) -> list[tuple[str, int, float]]:
-        with Store(tmp_path / f"{name}.sqlite") as s:
-            summary = ingest(s, [captures], IngestOptions(workers=2))
-            assert len(summary.ingested) == 3 and not summary.failed
-            return [(c.name, c.n_targets, round(c.rms, 12)) for c in s.clips()]
+        return stored_with_two_workers(tmp_path / f"{name}.sqlite", captures)
 
     here = stored("here")
     monkeypatch.setattr(pipeline, "HELPER_HASH_BYTES", 0)
@@ -210,10 +215,7 @@ def test_forks_only_from_a_process_with_one_thread(tmp_path, captures, monkeypat
     monkeypatch.setattr(os, "fork", fork)
 
     def stored(name: str) -> list[tuple[str, int, float]]:
-        with Store(tmp_path / f"{name}.sqlite") as s:
-            summary = ingest(s, [captures], IngestOptions(workers=2))
-            assert len(summary.ingested) == 3 and not summary.failed
-            return [(c.name, c.n_targets, round(c.rms, 12)) for c in s.clips()]
+        return stored_with_two_workers(tmp_path / f"{name}.sqlite", captures)
 
     forked = stored("forked")
     assert threads_at_fork == [1, 1, 1]  # the helper, then the two workers
