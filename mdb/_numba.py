@@ -8,7 +8,7 @@ part of ``scipy.linalg``). The extension module alone loads in about 0.015 s. So
 checks, :func:`_check_blas_cheaply` loads it by itself and lists it under its name while numba's
 check runs, then takes it off the list: a later ``import scipy.linalg`` (numba's own, should a
 kernel call BLAS) goes the usual way and finds that same module. Where any of this fails, it
-does nothing and numba checks the usual way.
+does nothing and numba checks the usual way; so too where another thread runs.
 """
 
 from __future__ import annotations
@@ -17,14 +17,19 @@ import contextlib
 import importlib.machinery
 import importlib.util
 import sys
+import threading
 
 _BLAS = "scipy.linalg.cython_blas"
 
 
 def _check_blas_cheaply() -> None:
     """Have numba's BLAS check (run on ``numba.np.arraymath``'s import) pass without the
-    import of the whole ``scipy.linalg`` package, where neither has run yet."""
+    import of the whole ``scipy.linalg`` package, where neither has run yet and no other
+    thread runs (one that imported ``scipy.linalg`` meanwhile could find the module listed
+    before it is loaded)."""
     if "scipy.linalg" in sys.modules or "numba.np.arraymath" in sys.modules:
+        return
+    if threading.active_count() > 1:
         return
     try:
         import scipy

@@ -160,6 +160,7 @@ def test_hashing_in_a_helper_process_gives_the_same_store(tmp_path, captures, mo
 
     here = stored("here")
     monkeypatch.setattr(pipeline, "HELPER_HASH_BYTES", 0)
+    monkeypatch.setattr(pipeline, "_may_fork_helper", lambda: True)  # whatever threads run
     monkeypatch.setattr(pipeline, "_HASH_BATCH_FILES", 2)
     hashed_in = tmp_path / "hashed-in.txt"
     real = pipeline.file_hash
@@ -193,10 +194,11 @@ def test_hashing_in_a_helper_process_gives_the_same_store(tmp_path, captures, mo
     assert stored("helper-died") == here
 
 
-def test_forks_only_from_a_process_with_one_thread(tmp_path, captures, monkeypatch):
-    """The hashing helper leaves no thread here, so the workers are forked from a process
-    with one; where a caller's thread runs, nothing is forked (the files are hashed here and
-    the workers spawned), with the same store."""
+def test_the_ingest_starts_no_thread_before_it_forks(tmp_path, captures, monkeypatch):
+    """The hashing helper and the two workers are forked with only the threads the caller
+    had (the helper used to be an executor whose two threads ran at the workers' fork);
+    where another thread runs, the helper is not forked (files hash here), with the same
+    store and the workers forked as before."""
     import threading
 
     import mdb.ingest.pipeline as pipeline
@@ -213,23 +215,46 @@ def test_forks_only_from_a_process_with_one_thread(tmp_path, captures, monkeypat
         return pid
 
     monkeypatch.setattr(os, "fork", fork)
-
-    def stored(name: str) -> list[tuple[str, int, float]]:
-        return stored_with_two_workers(tmp_path / f"{name}.sqlite", captures)
-
-    forked = stored("forked")
-    assert threads_at_fork == [1, 1, 1]  # the helper, then the two workers
+    before = threading.active_count()  # earlier tests may leave some (Dask's offload thread)
+    real_gate = pipeline._may_fork_helper
+    monkeypatch.setattr(pipeline, "_may_fork_helper", lambda: True)
+    forked = stored_with_two_workers(tmp_path / "forked.sqlite", captures)
+    assert threads_at_fork == [before] * 3  # the helper, then the two workers
 
     threads_at_fork.clear()
+    monkeypatch.setattr(pipeline, "_may_fork_helper", real_gate)
     stop = threading.Event()
     caller = threading.Thread(target=stop.wait)
     caller.start()
     try:
-        assert stored("spawned") == forked
+        assert not pipeline._may_fork_helper()
+        assert stored_with_two_workers(tmp_path / "threaded.sqlite", captures) == forked
     finally:
         stop.set()
         caller.join()
-    assert threads_at_fork == []
+    assert threads_at_fork == [before + 1] * 2  # the workers only
+
+
+def test_a_helper_that_cannot_start_leaves_the_hashing_here(tmp_path, captures, monkeypatch):
+    import multiprocessing.process
+
+    import mdb.ingest.pipeline as pipeline
+
+    here = stored_with_two_workers(tmp_path / "here.sqlite", captures)
+    monkeypatch.setattr(pipeline, "HELPER_HASH_BYTES", 0)
+    monkeypatch.setattr(pipeline, "_may_fork_helper", lambda: True)
+    real_start = multiprocessing.process.BaseProcess.start
+    helpers = []
+
+    def no_helper(self: multiprocessing.process.BaseProcess) -> None:
+        if self.name == pipeline.HELPER_NAME:  # the workers start as usual
+            helpers.append(self)
+            raise OSError(11, "Resource temporarily unavailable")
+        real_start(self)
+
+    monkeypatch.setattr(multiprocessing.process.BaseProcess, "start", no_helper)
+    assert stored_with_two_workers(tmp_path / "no-helper.sqlite", captures) == here
+    assert helpers
 
 
 def test_failures_are_reported_and_do_not_stop_the_others(runner, tmp_path, captures, corpus):
@@ -447,6 +472,7 @@ def test_an_ingest_stopped_early_stops_the_hashing_helper(tmp_path, captures, mo
     """Closing the hashes early (an error or Ctrl-C in the ingest) drops the helper's batches
     not started: it ends after the one it holds, instead of hashing the whole collection
     before the process can exit; the helper ignores SIGINT (the ingest handles it)."""
+    import multiprocessing
     import signal
 
     import mdb.ingest.pipeline as pipeline
@@ -463,11 +489,17 @@ def test_an_ingest_stopped_early_stops_the_hashing_helper(tmp_path, captures, mo
     monkeypatch.setattr(pipeline, "file_hash", slow)  # forked: the helper has it too
     monkeypatch.setattr(pipeline, "HELPER_HASH_BYTES", 0)
     monkeypatch.setattr(pipeline, "_HASH_BATCH_FILES", 1)
+    monkeypatch.setattr(pipeline, "_may_fork_helper", lambda: True)  # whatever threads run
     files = sorted(captures.iterdir())
     sized = [(1, files[i % len(files)]) for i in range(30)]
     hashes = pipeline._hashes(sized)
     assert next(hashes) == real(sized[0][1])
+    [helper] = [p for p in multiprocessing.active_children() if p.name == pipeline.HELPER_NAME]
+    os.kill(helper.pid, signal.SIGINT)  # a Ctrl-C: the ingest's, the helper hashes on
+    assert next(hashes) == real(sized[1][1])
+    assert helper.is_alive()
     hashes.close()
+    assert not helper.is_alive()
     done = len(log.read_text().splitlines())
     time.sleep(0.3)
     assert done == len(log.read_text().splitlines()) <= 4  # nothing hashes any more

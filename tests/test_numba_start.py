@@ -65,3 +65,18 @@ def test_nothing_is_done_where_scipy_linalg_is_imported_first():
         assert "numba.np.arraymath" not in sys.modules  # left to numba, on its first compile
         """
     )
+
+
+def test_nothing_is_done_where_another_thread_runs():
+    run(
+        """
+        import sys, threading
+        stop = threading.Event()
+        t = threading.Thread(target=stop.wait)
+        t.start()
+        import mdb._numba
+        stop.set()
+        t.join()
+        assert "numba.np.arraymath" not in sys.modules  # left to numba, on its first compile
+        """
+    )

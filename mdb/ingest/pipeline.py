@@ -17,7 +17,7 @@ import sqlite3
 import threading
 import time
 from collections import Counter, defaultdict, deque
-from collections.abc import Callable, Iterable, Iterator, Sequence, Sized
+from collections.abc import Callable, Generator, Iterable, Sequence, Sized
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
@@ -430,13 +430,18 @@ def _ingest(
     summary = IngestSummary()
     files, summary.skipped = scan(paths)
     run = _Recording(store, files, summary, progress)
-    taken = run.taken(_to_process(store, files, options, summary, progress, run.again))
-    if runner is None:  # the pool's workers start on the first files while the rest hash
-        run_local(taken, options, lambda: keep_options(store), run.record, most=len(files))
-    else:
-        items = list(taken)
-        if items:
-            runner(items, options, keep_options(store), run.record)
+    examined = _to_process(store, files, options, summary, progress, run.again)
+    taken = run.taken(examined)
+    try:
+        if runner is None:  # the pool's workers start on the first files while the rest hash
+            run_local(taken, options, lambda: keep_options(store), run.record, most=len(files))
+        else:
+            items = list(taken)
+            if items:
+                runner(items, options, keep_options(store), run.record)
+    finally:  # stopped early (an error, Ctrl-C): the hashing helper stops now, not whenever
+        taken.close()  # the traceback that holds these is let go
+        examined.close()
     run.store_named()  # every name is known once every file is hashed
     summary.ingested.sort()
     summary.unchanged.sort()
@@ -485,7 +490,7 @@ class _Recording:
         self.names: dict[PurePath, str] = {}
         self.waiting: deque[tuple[str, Result]] = deque()  # results in order, until named
 
-    def taken(self, examined: Iterable[tuple[Path, WorkItem | None]]) -> Iterator[WorkItem]:
+    def taken(self, examined: Iterable[tuple[Path, WorkItem | None]]) -> Generator[WorkItem]:
         """The items to process of ``examined`` (every file, in order), naming each stem's
         new paths once its last file is examined."""
         for path, item in examined:
@@ -552,7 +557,7 @@ def _to_process(
     summary: IngestSummary,
     progress: Callable[[str], None] | None,
     again: set[str],
-) -> Iterator[tuple[Path, WorkItem | None]]:
+) -> Generator[tuple[Path, WorkItem | None]]:
     """Every file with what to process of it, hashed one at a time as they are taken,
     largest first (ties by path: workers that take the long files first do not end the run
     on one of them, and results come back about in this order, so the store writes each as
@@ -569,28 +574,29 @@ def _to_process(
             summary.failed.append(Failure(str(p), f"{p}: cannot read ({exc.strerror})"))
             yield p, None
     sized.sort(key=lambda sp: (-sp[0], str(sp[1])))
-    for p, hashed in zip((p for _, p in sized), _hashes(sized), strict=True):
-        key = str(p)
-        if isinstance(hashed, OSError):
-            summary.failed.append(Failure(key, f"{key}: cannot read ({hashed.strerror})"))
-            yield p, None
-            continue
-        sha, size = hashed
-        # this file is stored, or a byte-identical copy of it (stored, or earlier in this run)
-        stored = store.captures_with_hash(sha)
-        if sha in seen or any(opts == fingerprint for _, opts in stored):
-            summary.unchanged.append(key)
-            if progress:
-                progress(key)
-            yield p, None
-            continue
-        seen.add(sha)
-        if stored:  # the same bytes, made into tracks with other options: make them again
-            same = [path for path, _ in stored if path == key]
-            where = same[0] if same else stored[0][0]
-            key = where if Path(where).is_file() else key
-            again.add(key)
-        yield p, (key, sha, size)
+    with contextlib.closing(_hashes(sized)) as hashes:  # closed with this: the helper too
+        for p, hashed in zip((p for _, p in sized), hashes, strict=True):
+            key = str(p)
+            if isinstance(hashed, OSError):
+                summary.failed.append(Failure(key, f"{key}: cannot read ({hashed.strerror})"))
+                yield p, None
+                continue
+            sha, size = hashed
+            # this file is stored, or a byte-identical copy of it (stored, or earlier in this run)
+            stored = store.captures_with_hash(sha)
+            if sha in seen or any(opts == fingerprint for _, opts in stored):
+                summary.unchanged.append(key)
+                if progress:
+                    progress(key)
+                yield p, None
+                continue
+            seen.add(sha)
+            if stored:  # the same bytes, made into tracks with other options: make them again
+                same = [path for path, _ in stored if path == key]
+                where = same[0] if same else stored[0][0]
+                key = where if Path(where).is_file() else key
+                again.add(key)
+            yield p, (key, sha, size)
 
 
 #: Files adding up to this many bytes are hashed in a helper process, forked before the
@@ -599,6 +605,7 @@ def _to_process(
 HELPER_HASH_BYTES = 64 * 2**20
 _HASH_BATCH_BYTES = 8 * 2**20  # files per batch: up to this many bytes, at most 64 files
 _HASH_BATCH_FILES = 64
+HELPER_NAME = "mdb-hash-helper"  # its multiprocessing name
 
 
 def _hash_batch(paths: list[str]) -> list[tuple[str, int] | OSError]:
@@ -612,27 +619,28 @@ def _hash_batch(paths: list[str]) -> list[tuple[str, int] | OSError]:
     return out
 
 
-def can_fork() -> bool:
-    """Whether this process may fork a child that runs mdb's code: the OS can fork, and no
-    other thread runs here (a lock another thread holds at the fork stays held in the child
-    forever; a caller's threads, e.g. a Dask client's, and the pools' own)."""
+def _may_fork_helper() -> bool:
+    """Whether the hashing helper may be forked: the OS can fork, and no other thread runs
+    here (a lock another thread holds at the fork would stay held in the helper; a caller's
+    threads, e.g. a Dask client's). The helper only saves time: else files hash here."""
     import multiprocessing
 
     return "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
 
 
-def _hashes(sized: list[tuple[int, Path]]) -> Iterator[tuple[str, int] | OSError]:
+def _hashes(sized: list[tuple[int, Path]]) -> Generator[tuple[str, int] | OSError]:
     """:func:`file_hash` of each file of ``(size, path)``, in order, or the OSError that
     stopped it: in a helper process where they add up to :data:`HELPER_HASH_BYTES` and
-    :func:`can_fork` (else, or from where the helper died, here).
+    :func:`_may_fork_helper` (else, where it cannot start, or from where it died, here).
 
     The helper is a bare forked process that sends each batch's digests down a pipe: it
-    starts no thread here, so the workers forked later are forked from a process with one.
+    starts no thread here, so the workers forked later are forked from a process with no
+    thread of mdb's besides the main one.
     """
     import multiprocessing
 
     paths = [str(p) for _, p in sized]
-    if sum(n for n, _ in sized) < HELPER_HASH_BYTES or not can_fork():
+    if sum(n for n, _ in sized) < HELPER_HASH_BYTES or not _may_fork_helper():
         yield from (r for p in paths for r in _hash_batch([p]))
         return
     batches: list[list[str]] = [[]]
@@ -645,9 +653,23 @@ def _hashes(sized: list[tuple[int, Path]]) -> Iterator[tuple[str, int] | OSError
         size += n
     ctx = multiprocessing.get_context("fork")
     digests, send = ctx.Pipe(duplex=False)
-    helper = ctx.Process(target=_hash_in_helper, args=(batches, send), daemon=True)
-    helper.start()
+    helper = ctx.Process(
+        target=_hash_in_helper, args=(batches, send), name=HELPER_NAME, daemon=True
+    )
+    # Ctrl-C held back until the helper ignores it (it is the ingest's: it comes after)
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        helper.start()
+        started = True
+    except OSError:  # no process to be had (EAGAIN, ENOMEM): hashed here
+        started = False
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
     send.close()  # the helper's end: the pipe reads as ended once the helper has
+    if not started:
+        digests.close()
+        yield from (r for p in paths for r in _hash_batch([p]))
+        return
     try:
         for i in range(len(batches)):
             try:
@@ -666,13 +688,14 @@ def _hashes(sized: list[tuple[int, Path]]) -> Iterator[tuple[str, int] | OSError
 def _hash_in_helper(batches: list[list[str]], send: Connection) -> None:
     """The hashing helper: each batch's :func:`_hash_batch`, in order, down ``send``."""
     _quiet_helper()
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked at the fork
     for batch in batches:
         send.send(_hash_batch(batch))
 
 
 def _quiet_helper() -> None:
     """Ctrl-C, sent to the whole process group, is the ingest's to handle (it stops the
-    hashing helper through :func:`_hashes`, and the pool's workers), not its children's."""
+    hashing helper through :func:`_hashes`), not the helper's."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
@@ -720,15 +743,16 @@ def _run_pool(
     """Process ``todo`` in worker processes, writing results in input order as they come.
 
     Workers are forked from this process once it has loaded the compiled kernels (numba's
-    start-up, ~0.45 s, is paid once instead of once per worker) where :func:`can_fork`, else
-    spawned (each then loads the kernels itself); files are handed out in input order
-    (largest first, :func:`ingest`). A worker that dies (killed, out of memory) breaks its
-    pool: the files handed out after go to a new pool, and those the broken one held are
-    tried alone, once each.
+    start-up, ~0.45 s, is paid once instead of once per worker), where the OS can fork; files
+    are handed out in input order (largest first, :func:`ingest`). A worker that dies
+    (killed, out of memory) breaks its pool: the files handed out after go to a new pool, and
+    those the broken one held are tried alone, once each. Stopped early (an error; Ctrl-C,
+    which the workers get too and which ends the files under way), the files not started
+    are cancelled.
     """
     import multiprocessing
 
-    fork = can_fork()
+    fork = "fork" in multiprocessing.get_all_start_methods()
     if fork:
         _warm_up(options, describe)
     ctx = multiprocessing.get_context("fork" if fork else "spawn")
@@ -787,10 +811,8 @@ WORKER_NICENESS = 10
 
 
 def _start_worker() -> None:
-    """A pool worker's initializer: Ctrl-C left to the ingest (which cancels the files not
-    started and waits for those under way), a lower priority (:data:`WORKER_NICENESS`), then
-    the compiled kernels."""
-    _quiet_helper()
+    """A pool worker's initializer: a lower priority (:data:`WORKER_NICENESS`), then the
+    compiled kernels."""
     if hasattr(os, "nice"):
         with contextlib.suppress(OSError):  # not permitted: the same priority then
             os.nice(WORKER_NICENESS)

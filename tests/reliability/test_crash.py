@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sqlite3
@@ -114,30 +115,56 @@ def test_kill_between_commit_and_index_write(big_folder, tmp_path, monkeypatch):
 
 
 def test_ctrl_c_during_ingest_stops_it_cleanly(big_folder, tmp_path, clean):
-    """Ctrl-C (SIGINT to the whole process group, as a terminal sends it) once a clip is
-    stored: click's one line and no traceback, no process of the ingest left behind (the
-    hashing helper, the workers), the store whole, and a rerun completing it."""
+    """Ctrl-C (SIGINT to the whole process group, as a terminal sends it) while a worker is
+    inside a file that does not end (the second largest, handed out second: the first is
+    stored) and the other works through the rest: the files not started are cancelled, at
+    most those already queued to a worker start after it; click's one line and no
+    traceback; no process of the ingest left (the hashing helper, the workers); the store
+    whole, and a rerun completing it."""
+    from mdb.ingest import walk
+
     db = tmp_path / "db.sqlite"
-    code = (  # Ctrl-C handled as in a terminal; the hashing helper used, whatever the size
-        "import signal; signal.signal(signal.SIGINT, signal.default_int_handler); "
-        "import mdb.ingest.pipeline as p; p.HELPER_HASH_BYTES = 0; p._HASH_BATCH_FILES = 4; "
-        "from mdb.cli import main; main()"
-    )
-    cmd = [sys.executable, "-c", code, "--db", str(db), "ingest", str(big_folder)]
+    started = tmp_path / "started.txt"
+    stuck = sorted(walk([big_folder]), key=lambda p: (-p.stat().st_size, str(p)))[1]
+    code = f"""
+import signal, time
+signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal
+import mdb.ingest.pipeline as p
+p.HELPER_HASH_BYTES = 0  # the hashing helper too, whatever the size
+p._HASH_BATCH_FILES = 4
+real = p.process_file
+def process_file(path, *args, **kwargs):
+    with open({str(started)!r}, "a") as f:
+        f.write(path + "\\n")
+    while path == {str(stuck)!r}:
+        time.sleep(0.01)
+    return real(path, *args, **kwargs)
+p.process_file = process_file
+from mdb.cli import main
+main()
+"""
     proc = subprocess.Popen(
-        [*cmd, "--workers", "2"],
+        [sys.executable, "-c", code, "--db", str(db), "ingest", str(big_folder), "--workers", "2"],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         start_new_session=True,
     )
-    deadline = time.monotonic() + 300
-    while stored(db) < 1 and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.01)
-    os.killpg(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
+    try:
+        deadline = time.monotonic() + 300
+        while stored(db) < 1 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        before = len(started.read_text().splitlines())
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+    after = len(started.read_text().splitlines())
     lines = err.decode().strip().splitlines()
     assert proc.returncode == 1 and lines[-1] == "Aborted!", lines
     assert "Traceback" not in err.decode()
+    assert after - before <= 3, f"{after - before} files started after Ctrl-C"
+    assert before + 3 < len(clean), "the ingest was nearly done: nothing left to cancel"
     deadline = time.monotonic() + 30
     left = True
     while left and time.monotonic() < deadline:  # the group empties as its processes exit
