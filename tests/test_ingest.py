@@ -426,7 +426,7 @@ def test_pool_workers_run_below_the_ingest_process():
 
     from mdb.ingest.pipeline import WORKER_NICENESS, _start_worker
 
-    with ProcessPoolExecutor(1, initializer=_start_worker) as pool:
+    with ProcessPoolExecutor(1, initializer=_start_worker, initargs=(os.getpid(),)) as pool:
         worker = pool.submit(_niceness).result()
     assert worker == min(os.nice(0) + WORKER_NICENESS, 19)
 

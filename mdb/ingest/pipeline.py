@@ -14,6 +14,7 @@ import logging
 import os
 import signal
 import sqlite3
+import sys
 import threading
 import time
 from collections import Counter, defaultdict, deque
@@ -654,7 +655,7 @@ def _hashes(sized: list[tuple[int, Path]]) -> Generator[tuple[str, int] | OSErro
     ctx = multiprocessing.get_context("fork")
     digests, send = ctx.Pipe(duplex=False)
     helper = ctx.Process(
-        target=_hash_in_helper, args=(batches, send), name=HELPER_NAME, daemon=True
+        target=_hash_in_helper, args=(batches, send, os.getpid()), name=HELPER_NAME, daemon=True
     )
     # Ctrl-C held back until the helper ignores it (it is the ingest's: it comes after)
     mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
@@ -685,8 +686,9 @@ def _hashes(sized: list[tuple[int, Path]]) -> Generator[tuple[str, int] | OSErro
         digests.close()
 
 
-def _hash_in_helper(batches: list[list[str]], send: Connection) -> None:
+def _hash_in_helper(batches: list[list[str]], send: Connection, parent: int) -> None:
     """The hashing helper: each batch's :func:`_hash_batch`, in order, down ``send``."""
+    _die_with(parent)
     _quiet_helper()
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked at the fork
     for batch in batches:
@@ -757,7 +759,9 @@ def _run_pool(
         _warm_up(options, describe)
     ctx = multiprocessing.get_context("fork" if fork else "spawn")
     retry: list[WorkItem] = []
-    pool_of = partial(ProcessPoolExecutor, mp_context=ctx, initializer=_start_worker)
+    pool_of = partial(
+        ProcessPoolExecutor, mp_context=ctx, initializer=_start_worker, initargs=(os.getpid(),)
+    )
     pools = [pool_of(max_workers=workers)]  # the last one takes the new items
     submitted: deque[tuple[WorkItem, Future[Result]]] = deque()
 
@@ -810,9 +814,27 @@ def _load_index_library() -> None:
 WORKER_NICENESS = 10
 
 
-def _start_worker() -> None:
-    """A pool worker's initializer: a lower priority (:data:`WORKER_NICENESS`), then the
-    compiled kernels."""
+def _die_with(parent: int) -> None:
+    """Where the OS offers it (Linux), this child is killed when the ingest's process
+    ``parent`` dies, instead of waiting forever for work that will not come: an ingest
+    killed alone (the OOM killer, ``kill -9`` of its pid) left its workers behind."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    try:
+        ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent:  # it died before the call
+        os._exit(1)
+
+
+def _start_worker(parent: int) -> None:
+    """A pool worker's initializer: killed with the ingest's process ``parent``
+    (:func:`_die_with`), a lower priority (:data:`WORKER_NICENESS`), then the compiled
+    kernels."""
+    _die_with(parent)
     if hasattr(os, "nice"):
         with contextlib.suppress(OSError):  # not permitted: the same priority then
             os.nice(WORKER_NICENESS)

@@ -181,3 +181,42 @@ main()
         rerun = ingest(s, [big_folder], IngestOptions(workers=2))
         assert not rerun.failed and len(rerun.unchanged) == partial
     assert clips(db) == clean
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
+def test_an_ingest_killed_alone_takes_its_children_with_it(big_folder, tmp_path):
+    """SIGKILL of the ingest's process only (the OOM killer's way), with the hashing helper
+    and both workers running: they die with it instead of waiting forever (they did, before
+    2026-12-22)."""
+    db = tmp_path / "db.sqlite"
+    code = (
+        "import mdb.ingest.pipeline as p; p.HELPER_HASH_BYTES = 0; p._HASH_BATCH_FILES = 1; "
+        "from mdb.cli import main; main()"
+    )
+    cmd = [sys.executable, "-c", code, "--db", str(db), "ingest", str(big_folder)]
+    proc = subprocess.Popen(
+        [*cmd, "--workers", "2"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    try:
+        deadline = time.monotonic() + 300
+        while stored(db) < 1 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert proc.poll() is None, "the ingest ended before the kill"
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        deadline = time.monotonic() + 30
+        left = True
+        while left and time.monotonic() < deadline:
+            try:
+                os.killpg(proc.pid, 0)
+                time.sleep(0.05)
+            except ProcessLookupError:
+                left = False
+        assert not left, "a child of the killed ingest lives on"
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert_whole(db)
