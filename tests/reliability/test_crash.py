@@ -60,6 +60,31 @@ def stored(db: Path) -> int:
         return 0
 
 
+def start_ingest(code: str, db: Path, folder: Path) -> subprocess.Popen[bytes]:
+    """``python -c code`` as ``mdb --db DB ingest FOLDER --workers 2``, in its own process
+    group, once it has stored a clip (stderr piped)."""
+    cmd = [sys.executable, "-c", code, "--db", str(db), "ingest", str(folder), "--workers", "2"]
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True
+    )
+    deadline = time.monotonic() + 300
+    while stored(db) < 1 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    return proc
+
+
+def group_empties(pgid: int, seconds: float = 30) -> bool:
+    """Whether every process of the group ``pgid`` has exited within ``seconds``."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.05)
+    return False
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_sigkill_during_ingest_loses_nothing(big_folder, tmp_path, clean, seed):
     """Kill once a random number of clips is committed, plus a random extra delay, so the
@@ -143,16 +168,8 @@ p.process_file = process_file
 from mdb.cli import main
 main()
 """
-    proc = subprocess.Popen(
-        [sys.executable, "-c", code, "--db", str(db), "ingest", str(big_folder), "--workers", "2"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        start_new_session=True,
-    )
+    proc = start_ingest(code, db, big_folder)
     try:
-        deadline = time.monotonic() + 300
-        while stored(db) < 1 and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.01)
         before = len(started.read_text().splitlines())
         os.killpg(proc.pid, signal.SIGINT)
         _, err = proc.communicate(timeout=60)
@@ -165,15 +182,7 @@ main()
     assert "Traceback" not in err.decode()
     assert after - before <= 3, f"{after - before} files started after Ctrl-C"
     assert before + 3 < len(clean), "the ingest was nearly done: nothing left to cancel"
-    deadline = time.monotonic() + 30
-    left = True
-    while left and time.monotonic() < deadline:  # the group empties as its processes exit
-        try:
-            os.killpg(proc.pid, 0)
-            time.sleep(0.05)
-        except ProcessLookupError:
-            left = False
-    assert not left, "a process of the ingest outlived it"
+    assert group_empties(proc.pid), "a process of the ingest outlived it"
     partial = len(clips(db))
     assert 0 < partial < len(clean), f"Ctrl-C missed the ingest ({partial} clips stored)"
     assert_whole(db)
@@ -193,30 +202,15 @@ def test_an_ingest_killed_alone_takes_its_children_with_it(big_folder, tmp_path)
         "import mdb.ingest.pipeline as p; p.HELPER_HASH_BYTES = 0; p._HASH_BATCH_FILES = 1; "
         "from mdb.cli import main; main()"
     )
-    cmd = [sys.executable, "-c", code, "--db", str(db), "ingest", str(big_folder)]
-    proc = subprocess.Popen(
-        [*cmd, "--workers", "2"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,
-    )
+    proc = start_ingest(code, db, big_folder)
     try:
-        deadline = time.monotonic() + 300
-        while stored(db) < 1 and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.01)
         assert proc.poll() is None, "the ingest ended before the kill"
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
-        deadline = time.monotonic() + 30
-        left = True
-        while left and time.monotonic() < deadline:
-            try:
-                os.killpg(proc.pid, 0)
-                time.sleep(0.05)
-            except ProcessLookupError:
-                left = False
-        assert not left, "a child of the killed ingest lives on"
+        assert group_empties(proc.pid), "a child of the killed ingest lives on"
     finally:
         with contextlib.suppress(ProcessLookupError):
             os.killpg(proc.pid, signal.SIGKILL)
+        if proc.stderr:
+            proc.stderr.close()
     assert_whole(db)
