@@ -697,7 +697,10 @@ def _hash_in_helper(batches: list[list[str]], send: Connection, parent: int) -> 
 
 def _quiet_helper() -> None:
     """Ctrl-C, sent to the whole process group, is the ingest's to handle (it stops the
-    hashing helper through :func:`_hashes`), not the helper's."""
+    hashing helper through :func:`_hashes`, and lets the workers end the files under way),
+    not its children's: a KeyboardInterrupt in a worker lands anywhere (in numba's
+    dispatcher, a library's finalizer, the pool's own loop) and prints its traceback, and a
+    worker killed while it sends a result can hang the pool."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
@@ -748,9 +751,8 @@ def _run_pool(
     start-up, ~0.45 s, is paid once instead of once per worker), where the OS can fork; files
     are handed out in input order (largest first, :func:`ingest`). A worker that dies
     (killed, out of memory) breaks its pool: the files handed out after go to a new pool, and
-    those the broken one held are tried alone, once each. Stopped early (an error; Ctrl-C,
-    which the workers get too and which ends the files under way), the files not started
-    are cancelled.
+    those the broken one held are tried alone, once each. Stopped early (an error, Ctrl-C),
+    the files not started are cancelled and the workers end those under way.
     """
     import multiprocessing
 
@@ -832,9 +834,10 @@ def _die_with(parent: int) -> None:
 
 def _start_worker(parent: int) -> None:
     """A pool worker's initializer: killed with the ingest's process ``parent``
-    (:func:`_die_with`), a lower priority (:data:`WORKER_NICENESS`), then the compiled
-    kernels."""
+    (:func:`_die_with`), Ctrl-C left to the ingest (:func:`_quiet_helper`), a lower priority
+    (:data:`WORKER_NICENESS`), then the compiled kernels."""
     _die_with(parent)
+    _quiet_helper()
     if hasattr(os, "nice"):
         with contextlib.suppress(OSError):  # not permitted: the same priority then
             os.nice(WORKER_NICENESS)

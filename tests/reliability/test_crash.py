@@ -141,11 +141,11 @@ def test_kill_between_commit_and_index_write(big_folder, tmp_path, monkeypatch):
 
 def test_ctrl_c_during_ingest_stops_it_cleanly(big_folder, tmp_path, clean):
     """Ctrl-C (SIGINT to the whole process group, as a terminal sends it) while a worker is
-    inside a file that does not end (the second largest, handed out second: the first is
-    stored) and the other works through the rest: the files not started are cancelled, at
-    most those already queued to a worker start after it; click's one line and no
-    traceback; no process of the ingest left (the hashing helper, the workers); the store
-    whole, and a rerun completing it."""
+    inside a slow file (the second largest, handed out second: the first is stored) and the
+    other works through the rest: the files not started are cancelled, at most those
+    already queued to a worker start after it, and those under way end; click's one line
+    and no traceback; no process of the ingest left (the hashing helper, the workers); the
+    store whole, and a rerun completing it."""
     from mdb.ingest import walk
 
     db = tmp_path / "db.sqlite"
@@ -161,8 +161,8 @@ real = p.process_file
 def process_file(path, *args, **kwargs):
     with open({str(started)!r}, "a") as f:
         f.write(path + "\\n")
-    while path == {str(stuck)!r}:
-        time.sleep(0.01)
+    if path == {str(stuck)!r}:
+        time.sleep(2)
     return real(path, *args, **kwargs)
 p.process_file = process_file
 from mdb.cli import main
@@ -179,9 +179,10 @@ main()
     after = len(started.read_text().splitlines())
     lines = err.decode().strip().splitlines()
     assert proc.returncode == 1 and lines[-1] == "Aborted!", lines
-    assert "Traceback" not in err.decode()
-    assert after - before <= 3, f"{after - before} files started after Ctrl-C"
-    assert before + 3 < len(clean), "the ingest was nearly done: nothing left to cancel"
+    assert "Traceback" not in err.decode(), err.decode()
+    # the 3 queued to a worker (max_workers + 1), and one that may start before the signal
+    assert after - before <= 4, f"{after - before} files started after Ctrl-C"
+    assert before + 4 < len(clean), "the ingest was nearly done: nothing left to cancel"
     assert group_empties(proc.pid), "a process of the ingest outlived it"
     partial = len(clips(db))
     assert 0 < partial < len(clean), f"Ctrl-C missed the ingest ({partial} clips stored)"
