@@ -505,7 +505,7 @@ def test_an_ingest_stopped_early_stops_the_hashing_helper(tmp_path, captures, mo
     assert done == len(log.read_text().splitlines()) <= 4  # nothing hashes any more
 
     assert signal.getsignal(signal.SIGINT) is not signal.SIG_IGN  # here, unchanged
-    pipeline._quiet_helper()
+    pipeline._leave_ctrl_c_to_the_ingest()
     try:
         assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
     finally:

@@ -689,13 +689,13 @@ def _hashes(sized: list[tuple[int, Path]]) -> Generator[tuple[str, int] | OSErro
 def _hash_in_helper(batches: list[list[str]], send: Connection, parent: int) -> None:
     """The hashing helper: each batch's :func:`_hash_batch`, in order, down ``send``."""
     _die_with(parent)
-    _quiet_helper()
+    _leave_ctrl_c_to_the_ingest()
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked at the fork
     for batch in batches:
         send.send(_hash_batch(batch))
 
 
-def _quiet_helper() -> None:
+def _leave_ctrl_c_to_the_ingest() -> None:
     """Ctrl-C, sent to the whole process group, is the ingest's to handle (it stops the
     hashing helper through :func:`_hashes`, and lets the workers end the files under way),
     not its children's: a KeyboardInterrupt in a worker lands anywhere (in numba's
@@ -834,10 +834,10 @@ def _die_with(parent: int) -> None:
 
 def _start_worker(parent: int) -> None:
     """A pool worker's initializer: killed with the ingest's process ``parent``
-    (:func:`_die_with`), Ctrl-C left to the ingest (:func:`_quiet_helper`), a lower priority
+    (:func:`_die_with`), Ctrl-C left to the ingest (:func:`_leave_ctrl_c_to_the_ingest`), a lower priority
     (:data:`WORKER_NICENESS`), then the compiled kernels."""
     _die_with(parent)
-    _quiet_helper()
+    _leave_ctrl_c_to_the_ingest()
     if hasattr(os, "nice"):
         with contextlib.suppress(OSError):  # not permitted: the same priority then
             os.nice(WORKER_NICENESS)
