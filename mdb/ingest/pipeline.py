@@ -834,8 +834,8 @@ def _die_with(parent: int) -> None:
 
 def _start_worker(parent: int) -> None:
     """A pool worker's initializer: killed with the ingest's process ``parent``
-    (:func:`_die_with`), Ctrl-C left to the ingest (:func:`_leave_ctrl_c_to_the_ingest`), a lower priority
-    (:data:`WORKER_NICENESS`), then the compiled kernels."""
+    (:func:`_die_with`), Ctrl-C left to the ingest (:func:`_leave_ctrl_c_to_the_ingest`), a
+    lower priority (:data:`WORKER_NICENESS`), then the compiled kernels."""
     _die_with(parent)
     _leave_ctrl_c_to_the_ingest()
     if hasattr(os, "nice"):
