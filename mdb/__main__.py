@@ -1,5 +1,5 @@
 """``python -m mdb``: the command line."""
 
-from mdb.cli import main
+from mdb.cli import run
 
-main()
+run()

@@ -59,7 +59,7 @@ CMU_FRAMES, AMASS_FRAMES = 4_500_000, 17_000_000
 
 
 def mdb_command(*args: str) -> list[str]:
-    return [sys.executable, "-c", "from mdb.cli import main; main()", *args]
+    return [sys.executable, "-c", "from mdb.cli import run; run()", *args]
 
 
 def run_env() -> dict[str, str]:

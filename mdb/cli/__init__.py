@@ -7,6 +7,8 @@ loads neither numba, faiss nor MuJoCo.
 
 from __future__ import annotations
 
+import atexit
+import gc
 import importlib
 import os
 from pathlib import Path
@@ -74,3 +76,16 @@ def main(ctx: click.Context, db: Path) -> None:
     """
     verbatim_streams()
     ctx.obj = Settings(db=Path(db))
+
+
+def run() -> None:
+    """The ``mdb`` executable (and ``python -m mdb``): :func:`main`, with a quick exit.
+
+    Once the command is done, the interpreter's last garbage collections are skipped
+    (:func:`gc.freeze`, registered first so that it runs after every other exit handler):
+    after a command that loaded numba's kernels they took 0.1-0.2 s, freeing, one by one,
+    objects the operating system frees at once. Every file and database is closed by the
+    command itself; exit handlers, and freeing by reference count, run as usual.
+    """
+    atexit.register(gc.freeze)
+    main()

@@ -65,3 +65,34 @@ def test_unknown_clip_is_one_line_exit_1(runner, tmp_path):
     assert result.output.strip().splitlines() == [
         f"Error: no clip 'nope': the database {db} is empty"
     ]
+
+
+def test_the_executable_skips_the_last_collections_after_closing_the_store(tmp_path):
+    """``mdb`` (``run``) freezes the garbage collector once the command is done: the store
+    is closed by then (its write-ahead log checkpointed away), and an ingest of several
+    files, which loads numba's kernels, leaves a database that reads back whole."""
+    db = tmp_path / "x.sqlite"
+    seen = tmp_path / "seen.txt"
+    code = (
+        "import atexit, gc, os, sys\n"
+        "seen, wal = sys.argv.pop(1), sys.argv.pop(1)\n"
+        "def check():\n"
+        "    open(seen, 'w').write(f'{gc.get_freeze_count() > 0} {os.path.exists(wal)}')\n"
+        "atexit.register(check)\n"
+        "from mdb.cli import run\n"
+        "run()\n"
+    )
+    captures = [str(ROOT / "examples" / "captures" / n) for n in ("131_01.bvh", "131_03.bvh")]
+    args = [str(seen), f"{db}-wal", "--db", str(db), "ingest", *captures, "--workers", "2"]
+    done = subprocess.run(
+        [sys.executable, "-c", code, *args],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    assert seen.read_text() == "True False"  # frozen last, with the store already closed
+    listed = subprocess.run(
+        [sys.executable, "-m", "mdb", "--db", str(db), "ls"], capture_output=True, text=True
+    )
+    assert listed.returncode == 0, listed.stderr
+    assert "131_01" in listed.stdout and "131_03" in listed.stdout

@@ -201,7 +201,7 @@ def test_an_ingest_killed_alone_takes_its_children_with_it(big_folder, tmp_path)
     db = tmp_path / "db.sqlite"
     code = (
         "import mdb.ingest.pipeline as p; p.HELPER_HASH_BYTES = 0; p._HASH_BATCH_FILES = 1; "
-        "from mdb.cli import main; main()"
+        "from mdb.cli import run; run()"
     )
     proc = start_ingest(code, db, big_folder)
     try:
