@@ -311,10 +311,6 @@ def variants() -> dict[str, Variant]:
         ("time", Variant("index only, time resampling only", replace(d, resample="time"))),
         ("arc", Variant("index only, arc-length resampling only", replace(d, resample="arc"))),
     ]
-    size = "mdb.retrieval.rerank.SIZE_WEIGHT"
-    for wt in (0.0, 0.125, 0.25, 0.5, 1.0, 2.0):  # not in the default list: an experiment
-        label = f"re-rank at unit size + size cost {wt:g}"
-        out.append((f"size{wt:g}", Variant(label, d, "dtw", ((size, wt),))))
     return dict(out)
 
 

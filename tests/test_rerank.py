@@ -189,26 +189,3 @@ def test_envelope_is_the_band_max_and_min(w):
         seg = Q[max(0, j - w) : j + w + 1]
         np.testing.assert_array_equal(upper[j], seg.max(axis=0))
         np.testing.assert_array_equal(lower[j], seg.min(axis=0))
-
-
-def test_size_weight_compares_at_unit_size_and_charges_the_size(monkeypatch):
-    """With ``SIZE_WEIGHT`` a copy twice the size costs only the size term, ``w * ln 2`` at
-    the query's size; without it, the difference in position (what warping cannot save)."""
-    t = np.linspace(0, 2, 41)
-    X = np.column_stack([np.sin(2 * t), np.cos(3 * t), 0.5 * t]) * 0.1
-    clips = {"same": (t, X), "double": (t, X * 2.0)}
-
-    def read(names):
-        return {n: clips[n] for n in names}
-
-    cands = [("same", 0.0, 2.0), ("double", 0.0, 2.0)]
-    opts = DescriptorOptions()
-    Q = rerank.query_path(t, X, opts, rerank.POINTS)
-    radius = float(np.sqrt(np.mean(np.sum(Q**2, axis=1))))
-    plain = rerank.rerank_distances(t, X, cands, read, opts, keep=2)
-    assert plain[0] == pytest.approx(0.0, abs=1e-6)
-    assert 0.5 * radius < plain[1] <= radius * (1 + 1e-4)  # 2X - X: X's radius, less warping
-    monkeypatch.setattr(rerank, "SIZE_WEIGHT", 0.5)
-    sized = rerank.rerank_distances(t, X, cands, read, opts, keep=2)
-    assert sized[0] == pytest.approx(0.0, abs=1e-6)
-    assert sized[1] == pytest.approx(radius * 0.5 * np.log(2.0), rel=1e-4)

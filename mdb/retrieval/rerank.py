@@ -48,12 +48,6 @@ STILL = 0.001
 #: Cost of one non-diagonal warping step, times the query's mean squared radius
 #: (chosen on the development sets, docs/retrieval.md "Labelled motions").
 PENALTY = 0.05
-#: None: paths compared at their own size (or at unit size, with ``scale``). A number: at
-#: unit RMS radius, plus ``SIZE_WEIGHT**2 * (log r_query - log r_candidate)**2`` per point
-#: for the difference in size (r: the RMS radius about the mean), the distance then given
-#: at the query's size; between ignoring size and counting it in full (an experiment,
-#: docs/retrieval.md "Labelled motions").
-SIZE_WEIGHT: float | None = None
 
 
 def envelope(Q: NDArray[np.float64], w: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -178,12 +172,7 @@ def rerank_distances(
 
     if not candidates:
         return np.zeros(0)
-    sized = SIZE_WEIGHT is not None and not options.scale
     Q = query_path(times, coords, options, POINTS)
-    radius = 1.0
-    if sized:
-        radius = max(_radius(Q), 1e-9)
-        Q = Q / radius
     w = max(1, int(math.ceil(BAND * POINTS)))
     upper, lower = envelope(Q, w)
     penalty = PENALTY * float(np.mean(np.sum(Q**2, axis=1)))
@@ -194,9 +183,6 @@ def rerank_distances(
     extra = np.zeros(len(spans))
     if descriptor and DESCRIPTOR_WEIGHT:
         extra = POINTS * (DESCRIPTOR_WEIGHT * np.asarray(descriptor, dtype=np.float64)) ** 2
-    if sized:
-        radii = np.maximum(np.sqrt(np.mean(np.sum(paths**2, axis=2), axis=1)), 1e-9)
-        extra = extra / radius**2 + POINTS * (SIZE_WEIGHT * np.log(radius / radii)) ** 2
     cost = rerank_kernel(
         Q,
         upper,
@@ -207,12 +193,7 @@ def rerank_distances(
         penalty,
         AXES[options.vertical],
         options.rotation,
-        options.scale or sized,
+        options.scale,
         keep,
     )
-    return radius * np.sqrt(np.maximum(cost, 0.0) / POINTS)
-
-
-def _radius(P: NDArray[np.float64]) -> float:
-    """RMS radius of a centred path ``(n, 3)``."""
-    return float(np.sqrt(np.mean(np.sum(P**2, axis=1))))
+    return np.sqrt(np.maximum(cost, 0.0) / POINTS)
