@@ -107,14 +107,14 @@ def test_workers_give_the_same_store(tmp_path, captures):
 def test_captures_are_stored_while_later_files_still_hash(tmp_path, captures, monkeypatch):
     """The parent writes each result once its stem's files are hashed, not after the whole
     collection; the store is the one a run that writes at the end gives."""
-    import mdb.ingest.pipeline as pipeline
+    import mdb.ingest.hashing as hashing
 
     for i in range(3):
         shutil.copy(captures / "131_01.bvh", captures / f"other{i}.bvh")
         with (captures / f"other{i}.bvh").open("a") as f:
             f.write("\n" * (i + 1))  # a unique copy, smaller than the C3D files
     events: list[str] = []
-    hash_file = pipeline.file_hash
+    hash_file = hashing.file_hash
 
     def slow_hash(path: Path) -> tuple[str, int]:
         if path.stem.startswith("other"):
@@ -128,7 +128,7 @@ def test_captures_are_stored_while_later_files_still_hash(tmp_path, captures, mo
         events.append("write")
         write(self, info, name, tracks)
 
-    monkeypatch.setattr(pipeline, "file_hash", slow_hash)
+    monkeypatch.setattr(hashing, "file_hash", slow_hash)
     monkeypatch.setattr(Store, "write_capture", logged_write)
     with Store(tmp_path / "interleaved.sqlite") as s:
         summary = ingest(s, [captures], IngestOptions(workers=2))
@@ -153,35 +153,35 @@ def test_hashing_in_a_helper_process_gives_the_same_store(tmp_path, captures, mo
     """Large collections are hashed in a forked helper: the same store as hashing here, an
     unreadable file the same failure, and a helper that dies leaves the hashing to this
     process."""
-    import mdb.ingest.pipeline as pipeline
+    import mdb.ingest.hashing as hashing
 
     def stored(name: str) -> list[tuple[str, int, float]]:
         return stored_with_two_workers(tmp_path / f"{name}.sqlite", captures)
 
     here = stored("here")
-    monkeypatch.setattr(pipeline, "HELPER_HASH_BYTES", 0)
-    monkeypatch.setattr(pipeline, "_may_fork_helper", lambda: True)  # whatever threads run
-    monkeypatch.setattr(pipeline, "_HASH_BATCH_FILES", 2)
+    monkeypatch.setattr(hashing, "HELPER_HASH_BYTES", 0)
+    monkeypatch.setattr(hashing, "may_fork_helper", lambda: True)  # whatever threads run
+    monkeypatch.setattr(hashing, "_HASH_BATCH_FILES", 2)
     hashed_in = tmp_path / "hashed-in.txt"
-    real = pipeline.file_hash
+    real = hashing.file_hash
 
     def noting_the_process(path: Path) -> tuple[str, int]:
         with hashed_in.open("a") as f:
             f.write(f"{os.getpid()}\n")
         return real(path)
 
-    monkeypatch.setattr(pipeline, "file_hash", noting_the_process)
+    monkeypatch.setattr(hashing, "file_hash", noting_the_process)
     assert stored("helper") == here
     assert str(os.getpid()) not in hashed_in.read_text().split()  # all in the helper
-    monkeypatch.setattr(pipeline, "file_hash", real)
+    monkeypatch.setattr(hashing, "file_hash", real)
 
     folder = tmp_path / "a folder.c3d"  # open() fails on a folder, whoever runs the tests
     folder.mkdir()
     sized = [(1, captures / "gait.c3d"), (1, folder), (1, captures / "131_01.bvh")]
-    got = list(pipeline._hashes(sized))
-    assert got[0] == pipeline.file_hash(captures / "gait.c3d")
+    got = list(hashing.hashes(sized))
+    assert got[0] == hashing.file_hash(captures / "gait.c3d")
     assert isinstance(got[1], OSError) and got[1].strerror
-    assert got[2] == pipeline.file_hash(captures / "131_01.bvh")
+    assert got[2] == hashing.file_hash(captures / "131_01.bvh")
 
     parent = os.getpid()
 
@@ -190,7 +190,7 @@ def test_hashing_in_a_helper_process_gives_the_same_store(tmp_path, captures, mo
             os._exit(1)
         return real(path)
 
-    monkeypatch.setattr(pipeline, "file_hash", dies_in_the_helper)
+    monkeypatch.setattr(hashing, "file_hash", dies_in_the_helper)
     assert stored("helper-died") == here
 
 
@@ -201,9 +201,9 @@ def test_the_ingest_starts_no_thread_before_it_forks(tmp_path, captures, monkeyp
     store and the workers forked as before."""
     import threading
 
-    import mdb.ingest.pipeline as pipeline
+    import mdb.ingest.hashing as hashing
 
-    monkeypatch.setattr(pipeline, "HELPER_HASH_BYTES", 0)
+    monkeypatch.setattr(hashing, "HELPER_HASH_BYTES", 0)
     threads_at_fork: list[int] = []
     real_fork = os.fork
 
@@ -216,18 +216,18 @@ def test_the_ingest_starts_no_thread_before_it_forks(tmp_path, captures, monkeyp
 
     monkeypatch.setattr(os, "fork", fork)
     before = threading.active_count()  # earlier tests may leave some (Dask's offload thread)
-    real_gate = pipeline._may_fork_helper
-    monkeypatch.setattr(pipeline, "_may_fork_helper", lambda: True)
+    real_gate = hashing.may_fork_helper
+    monkeypatch.setattr(hashing, "may_fork_helper", lambda: True)
     forked = stored_with_two_workers(tmp_path / "forked.sqlite", captures)
     assert threads_at_fork == [before] * 3  # the helper, then the two workers
 
     threads_at_fork.clear()
-    monkeypatch.setattr(pipeline, "_may_fork_helper", real_gate)
+    monkeypatch.setattr(hashing, "may_fork_helper", real_gate)
     stop = threading.Event()
     caller = threading.Thread(target=stop.wait)
     caller.start()
     try:
-        assert not pipeline._may_fork_helper()
+        assert not hashing.may_fork_helper()
         assert stored_with_two_workers(tmp_path / "threaded.sqlite", captures) == forked
     finally:
         stop.set()
@@ -238,16 +238,16 @@ def test_the_ingest_starts_no_thread_before_it_forks(tmp_path, captures, monkeyp
 def test_a_helper_that_cannot_start_leaves_the_hashing_here(tmp_path, captures, monkeypatch):
     import multiprocessing.process
 
-    import mdb.ingest.pipeline as pipeline
+    import mdb.ingest.hashing as hashing
 
     here = stored_with_two_workers(tmp_path / "here.sqlite", captures)
-    monkeypatch.setattr(pipeline, "HELPER_HASH_BYTES", 0)
-    monkeypatch.setattr(pipeline, "_may_fork_helper", lambda: True)
+    monkeypatch.setattr(hashing, "HELPER_HASH_BYTES", 0)
+    monkeypatch.setattr(hashing, "may_fork_helper", lambda: True)
     real_start = multiprocessing.process.BaseProcess.start
     helpers = []
 
     def no_helper(self: multiprocessing.process.BaseProcess) -> None:
-        if self.name == pipeline.HELPER_NAME:  # the workers start as usual
+        if self.name == hashing.HELPER_NAME:  # the workers start as usual
             helpers.append(self)
             raise OSError(11, "Resource temporarily unavailable")
         real_start(self)
@@ -406,7 +406,7 @@ def test_warm_up_loads_the_compiled_solver_before_workers_fork():
     import sys
 
     code = (
-        "from mdb.ingest.pipeline import IngestOptions, _warm_up; "
+        "from mdb.ingest import IngestOptions; from mdb.ingest.workers import _warm_up; "
         "from mdb.retrieval.descriptors import DescriptorOptions; "
         "_warm_up(IngestOptions(), DescriptorOptions()); "
         "from mdb.dppla import _kernels as kr; "
@@ -424,7 +424,7 @@ def test_pool_workers_run_below_the_ingest_process():
     """The ingest process (hashing, handing out, writing) is what every result waits on."""
     from concurrent.futures import ProcessPoolExecutor
 
-    from mdb.ingest.pipeline import WORKER_NICENESS, _start_worker
+    from mdb.ingest.workers import WORKER_NICENESS, _start_worker
 
     with ProcessPoolExecutor(1, initializer=_start_worker, initargs=(os.getpid(),)) as pool:
         worker = pool.submit(_niceness).result()
@@ -433,7 +433,7 @@ def test_pool_workers_run_below_the_ingest_process():
 
 def _dies_on_victim(path: str, *args, **kwargs):
     """``safe_process`` in a forked worker, which dies on the file named victim."""
-    from mdb.ingest.pipeline import process_file
+    from mdb.ingest import process_file
 
     if Path(path).stem == "victim":
         os._exit(3)
@@ -443,7 +443,8 @@ def _dies_on_victim(path: str, *args, **kwargs):
 def test_a_worker_that_dies_while_files_are_handed_out_is_replaced(tmp_path, captures, monkeypatch):
     """The pool breaks while the parent still hashes: the next files go to a new pool, the
     files the dead one held are tried alone, and only the culprit fails."""
-    import mdb.ingest.pipeline as pipeline
+    import mdb.ingest.hashing as hashing
+    import mdb.ingest.workers as workers
 
     shutil.copy(captures / "tennis_serve.c3d", captures / "victim.c3d")
     with (captures / "victim.c3d").open("ab") as f:
@@ -452,15 +453,15 @@ def test_a_worker_that_dies_while_files_are_handed_out_is_replaced(tmp_path, cap
         shutil.copy(captures / "131_01.bvh", captures / f"other{i}.bvh")
         with (captures / f"other{i}.bvh").open("a") as f:
             f.write("\n" * (i + 1))
-    hash_file = pipeline.file_hash
+    hash_file = hashing.file_hash
 
     def slow_hash(path: Path) -> tuple[str, int]:
         if path.stem != "victim":
             time.sleep(0.3)  # the worker dies meanwhile
         return hash_file(path)
 
-    monkeypatch.setattr(pipeline, "file_hash", slow_hash)
-    monkeypatch.setattr(pipeline, "safe_process", _dies_on_victim)
+    monkeypatch.setattr(hashing, "file_hash", slow_hash)
+    monkeypatch.setattr(workers, "safe_process", _dies_on_victim)
     with Store(tmp_path / "db.sqlite") as s:
         summary = ingest(s, [captures], IngestOptions(workers=2))
     assert [f.path for f in summary.failed] == [str(captures / "victim.c3d")]
@@ -475,10 +476,11 @@ def test_an_ingest_stopped_early_stops_the_hashing_helper(tmp_path, captures, mo
     import multiprocessing
     import signal
 
-    import mdb.ingest.pipeline as pipeline
+    import mdb.ingest.hashing as hashing
+    import mdb.ingest.workers as workers
 
     log = tmp_path / "hashed.txt"
-    real = pipeline.file_hash
+    real = hashing.file_hash
 
     def slow(path: Path) -> tuple[str, int]:
         time.sleep(0.1)
@@ -486,15 +488,15 @@ def test_an_ingest_stopped_early_stops_the_hashing_helper(tmp_path, captures, mo
             f.write(f"{path}\n")
         return real(path)
 
-    monkeypatch.setattr(pipeline, "file_hash", slow)  # forked: the helper has it too
-    monkeypatch.setattr(pipeline, "HELPER_HASH_BYTES", 0)
-    monkeypatch.setattr(pipeline, "_HASH_BATCH_FILES", 1)
-    monkeypatch.setattr(pipeline, "_may_fork_helper", lambda: True)  # whatever threads run
+    monkeypatch.setattr(hashing, "file_hash", slow)  # forked: the helper has it too
+    monkeypatch.setattr(hashing, "HELPER_HASH_BYTES", 0)
+    monkeypatch.setattr(hashing, "_HASH_BATCH_FILES", 1)
+    monkeypatch.setattr(hashing, "may_fork_helper", lambda: True)  # whatever threads run
     files = sorted(captures.iterdir())
     sized = [(1, files[i % len(files)]) for i in range(30)]
-    hashes = pipeline._hashes(sized)
+    hashes = hashing.hashes(sized)
     assert next(hashes) == real(sized[0][1])
-    [helper] = [p for p in multiprocessing.active_children() if p.name == pipeline.HELPER_NAME]
+    [helper] = [p for p in multiprocessing.active_children() if p.name == hashing.HELPER_NAME]
     os.kill(helper.pid, signal.SIGINT)  # a Ctrl-C: the ingest's, the helper hashes on
     assert next(hashes) == real(sized[1][1])
     assert helper.is_alive()
@@ -505,7 +507,7 @@ def test_an_ingest_stopped_early_stops_the_hashing_helper(tmp_path, captures, mo
     assert done == len(log.read_text().splitlines()) <= 4  # nothing hashes any more
 
     assert signal.getsignal(signal.SIGINT) is not signal.SIG_IGN  # here, unchanged
-    pipeline._leave_ctrl_c_to_the_ingest()
+    workers.leave_ctrl_c_to_the_ingest()
     try:
         assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
     finally:
@@ -518,7 +520,7 @@ def test_the_index_library_loads_while_the_last_results_come_in(tmp_path, captur
     later pool forks)."""
     import threading
 
-    import mdb.ingest.pipeline as pipeline
+    import mdb.ingest.workers as workers
 
     seen: list[threading.Thread] = []
 
@@ -526,7 +528,7 @@ def test_the_index_library_loads_while_the_last_results_come_in(tmp_path, captur
         seen.append(threading.current_thread())
         time.sleep(0.2)
 
-    monkeypatch.setattr(pipeline, "_load_index_library", slow_import)
+    monkeypatch.setattr(workers, "_load_index_library", slow_import)
     with Store(tmp_path / "db.sqlite") as s:
         summary = ingest(s, [captures], IngestOptions(workers=2))
     assert len(summary.ingested) == 3

@@ -19,7 +19,7 @@ def test_the_kernels_load_without_scipy_linalg():
         import sys
         import numpy as np
         from mdb.dppla import approximate
-        from mdb.ingest.pipeline import load_compiled
+        from mdb.ingest.workers import load_compiled
 
         load_compiled()
         X = np.cumsum(np.random.default_rng(0).normal(size=(300, 3)), axis=0)

@@ -26,14 +26,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from mdb.errors import InvalidInputError, MdbError, one_line
-from mdb.ingest.pipeline import (
-    IngestOptions,
-    Recorder,
-    Result,
-    WorkItem,
-    load_compiled,
-    safe_process,
-)
+from mdb.ingest.options import IngestOptions, Recorder, Result, WorkItem
+from mdb.ingest.work import safe_process
+from mdb.ingest.workers import load_compiled
 from mdb.retrieval.descriptors import DescriptorOptions
 
 if TYPE_CHECKING:

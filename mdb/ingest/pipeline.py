@@ -1,113 +1,29 @@
-"""The ingest pipeline: walk folders, parse and compress in worker processes, write SQLite.
+"""The ingest pipeline: walk folders, hash, hand the files to a runner, write SQLite.
 
-Parsing and DPPLA run in workers; the SQLite writes stay in this process, one transaction
-per capture, so an interrupted ingest leaves the store consistent and a rerun completes it.
+Parsing and DPPLA run in workers (:mod:`mdb.ingest.workers`, or a cluster); the SQLite
+writes stay in this process, one transaction per capture, so an interrupted ingest leaves
+the store consistent and a rerun completes it.
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
-import hashlib
-import itertools
-import logging
 import os
-import signal
 import sqlite3
-import sys
-import threading
 import time
 from collections import Counter, defaultdict, deque
-from collections.abc import Callable, Generator, Iterable, Sequence, Sized
-from concurrent.futures import Future, ProcessPoolExecutor
-from concurrent.futures.process import BrokenProcessPool
+from collections.abc import Callable, Generator, Iterable, Sequence
 from dataclasses import dataclass, field
-from functools import partial
 from pathlib import Path, PurePath
-from typing import TYPE_CHECKING, Any, Protocol, TypeAlias
+from typing import Any, Protocol
 
-from mdb.dppla.solve import BandArg
 from mdb.errors import MdbError, StoreError, one_line
+from mdb.ingest.hashing import hashes
+from mdb.ingest.options import IngestOptions, Recorder, Result, WorkItem
+from mdb.ingest.workers import run_local
 from mdb.retrieval.descriptors import DescriptorOptions, keep_options
-from mdb.store import CaptureInfo, Namer, Store, TrackRecord, stem_key
-from mdb.targets import TargetPath, target_times
-
-if TYPE_CHECKING:
-    from multiprocessing.connection import Connection
-
-    import numpy as np
-    from numpy.typing import NDArray
-
-    from mdb.dppla import Approximation
-
-log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class IngestOptions:
-    """How captures become tracks and targets.
-
-    Attributes:
-        rate: DPPLA compression rate rho (ignored when ``tolerance`` is given).
-        tolerance: RMS bound in metres: the fewest targets within it.
-        band: the DPPLA band (None: the paper's; "auto": widened; or samples).
-        markers: explicit point labels to stack into one track.
-        effector: "right", "left" or "both" wrists when ``markers`` is empty.
-        max_gap: seconds; shorter gaps are interpolated, longer ones split the track.
-        units: units of files that do not say (C3D without POINT:UNITS, BVH, CSV).
-        frame_rate: Hz, for CSV files without a time column.
-        workers: worker processes (None: the number of cores).
-        max_frames: refuse captures with more frames than this (a resource ceiling).
-        frame: "body" (the wrist relative to its shoulder in the torso's axes, where the
-            capture has both shoulders: :mod:`mdb.capture.body`) or "world" (the room's).
-    """
-
-    rate: float = 0.85
-    tolerance: float | None = None
-    band: BandArg = None
-    markers: tuple[str, ...] = ()
-    effector: str = "right"
-    max_gap: float = 0.1
-    units: str | None = None
-    frame_rate: float | None = None
-    workers: int | None = None
-    max_frames: int = 2_000_000
-    frame: str = "body"
-
-    def fingerprint(self) -> str:
-        """The options that shape the stored tracks, as canonical JSON: a capture stored with
-        another fingerprint is processed again (``workers`` and ``max_frames`` do not count)."""
-        import json
-
-        shaping = {
-            "rate": None if self.tolerance is not None else self.rate,
-            "tolerance": self.tolerance,
-            "band": self.band,
-            "markers": list(self.markers),
-            "effector": self.effector if not self.markers else None,
-            "max_gap": self.max_gap,
-            "units": self.units,
-            "frame_rate": self.frame_rate,
-            "frame": self.frame,
-        }
-        return json.dumps(shaping, sort_keys=True, separators=(",", ":"))
-
-    def approximate(self, samples: NDArray[np.float64]) -> Approximation:
-        """DPPLA of ``samples`` ``(n, p)`` with these options: within ``tolerance`` when given,
-        else at compression ``rate``."""
-        from mdb.dppla import approximate
-
-        if self.tolerance is not None:
-            return approximate(samples, tolerance=self.tolerance, band=self.band)
-        return approximate(samples, rate=self.rate, band=self.band)
-
-
-#: one file to process: its path as given (absolute), SHA-256 hex digest, size in bytes
-WorkItem: TypeAlias = tuple[str, str, int]
-#: what processing one file gives: the capture and its tracks, or a one-line error naming it
-Result: TypeAlias = tuple[CaptureInfo, list[TrackRecord]] | str
-#: writes one file's result to the store (and counts it in the summary)
-Recorder: TypeAlias = Callable[[str, Result], None]
+from mdb.store import Namer, Store, stem_key
 
 
 class Runner(Protocol):
@@ -257,92 +173,6 @@ def scan(paths: Iterable[Path | str]) -> tuple[list[Path], list[Skipped]]:
     return sorted(found), [Skipped(str(p), skipped[p]) for p in sorted(skipped)]
 
 
-def file_hash(path: Path) -> tuple[str, int]:
-    """SHA-256 hex digest and size in bytes of a file."""
-    with path.open("rb") as f:
-        # file_digest reads into one reused buffer: no new 1 MiB bytes object (and its page
-        # faults) per chunk, about a third less CPU than read() in a loop
-        h = hashlib.file_digest(f, "sha256")
-        return h.hexdigest(), f.tell()
-
-
-def process_file(
-    path: str,
-    sha256: str,
-    size: int,
-    options: IngestOptions,
-    describe: DescriptorOptions | None = None,
-) -> tuple[CaptureInfo, list[TrackRecord]]:
-    """Read one capture, pick its tracks, compress and describe each: runs in a worker."""
-    from mdb.capture import extract_tracks, read_capture, read_capture_isolated, vertical_axis
-    from mdb.retrieval.descriptors import track_descriptors
-
-    p = Path(path)
-    # ezc3d can crash the process on hostile files: parse C3D in a child of the worker
-    reader = read_capture_isolated if p.suffix.lower() == ".c3d" else read_capture
-    capture = reader(p, units=options.units, rate=options.frame_rate, max_frames=options.max_frames)
-    tracks = extract_tracks(
-        capture,
-        markers=list(options.markers) or None,
-        effector=options.effector,
-        max_gap=options.max_gap,
-        frame=options.frame,
-    )
-    records = []
-    for tr in tracks:
-        a = options.approximate(tr.samples)
-        times = target_times(float(tr.times[0]), a.indices, tr.rate)
-        records.append(
-            TrackRecord(
-                suffix=tr.suffix,
-                points=tr.points,
-                start_frame=tr.start_frame,
-                rate=tr.rate,
-                start_time=float(tr.times[0]),
-                samples=tr.samples,
-                filled=tr.filled,
-                indices=a.indices,
-                compression=None if options.tolerance is not None else options.rate,
-                tolerance=options.tolerance,
-                band=a.band,
-                sse=a.sse,
-                solver=a.solver,
-                descriptors=track_descriptors(times, a.points, describe),
-                found=tr.found,
-                frame=tr.frame,
-                frame_note=tr.frame_note,
-                up=tr.up,
-                extras=tr.extras,
-            )
-        )
-    info = CaptureInfo(
-        path=path,
-        sha256=sha256,
-        size=size,
-        format=capture.format,
-        rate=capture.rate,
-        frames=capture.n_frames,
-        points=capture.n_points,
-        units=capture.units,
-        notes=capture.notes,
-        vertical=tracks[0].up[-1:] or vertical_axis(capture),
-        options=options.fingerprint(),
-    )
-    return info, records
-
-
-def read_targets(path: Path, options: IngestOptions) -> TargetPath:
-    """The targets of a capture file's first track, made exactly as :func:`ingest` would
-    make them with ``options``; nothing is stored (``mdb query --file``).
-
-    Raises:
-        MdbError: the file cannot be read or has no track (one line, naming the file).
-    """
-    _, records = process_file(str(path), "", 0, options)
-    tr = records[0]
-    return TargetPath(target_times(tr.start_time, tr.indices, tr.rate), tr.samples[tr.indices])
-
-
 #: What :func:`options_of` takes from the options most captures were ingested with: the
 #: options that shape any file's tracks (not ``markers``, ``units`` or ``frame_rate``,
 #: which name one kind of file).
@@ -359,26 +189,6 @@ def options_of(store: Store, **overrides: Any) -> IngestOptions:
     usual = store.usual_ingest_options()
     shared = {k: usual[k] for k in SHARED_OPTIONS if usual.get(k) is not None}
     return dataclasses.replace(made, **{**shared, **overrides})
-
-
-def safe_process(
-    path: str,
-    sha256: str,
-    size: int,
-    options: IngestOptions,
-    describe: DescriptorOptions | None = None,
-) -> tuple[CaptureInfo, list[TrackRecord]] | str:
-    """``process_file``, with any failure turned into a one-line message naming the file."""
-    try:
-        return process_file(path, sha256, size, options, describe)
-    except MdbError as exc:
-        msg = one_line(exc)
-        return msg if path in msg or Path(path).name in msg else f"{path}: {msg}"
-    except MemoryError:
-        return f"{path}: out of memory while reading"
-    except Exception as exc:  # an unexpected reader bug must not stop the ingest
-        log.exception("unexpected error on %s", path)
-        return f"{path}: unexpected {type(exc).__name__}: {one_line(exc)}"
 
 
 def ingest(
@@ -575,8 +385,8 @@ def _to_process(
             summary.failed.append(Failure(str(p), f"{p}: cannot read ({exc.strerror})"))
             yield p, None
     sized.sort(key=lambda sp: (-sp[0], str(sp[1])))
-    with contextlib.closing(_hashes(sized)) as hashes:  # closed with this: the helper too
-        for p, hashed in zip((p for _, p in sized), hashes, strict=True):
+    with contextlib.closing(hashes(sized)) as digests:  # closed with this: the helper too
+        for p, hashed in zip((p for _, p in sized), digests, strict=True):
             key = str(p)
             if isinstance(hashed, OSError):
                 summary.failed.append(Failure(key, f"{key}: cannot read ({hashed.strerror})"))
@@ -598,280 +408,3 @@ def _to_process(
                 key = where if Path(where).is_file() else key
                 again.add(key)
             yield p, (key, sha, size)
-
-
-#: Files adding up to this many bytes are hashed in a helper process, forked before the
-#: compiled kernels load: it hashes while this process loads them (about 0.45 s, with a core
-#: idle), then beside the workers, and this process only reads the digests.
-HELPER_HASH_BYTES = 64 * 2**20
-_HASH_BATCH_BYTES = 8 * 2**20  # files per batch: up to this many bytes, at most 64 files
-_HASH_BATCH_FILES = 64
-HELPER_NAME = "mdb-hash-helper"  # its multiprocessing name
-
-
-def _hash_batch(paths: list[str]) -> list[tuple[str, int] | OSError]:
-    """:func:`file_hash` of each path, or the OSError that stopped it."""
-    out: list[tuple[str, int] | OSError] = []
-    for path in paths:
-        try:
-            out.append(file_hash(Path(path)))
-        except OSError as exc:
-            out.append(exc)
-    return out
-
-
-def _may_fork_helper() -> bool:
-    """Whether the hashing helper may be forked: the OS can fork, and no other thread runs
-    here (a lock another thread holds at the fork would stay held in the helper; a caller's
-    threads, e.g. a Dask client's). The helper only saves time: else files hash here."""
-    import multiprocessing
-
-    return "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
-
-
-def _hashes(sized: list[tuple[int, Path]]) -> Generator[tuple[str, int] | OSError]:
-    """:func:`file_hash` of each file of ``(size, path)``, in order, or the OSError that
-    stopped it: in a helper process where they add up to :data:`HELPER_HASH_BYTES` and
-    :func:`_may_fork_helper` (else, where it cannot start, or from where it died, here).
-
-    The helper is a bare forked process that sends each batch's digests down a pipe: it
-    starts no thread here, so the workers forked later are forked from a process with no
-    thread of mdb's besides the main one.
-    """
-    import multiprocessing
-
-    paths = [str(p) for _, p in sized]
-    if sum(n for n, _ in sized) < HELPER_HASH_BYTES or not _may_fork_helper():
-        yield from (r for p in paths for r in _hash_batch([p]))
-        return
-    batches: list[list[str]] = [[]]
-    size = 0
-    for n, p in sized:
-        if batches[-1] and (size >= _HASH_BATCH_BYTES or len(batches[-1]) >= _HASH_BATCH_FILES):
-            batches.append([])
-            size = 0
-        batches[-1].append(str(p))
-        size += n
-    ctx = multiprocessing.get_context("fork")
-    digests, send = ctx.Pipe(duplex=False)
-    helper = ctx.Process(
-        target=_hash_in_helper, args=(batches, send, os.getpid()), name=HELPER_NAME, daemon=True
-    )
-    # Ctrl-C held back until the helper ignores it (it is the ingest's: it comes after)
-    mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-    try:
-        helper.start()
-        started = True
-    except OSError:  # no process to be had (EAGAIN, ENOMEM): hashed here
-        started = False
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
-    send.close()  # the helper's end: the pipe reads as ended once the helper has
-    if not started:
-        digests.close()
-        yield from (r for p in paths for r in _hash_batch([p]))
-        return
-    try:
-        for i in range(len(batches)):
-            try:
-                got: list[tuple[str, int] | OSError] = digests.recv()
-            except (EOFError, OSError):  # the helper died (killed): the rest here
-                yield from (r for rest in batches[i:] for r in _hash_batch(rest))
-                return
-            yield from got
-    finally:  # done, or stopped early (an error, Ctrl-C): no helper is left hashing
-        if helper.is_alive():
-            helper.terminate()
-        helper.join()
-        digests.close()
-
-
-def _hash_in_helper(batches: list[list[str]], send: Connection, parent: int) -> None:
-    """The hashing helper: each batch's :func:`_hash_batch`, in order, down ``send``."""
-    _die_with(parent)
-    _leave_ctrl_c_to_the_ingest()
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked at the fork
-    for batch in batches:
-        send.send(_hash_batch(batch))
-
-
-def _leave_ctrl_c_to_the_ingest() -> None:
-    """Ctrl-C, sent to the whole process group, is the ingest's to handle (it stops the
-    hashing helper through :func:`_hashes`, and lets the workers end the files under way),
-    not its children's: a KeyboardInterrupt in a worker lands anywhere (in numba's
-    dispatcher, a library's finalizer, the pool's own loop) and prints its traceback, and a
-    worker killed while it sends a result can hang the pool."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def run_local(
-    todo: Iterable[WorkItem],
-    options: IngestOptions,
-    describe: DescriptorOptions | Callable[[], DescriptorOptions],
-    record: Recorder,
-    *,
-    most: int | None = None,
-) -> None:
-    """The default :class:`Runner`: ``options.workers`` processes here (None: one per core).
-
-    With one worker, or one file, files are processed in this process. A run of several files
-    takes the compiled kernels for every file (:func:`load_compiled`). ``todo`` may be an
-    iterator that hashes as it goes (the ingest's, with ``most`` items at most): the pool's
-    workers start once it has given two items, and results are recorded in order as they
-    come, between the items taken (with one worker, after every item is taken); ``describe``
-    may then be a function, called once there is something to do.
-    """
-    workers = options.workers or os.cpu_count() or 1
-    items = iter(todo)
-    head = list(itertools.islice(items, 2))
-    if not head:
-        return
-    settings = describe() if callable(describe) else describe
-    if len(head) > 1:
-        load_compiled()
-    if workers <= 1 or len(head) <= 1:
-        for key, sha, size in [*head, *items]:
-            record(key, safe_process(key, sha, size, options, settings))
-    else:
-        most = len(todo) if isinstance(todo, Sized) else most
-        workers = min(workers, most) if most is not None else workers
-        _run_pool(itertools.chain(head, items), options, settings, workers, record)
-
-
-def _run_pool(
-    todo: Iterable[WorkItem],
-    options: IngestOptions,
-    describe: DescriptorOptions,
-    workers: int,
-    record: Recorder,
-) -> None:
-    """Process ``todo`` in worker processes, writing results in input order as they come.
-
-    Workers are forked from this process once it has loaded the compiled kernels (numba's
-    start-up, ~0.45 s, is paid once instead of once per worker), where the OS can fork; files
-    are handed out in input order (largest first, :func:`ingest`). A worker that dies
-    (killed, out of memory) breaks its pool: the files handed out after go to a new pool, and
-    those the broken one held are tried alone, once each. Stopped early (an error, Ctrl-C),
-    the files not started are cancelled and the workers end those under way.
-    """
-    import multiprocessing
-
-    fork = "fork" in multiprocessing.get_all_start_methods()
-    if fork:
-        _warm_up(options, describe)
-    ctx = multiprocessing.get_context("fork" if fork else "spawn")
-    retry: list[WorkItem] = []
-    pool_of = partial(
-        ProcessPoolExecutor, mp_context=ctx, initializer=_start_worker, initargs=(os.getpid(),)
-    )
-    pools = [pool_of(max_workers=workers)]  # the last one takes the new items
-    submitted: deque[tuple[WorkItem, Future[Result]]] = deque()
-
-    def record_first() -> None:
-        item, future = submitted.popleft()
-        try:
-            record(item[0], future.result())
-        except BrokenProcessPool:
-            retry.append(item)
-
-    prefetch = threading.Thread(target=_load_index_library, daemon=True)
-    try:
-        for item in todo:  # each handed out as soon as it is hashed
-            try:
-                future = pools[-1].submit(safe_process, *item, options, describe)
-            except BrokenProcessPool:  # a worker died while files were still handed out
-                pools[-1].shutdown()  # its threads end before the next pool forks
-                pools.append(pool_of(max_workers=workers))
-                future = pools[-1].submit(safe_process, *item, options, describe)
-            submitted.append((item, future))
-            while submitted and submitted[0][1].done():  # results in order, as they come
-                record_first()
-        prefetch.start()  # every file handed out: this process mostly waits from here
-        while submitted:
-            record_first()
-    finally:
-        for pool in pools:  # stopped early (an error, Ctrl-C): only the files under way end
-            pool.shutdown(cancel_futures=True)
-        if prefetch.is_alive():
-            prefetch.join()  # before any fork below: no import under way in a child
-    # A worker died (killed, out of memory): try each file it took down alone, once.
-    for item in retry:
-        with pool_of(max_workers=1) as pool:
-            try:
-                record(item[0], pool.submit(safe_process, *item, options, describe).result())
-            except BrokenProcessPool:
-                record(item[0], f"{item[0]}: the worker process died while reading it")
-
-
-def _load_index_library() -> None:
-    """Import faiss (about 0.13 s) while the last results come in, for the index refresh
-    that ends the ingest (it would else run with a core idle)."""
-    with contextlib.suppress(ImportError):
-        import faiss  # noqa: F401
-
-
-#: how much lower the pool's workers run than the ingest process (``nice``): the process
-#: that hashes files, hands them out and writes the store is the one every result waits on;
-#: three processes on two cores gave it two thirds of a core
-WORKER_NICENESS = 10
-
-
-def _die_with(parent: int) -> None:
-    """Where the OS offers it (Linux), this child is killed when the ingest's process
-    ``parent`` dies, instead of waiting forever for work that will not come: an ingest
-    killed alone (the OOM killer, ``kill -9`` of its pid) left its workers behind."""
-    if not sys.platform.startswith("linux"):
-        return
-    import ctypes
-
-    try:
-        ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        return
-    if os.getppid() != parent:  # it died before the call
-        os._exit(1)
-
-
-def _start_worker(parent: int) -> None:
-    """A pool worker's initializer: killed with the ingest's process ``parent``
-    (:func:`_die_with`), Ctrl-C left to the ingest (:func:`_leave_ctrl_c_to_the_ingest`), a
-    lower priority (:data:`WORKER_NICENESS`), then the compiled kernels."""
-    _die_with(parent)
-    _leave_ctrl_c_to_the_ingest()
-    if hasattr(os, "nice"):
-        with contextlib.suppress(OSError):  # not permitted: the same priority then
-            os.nice(WORKER_NICENESS)
-    load_compiled()
-
-
-def load_compiled() -> None:
-    """Import the compiled kernels, so that from now on every input takes them.
-
-    Small inputs take numpy paths (:mod:`mdb.dppla.small`, :mod:`mdb.capture.small`) only
-    while these are not imported: a one-file ingest is spared numba's start-up (~1 s) for
-    milliseconds of work. A run of several files, in any runner, takes the compiled paths for
-    all its files, so that what it stores (the ``solver`` of each track, the last bits of its
-    SSE, which of equally good targets) does not depend on the order of the files or on
-    which worker had loaded what.
-    """
-    import mdb.capture._kernels  # noqa: F401
-    import mdb.dppla._kernels  # noqa: F401
-
-
-def _warm_up(options: IngestOptions, describe: DescriptorOptions) -> None:
-    """Import the readers and run DPPLA and the descriptors once on a small synthetic path,
-    so that forked workers inherit loaded kernels."""
-    import numpy as np
-
-    import mdb.capture  # noqa: F401  (the readers)
-    from mdb.retrieval.descriptors import track_descriptors
-
-    load_compiled()  # else this small path would take the numpy solver and load nothing
-
-    t = np.linspace(0.0, 1.0, 64)
-    path = np.column_stack([np.sin(6 * t), np.cos(5 * t), t])
-    try:
-        a = options.approximate(path)
-        track_descriptors(t[a.indices], a.points, describe)
-    except MdbError as exc:  # options this path cannot satisfy: the workers load on demand
-        log.debug("warm-up skipped: %s", exc)

@@ -114,7 +114,7 @@ def sketch_targets(
 ) -> TargetPath:
     """The DPPLA targets of a drawn stroke (:func:`sketch_samples`), made as ingest makes a
     track's in ``store`` (its usual compression rate or tolerance)."""
-    from mdb.ingest.pipeline import options_of
+    from mdb.ingest import options_of
 
     grid, samples = sketch_samples(points, times, plane=plane, size=size)
     approx = options_of(store).approximate(samples)

@@ -134,7 +134,7 @@ def capture_file(store: Store, clip: Clip) -> Path:
     Raises:
         CaptureGone: the file is missing or its content is not what was ingested.
     """
-    from mdb.ingest.pipeline import file_hash
+    from mdb.ingest import file_hash
 
     path = Path(clip.path)
     if not path.is_file():

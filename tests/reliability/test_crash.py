@@ -154,17 +154,17 @@ def test_ctrl_c_during_ingest_stops_it_cleanly(big_folder, tmp_path, clean):
     code = f"""
 import signal, time
 signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal
-import mdb.ingest.pipeline as p
-p.HELPER_HASH_BYTES = 0  # the hashing helper too, whatever the size
-p._HASH_BATCH_FILES = 4
-real = p.process_file
+import mdb.ingest.hashing as h, mdb.ingest.work as w
+h.HELPER_HASH_BYTES = 0  # the hashing helper too, whatever the size
+h._HASH_BATCH_FILES = 4
+real = w.process_file
 def process_file(path, *args, **kwargs):
     with open({str(started)!r}, "a") as f:
         f.write(path + "\\n")
     if path == {str(stuck)!r}:
         time.sleep(2)
     return real(path, *args, **kwargs)
-p.process_file = process_file
+w.process_file = process_file
 from mdb.cli import main
 main()
 """
@@ -200,7 +200,7 @@ def test_an_ingest_killed_alone_takes_its_children_with_it(big_folder, tmp_path)
     2026-12-22)."""
     db = tmp_path / "db.sqlite"
     code = (
-        "import mdb.ingest.pipeline as p; p.HELPER_HASH_BYTES = 0; p._HASH_BATCH_FILES = 1; "
+        "import mdb.ingest.hashing as h; h.HELPER_HASH_BYTES = 0; h._HASH_BATCH_FILES = 1; "
         "from mdb.cli import run; run()"
     )
     proc = start_ingest(code, db, big_folder)
