@@ -1,8 +1,10 @@
 """The child side of :func:`mdb.capture.read_capture_isolated`.
 
-:func:`serve_forever` is the loop of the forked child: length-prefixed pickled requests in,
-replies out, until the parent closes its end. ``python -m mdb.capture._worker`` serves one
-request read from stdin and writes the reply to stdout (the spawn method). A reply is a dict:
+:func:`serve_forever` is the loop of the long-lived child: length-prefixed pickled requests
+in, replies out, until the parent closes its end; the child is forked, or, where the parent
+runs threads, started as a fresh interpreter that runs :func:`serve_pipes`.
+``python -m mdb.capture._worker`` serves one request read from stdin and writes the reply to
+stdout (the spawn method). A reply is a dict:
 the capture's fields, or ``{"error": message}`` for an MdbError.
 """
 
@@ -88,6 +90,16 @@ def serve_forever(requests: int, replies: int) -> None:
         except MemoryError:
             reply = {"error": "out of memory while reading"}
         send(replies, reply)
+
+
+def serve_pipes(requests: int, replies: int) -> None:
+    """The long-lived child started as a fresh interpreter (where the parent runs threads):
+    :func:`serve_forever` on the inherited pipe descriptors, as the forked child does."""
+    import signal
+
+    limit_memory(MEMORY_LIMIT)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    serve_forever(requests, replies)
 
 
 def main() -> int:

@@ -6,8 +6,11 @@ nothing to isolate) are read in this process. Everything else goes to a long-liv
 forked once per process on the first request (the readers already imported, ~1 ms), it
 waits on a pipe, reads one file per request under an address-space limit and sends the
 arrays back through the pipe (pickled, no temporary file). A child that crashes or runs
-past the timeout is killed; the next request forks a new one. Where the OS has no fork a
-fresh interpreter (``python -m mdb.capture._worker``) serves each request the same way.
+past the timeout is killed; the next request starts a new one. Threads of one process
+(a Dask worker's) take turns with its child. Where other threads run when the child is
+started, it is not forked (a lock one of them holds would stay held in the child) but
+started as a fresh interpreter serving the same pipes (~0.3 s, once). Where the OS has no
+fork a fresh interpreter (``python -m mdb.capture._worker``) serves each request the same way.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ import signal
 import struct
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -55,6 +59,13 @@ def worker_command() -> list[str]:
     """The command line of a spawned worker (tests replace it): request on stdin, result
     on stdout, both pickled."""
     return [sys.executable, "-m", _WORKER]
+
+
+def server_command(requests: int, replies: int) -> list[str]:
+    """The command line of a long-lived child started where threads run (tests replace
+    it): it serves the inherited pipe descriptors ``requests`` and ``replies``."""
+    code = f"from {_WORKER} import serve_pipes; serve_pipes({requests}, {replies})"
+    return [sys.executable, "-c", code]
 
 
 def _child_env() -> dict[str, str]:
@@ -119,7 +130,8 @@ def read_capture_isolated(
     }
     kind = reader.name.upper()
     if (method or METHOD) == "fork":
-        reply = _server().call(request, display, kind, timeout)
+        with _TURN:  # one request at a time on the child's pipes
+            reply = _server().call(request, display, kind, timeout)
     else:
         reply = _run_spawned(request, display, kind, timeout)
     return _capture(reply, display)
@@ -127,11 +139,13 @@ def read_capture_isolated(
 
 @dataclass
 class _Child:
-    """A forked reader child: its pid and this side's ends of its two pipes."""
+    """A long-lived reader child: its pid, this side's ends of its two pipes and, where it
+    was started as a fresh interpreter, its ``Popen``."""
 
     pid: int
     requests: int  # write end
     replies: int  # read end
+    proc: subprocess.Popen[bytes] | None = None
 
     def call(self, request: dict[str, Any], display: str, kind: str, timeout: float) -> Any:
         """Send one request and wait for its reply; on a crash or a timeout the child is
@@ -150,35 +164,52 @@ class _Child:
         except OSError:  # a broken pipe: the child had died
             pass
         _CHILD = None
-        status = self.stop()
-        if os.WIFSIGNALED(status):
-            raise fail(display, f"the {kind} parser crashed ({_signal_name(os.WTERMSIG(status))})")
-        code = os.WEXITSTATUS(status) if os.WIFEXITED(status) else -1
+        killed_by, code = self.stop()
+        if killed_by is not None:
+            raise fail(display, f"the {kind} parser crashed ({_signal_name(killed_by)})")
         raise fail(display, f"the reader process failed (exit code {code})")
 
-    def stop(self) -> int:
-        """Kill the child if it still runs, reap it, close the pipes; return its status."""
+    def stop(self) -> tuple[int | None, int]:
+        """Kill the child if it still runs, reap it, close the pipes; return the signal that
+        ended it (None if it exited) and its exit code (-1 if killed)."""
         for fd in (self.requests, self.replies):
             with contextlib.suppress(OSError):
                 os.close(fd)
+        if self.proc is not None:
+            if self.proc.poll() is None:
+                self.proc.kill()
+            code = self.proc.wait()
+            return (-code, -1) if code < 0 else (None, code)
         try:
             done, status = os.waitpid(self.pid, os.WNOHANG)
             if not done:
                 os.kill(self.pid, signal.SIGKILL)
                 _, status = os.waitpid(self.pid, 0)
         except ChildProcessError:
-            status = 0
-        return status
+            return None, 0
+        if os.WIFSIGNALED(status):
+            return os.WTERMSIG(status), -1
+        return None, os.WEXITSTATUS(status) if os.WIFEXITED(status) else -1
 
 
 _CHILD: _Child | None = None
 _OWNER = 0  # the pid of the process the child belongs to (a forked process starts its own)
+_TURN = threading.Lock()  # held for each request: the threads of a process take turns
+
+
+def _new_turn() -> None:
+    """In a forked process: a fresh lock (another thread may have held the parent's)."""
+    global _TURN
+    _TURN = threading.Lock()
+
+
+os.register_at_fork(after_in_child=_new_turn)
 
 
 def _server() -> _Child:
     global _CHILD, _OWNER
     if _CHILD is None or os.getpid() != _OWNER:
-        _CHILD, _OWNER = _fork_child(), os.getpid()
+        _CHILD, _OWNER = _start_child(), os.getpid()
     return _CHILD
 
 
@@ -198,13 +229,31 @@ atexit.register(reset)
 PIPE_BYTES = 1 << 20
 
 
-def _fork_child() -> _Child:
+def _start_child() -> _Child:
+    """The reader child, with its two pipes: forked where this process runs no other thread,
+    else a fresh interpreter that serves the same pipes."""
     req_r, req_w = os.pipe()
     rep_r, rep_w = os.pipe()
     set_size = getattr(fcntl, "F_SETPIPE_SZ", None)
     if set_size is not None:
         with contextlib.suppress(OSError):  # more than pipe-max-size: keep the default
             fcntl.fcntl(rep_w, set_size, PIPE_BYTES)
+    if threading.active_count() > 1:
+        try:
+            proc = subprocess.Popen(
+                server_command(req_r, rep_w),
+                env=_child_env(),
+                pass_fds=(req_r, rep_w),
+                stdin=subprocess.DEVNULL,
+            )
+        except BaseException:
+            os.close(req_w)
+            os.close(rep_r)
+            raise
+        finally:
+            os.close(req_r)
+            os.close(rep_w)
+        return _Child(proc.pid, req_w, rep_r, proc)
     pid = os.fork()
     if pid == 0:  # the child: serve requests until the parent closes its end, then leave
         code = 0

@@ -179,3 +179,65 @@ def test_works_from_a_pool_worker(corpus: Path) -> None:
     with ProcessPoolExecutor(max_workers=1) as pool:
         assert pool.submit(_read_in_pool, str(corpus / TENNIS)).result(timeout=60) == 1092
         assert pool.submit(_read_in_pool, str(corpus / EZC3D_FILE)).result(timeout=60) == 296
+
+
+def _with_a_thread(read):
+    """``read()`` while another thread of this process runs (as in a Dask worker)."""
+    import threading
+
+    stop = threading.Event()
+    other = threading.Thread(target=stop.wait)
+    other.start()
+    try:
+        return read()
+    finally:
+        stop.set()
+        other.join()
+
+
+def test_where_threads_run_the_child_starts_fresh(corpus: Path) -> None:
+    """Not forked from a process whose other threads may hold locks: a fresh interpreter
+    serves the same pipes, one child for many files, with the same capture."""
+
+    def read_twice():
+        a = read_capture_isolated(corpus / EZC3D_FILE)
+        child = isolated._CHILD
+        b = read_capture_isolated(corpus / EZC3D_FILE)
+        return a, b, child
+
+    a, b, child = _with_a_thread(read_twice)
+    assert child is not None and child.proc is not None  # started, not forked
+    assert isolated._CHILD is child
+    want = read_capture(corpus / EZC3D_FILE)
+    for got in (a, b):
+        np.testing.assert_array_equal(got.positions, want.positions)
+        assert got.labels == want.labels and got.rate == want.rate
+
+
+def test_a_fresh_child_that_crashes_or_hangs_is_reported(
+    corpus: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def child_running(code: str) -> None:
+        monkeypatch.setattr(isolated, "server_command", lambda r, w: [sys.executable, "-c", code])
+
+    child_running("import os, signal; os.kill(os.getpid(), signal.SIGSEGV)")
+    with pytest.raises(CaptureError, match=r"type1\.C3D: the C3D parser crashed \(signal 11"):
+        _with_a_thread(lambda: read_capture_isolated(corpus / EZC3D_FILE))
+    assert isolated._CHILD is None
+    child_running("import time; time.sleep(30)")
+    with pytest.raises(CaptureError, match=r"the C3D parser ran past the 0\.5 s timeout"):
+        _with_a_thread(lambda: read_capture_isolated(corpus / EZC3D_FILE, timeout=0.5))
+    assert isolated._CHILD is None  # killed; the next request starts a new one
+
+
+def test_threads_take_turns_with_the_child(corpus: Path) -> None:
+    """Several threads of one process (a Dask worker with several) read through its one
+    child: each gets its own file's reply."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    files = [corpus / EZC3D_FILE, corpus / "BTKData/TRCSamples/Knee.trc"] * 6
+    want = {f: read_capture(f).positions for f in files}
+    with ThreadPoolExecutor(4) as pool:
+        got = list(pool.map(lambda f: read_capture_isolated(f, method="fork").positions, files))
+    for f, positions in zip(files, got, strict=True):
+        np.testing.assert_array_equal(positions, want[f])
