@@ -29,8 +29,6 @@ OVERFETCH = 5
 #: filter (in the body frame its first 50 missed relevant clips the DTW re-rank would have
 #: ranked first; docs/retrieval.md "Labelled motions").
 RERANK_CANDIDATES = 100
-#: Points of the resampled target path that DTW compares (``mdb.retrieval.localise.POINTS``).
-DTW_POINTS = 64
 
 
 @dataclass(frozen=True)
