@@ -183,14 +183,23 @@ def centred(P: NDArray[np.float64], scale: bool = False) -> NDArray[np.float64]:
     return P
 
 
+#: A diagnostic, not one of the issue's baselines (left out of the margins): `dtw scaled` on
+#: the stored DPPLA targets instead of the raw samples, what the compression costs it.
+ON_TARGETS = "dtw scaled on targets"
+
+
 def baseline_shapes(store: Store, names: Sequence[str]) -> dict[str, dict[str, NDArray]]:
     out: dict[str, dict[str, NDArray]] = {
         "arc32": {},
         "arc32 scaled": {},
         "dtw scaled": {},
         "time32": {},
+        ON_TARGETS: {},
     }
+    targets = store.targets_many(list(names))
     for n in names:
+        tp = targets[n]
+        out[ON_TARGETS][n] = centred(resample_time(tp.times, tp.coords[:, :3], 64), True)
         d = store.clip_data(n)
         X = d.samples[:, :3]
         out["arc32"][n] = centred(resample_arc(X, 32))
@@ -203,7 +212,7 @@ def baseline_shapes(store: Store, names: Sequence[str]) -> dict[str, dict[str, N
 def eval_baseline(kind: str, shapes: dict[str, NDArray], s: LabelledSet, depth: int) -> Score:
     names = list(shapes)
     score = Score()
-    if kind == "dtw scaled":
+    if kind.startswith("dtw scaled"):
         for q in names:
             t0 = time.perf_counter()
             d = np.array([dtw(shapes[q], shapes[o]) if o != q else np.inf for o in names])
@@ -378,8 +387,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 log(f"{folder.name} {kind}: {sc.cells()} ({time.perf_counter() - t0:.0f} s)")
                 rows.append([folder.name, f"baseline {kind}", *sc.cells()])
                 baseline_scores[kind] = sc
-            if mdb_score is not None and baseline_scores:
-                margins.append(p4_margin(folder.name, mdb_score, baseline_scores))
+            issue = {k: v for k, v in baseline_scores.items() if k != ON_TARGETS}
+            if mdb_score is not None and issue:
+                margins.append(p4_margin(folder.name, mdb_score, issue))
         for _, store in parts:
             store.close()
     out = report(rows, sources, a, time.perf_counter() - t_start)
