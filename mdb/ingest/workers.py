@@ -82,7 +82,8 @@ def _run_pool(
     are handed out in input order (largest first, :func:`mdb.ingest.ingest`). A worker that dies
     (killed, out of memory) breaks its pool: the files handed out after go to a new pool, and
     those the broken one held are tried alone, once each. Stopped early (an error, Ctrl-C),
-    the files not started are cancelled and the workers end those under way.
+    the files not started are cancelled and the workers end those under way; a second
+    Ctrl-C meanwhile kills the workers (a file that never ends no longer holds the ingest).
     """
     import multiprocessing
 
@@ -120,8 +121,13 @@ def _run_pool(
         while submitted:
             record_first()
     finally:
-        for pool in pools:  # stopped early (an error, Ctrl-C): only the files under way end
-            pool.shutdown(cancel_futures=True)
+        try:
+            for pool in pools:  # stopped early (an error, Ctrl-C): only the files under way end
+                pool.shutdown(cancel_futures=True)
+        except KeyboardInterrupt:  # a second Ctrl-C while they end: they are abandoned
+            for pool in pools:
+                _kill_workers(pool)
+            raise
         if prefetch.is_alive():
             prefetch.join()  # before any fork below: no import under way in a child
     # A worker died (killed, out of memory): try each file it took down alone, once.
@@ -131,6 +137,15 @@ def _run_pool(
                 record(item[0], pool.submit(safe_process, *item, options, describe).result())
             except BrokenProcessPool:
                 record(item[0], f"{item[0]}: the worker process died while reading it")
+
+
+def _kill_workers(pool: ProcessPoolExecutor) -> None:
+    """SIGKILL to ``pool``'s worker processes (the executor's own record of them, CPython's
+    ``_processes``): its manager thread then finds them dead and ends, so that this process
+    can exit; their files under way are lost, none is stored half."""
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        with contextlib.suppress(Exception):  # already gone
+            proc.kill()
 
 
 def _load_index_library() -> None:

@@ -193,6 +193,52 @@ main()
     assert clips(db) == clean
 
 
+def test_a_second_ctrl_c_abandons_a_file_that_never_ends(big_folder, tmp_path, clean):
+    """The first Ctrl-C waits for the files under way; where one never ends (a worker stuck
+    in it), a second Ctrl-C kills the workers: click's one line, no traceback, no process
+    left, the store whole and a rerun completing it (before 2026-12-22 the ingest waited for
+    the file whatever was pressed)."""
+    from mdb.ingest import walk
+
+    db = tmp_path / "db.sqlite"
+    stuck = sorted(walk([big_folder]), key=lambda p: (-p.stat().st_size, str(p)))[1]
+    code = f"""
+import signal, time
+signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal
+import mdb.ingest.work as w
+real = w.process_file
+def process_file(path, *args, **kwargs):
+    if path == {str(stuck)!r}:
+        time.sleep(600)
+    return real(path, *args, **kwargs)
+w.process_file = process_file
+from mdb.cli import run
+run()
+"""
+    proc = start_ingest(code, db, big_folder)
+    try:
+        os.killpg(proc.pid, signal.SIGINT)
+        time.sleep(1.0)
+        assert proc.poll() is None, "the first Ctrl-C did not wait for the file under way"
+        t0 = time.monotonic()
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+        waited = time.monotonic() - t0
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+    lines = err.decode().strip().splitlines()
+    assert proc.returncode == 1 and lines[-1] == "Aborted!", lines
+    assert "Traceback" not in err.decode(), err.decode()
+    assert waited < 30, f"{waited:.1f} s after the second Ctrl-C"
+    assert group_empties(proc.pid), "a process of the ingest outlived it"
+    assert_whole(db)
+    with Store(db) as s:
+        rerun = ingest(s, [big_folder], IngestOptions(workers=2))
+        assert not rerun.failed
+    assert clips(db) == clean
+
+
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
 def test_an_ingest_killed_alone_takes_its_children_with_it(big_folder, tmp_path):
     """SIGKILL of the ingest's process only (the OOM killer's way), with the hashing helper
