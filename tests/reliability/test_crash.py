@@ -139,6 +139,31 @@ def test_kill_between_commit_and_index_write(big_folder, tmp_path, monkeypatch):
         assert len(result.results) == 3
 
 
+def slow_in(stuck: Path, seconds: float, started: Path | None = None, setup: str = "") -> str:
+    """``python -c`` code for ``mdb`` (SIGINT as in a terminal) whose workers take
+    ``seconds`` over the file ``stuck`` and note each file they start in ``started``."""
+    note = (
+        f"    with open({str(started)!r}, 'a') as f:\n        f.write(path + '\\n')\n"
+        if started
+        else ""
+    )
+    return (
+        "import signal, time\n"
+        "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
+        f"{setup}"
+        "import mdb.ingest.work as w\n"
+        "real = w.process_file\n"
+        "def process_file(path, *args, **kwargs):\n"
+        f"{note}"
+        f"    if path == {str(stuck)!r}:\n"
+        f"        time.sleep({seconds})\n"
+        "    return real(path, *args, **kwargs)\n"
+        "w.process_file = process_file\n"
+        "from mdb.cli import run\n"
+        "run()\n"
+    )
+
+
 def test_ctrl_c_during_ingest_stops_it_cleanly(big_folder, tmp_path, clean):
     """Ctrl-C (SIGINT to the whole process group, as a terminal sends it) while a worker is
     inside a slow file (the second largest, handed out second: the first is stored) and the
@@ -151,23 +176,14 @@ def test_ctrl_c_during_ingest_stops_it_cleanly(big_folder, tmp_path, clean):
     db = tmp_path / "db.sqlite"
     started = tmp_path / "started.txt"
     stuck = sorted(walk([big_folder]), key=lambda p: (-p.stat().st_size, str(p)))[1]
-    code = f"""
-import signal, time
-signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal
-import mdb.ingest.hashing as h, mdb.ingest.work as w
-h.HELPER_HASH_BYTES = 0  # the hashing helper too, whatever the size
-h._HASH_BATCH_FILES = 4
-real = w.process_file
-def process_file(path, *args, **kwargs):
-    with open({str(started)!r}, "a") as f:
-        f.write(path + "\\n")
-    if path == {str(stuck)!r}:
-        time.sleep(2)
-    return real(path, *args, **kwargs)
-w.process_file = process_file
-from mdb.cli import main
-main()
-"""
+    code = slow_in(
+        stuck,
+        2,
+        started,
+        "import mdb.ingest.hashing as h\n"
+        "h.HELPER_HASH_BYTES = 0  # the hashing helper too, whatever the size\n"
+        "h._HASH_BATCH_FILES = 4\n",
+    )
     proc = start_ingest(code, db, big_folder)
     try:
         before = len(started.read_text().splitlines())
@@ -202,19 +218,7 @@ def test_a_second_ctrl_c_abandons_a_file_that_never_ends(big_folder, tmp_path, c
 
     db = tmp_path / "db.sqlite"
     stuck = sorted(walk([big_folder]), key=lambda p: (-p.stat().st_size, str(p)))[1]
-    code = f"""
-import signal, time
-signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal
-import mdb.ingest.work as w
-real = w.process_file
-def process_file(path, *args, **kwargs):
-    if path == {str(stuck)!r}:
-        time.sleep(600)
-    return real(path, *args, **kwargs)
-w.process_file = process_file
-from mdb.cli import run
-run()
-"""
+    code = slow_in(stuck, 600)
     proc = start_ingest(code, db, big_folder)
     try:
         os.killpg(proc.pid, signal.SIGINT)
