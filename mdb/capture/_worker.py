@@ -93,13 +93,19 @@ def serve_forever(requests: int, replies: int) -> None:
 
 
 def serve_pipes(requests: int, replies: int) -> None:
-    """The long-lived child started as a fresh interpreter (where the parent runs threads):
-    :func:`serve_forever` on the inherited pipe descriptors, as the forked child does."""
-    import signal
+    """The long-lived child started as a fresh interpreter (where the parent runs threads),
+    in a session of its own (Ctrl-C is the parent's): :func:`serve_forever` on the
+    inherited pipe descriptors, as the forked child does; never returns."""
+    import faulthandler
 
-    limit_memory(MEMORY_LIMIT)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
-    serve_forever(requests, replies)
+    code = 0
+    try:
+        faulthandler.disable()  # a crash is reported by the parent, not dumped here
+        limit_memory(MEMORY_LIMIT)
+        serve_forever(requests, replies)
+    except BaseException:  # as the forked child: the parent reports what it sees
+        code = 1
+    os._exit(code)
 
 
 def main() -> int:

@@ -6,10 +6,11 @@ nothing to isolate) are read in this process. Everything else goes to a long-liv
 forked once per process on the first request (the readers already imported, ~1 ms), it
 waits on a pipe, reads one file per request under an address-space limit and sends the
 arrays back through the pipe (pickled, no temporary file). A child that crashes or runs
-past the timeout is killed; the next request starts a new one. Threads of one process
-(a Dask worker's) take turns with its child. Where other threads run when the child is
-started, it is not forked (a lock one of them holds would stay held in the child) but
-started as a fresh interpreter serving the same pipes (~0.3 s, once). Where the OS has no
+past the timeout, or whose request is interrupted, is killed; the next request starts a new
+one. Each thread of a process (a Dask worker's, the web server's) has its own child. Where
+other threads run when a child is started, it is not forked (a lock one of them holds would
+stay held in the child) but started as a fresh interpreter serving the same pipes (~0.2 s,
+once; it counts against that first request's timeout). Where the OS has no
 fork a fresh interpreter (``python -m mdb.capture._worker``) serves each request the same way.
 """
 
@@ -130,8 +131,13 @@ def read_capture_isolated(
     }
     kind = reader.name.upper()
     if (method or METHOD) == "fork":
-        with _TURN:  # one request at a time on the child's pipes
-            reply = _server().call(request, display, kind, timeout)
+        try:
+            child = _server()
+        except OSError as exc:  # no process to be had (EAGAIN, ENOMEM, no interpreter)
+            raise fail(
+                display, f"the reader process could not start ({exc.strerror or exc})"
+            ) from None
+        reply = child.call(request, display, kind, timeout)
     else:
         reply = _run_spawned(request, display, kind, timeout)
     return _capture(reply, display)
@@ -146,11 +152,12 @@ class _Child:
     requests: int  # write end
     replies: int  # read end
     proc: subprocess.Popen[bytes] | None = None
+    stopped: bool = False
 
     def call(self, request: dict[str, Any], display: str, kind: str, timeout: float) -> Any:
         """Send one request and wait for its reply; on a crash or a timeout the child is
-        gone (reaped) and the error raised."""
-        global _CHILD
+        gone (reaped) and the error raised. Interrupted any other way (Ctrl-C, a
+        MemoryError), the child is stopped too: its reply must not answer the next request."""
         payload = pickle.dumps(request, protocol=pickle.HIGHEST_PROTOCOL)
         try:
             _write_all(self.requests, struct.pack("<Q", len(payload)) + payload)
@@ -158,23 +165,29 @@ class _Child:
             if reply is not None:
                 return reply
         except TimeoutError:
-            _CHILD = None
+            _forget(self)
             self.stop()
             raise fail(display, f"the {kind} parser ran past the {timeout:g} s timeout") from None
         except OSError:  # a broken pipe: the child had died
             pass
-        _CHILD = None
+        except BaseException:
+            _forget(self)
+            self.stop()
+            raise
+        _forget(self)
         killed_by, code = self.stop()
         if killed_by is not None:
             raise fail(display, f"the {kind} parser crashed ({_signal_name(killed_by)})")
         raise fail(display, f"the reader process failed (exit code {code})")
 
     def stop(self) -> tuple[int | None, int]:
-        """Kill the child if it still runs, reap it, close the pipes; return the signal that
-        ended it (None if it exited) and its exit code (-1 if killed)."""
-        for fd in (self.requests, self.replies):
-            with contextlib.suppress(OSError):
-                os.close(fd)
+        """Kill the child if it still runs, reap it, close the pipes (once); return the
+        signal that ended it (None if it exited) and its exit code (-1 if killed)."""
+        if not self.stopped:
+            self.stopped = True
+            for fd in (self.requests, self.replies):
+                with contextlib.suppress(OSError):
+                    os.close(fd)
         if self.proc is not None:
             if self.proc.poll() is None:
                 self.proc.kill()
@@ -192,36 +205,67 @@ class _Child:
         return None, os.WEXITSTATUS(status) if os.WIFEXITED(status) else -1
 
 
-_CHILD: _Child | None = None
-_OWNER = 0  # the pid of the process the child belongs to (a forked process starts its own)
-_TURN = threading.Lock()  # held for each request: the threads of a process take turns
+#: Each thread's reader child, by thread id: the threads of a process (a Dask worker's, the
+#: web server's pool) each have their own, so that one's request never waits for, or reads,
+#: another's reply.
+_CHILDREN: dict[int, _Child] = {}
+_OWNER = 0  # the pid of the process the children belong to (a forked process starts its own)
+_REGISTRY = threading.Lock()  # guards _CHILDREN and _OWNER, never held during a request
 
 
-def _new_turn() -> None:
+def _renew_registry() -> None:
     """In a forked process: a fresh lock (another thread may have held the parent's)."""
-    global _TURN
-    _TURN = threading.Lock()
+    global _REGISTRY
+    _REGISTRY = threading.Lock()
 
 
-os.register_at_fork(after_in_child=_new_turn)
+os.register_at_fork(after_in_child=_renew_registry)
 
 
 def _server() -> _Child:
-    global _CHILD, _OWNER
-    if _CHILD is None or os.getpid() != _OWNER:
-        _CHILD, _OWNER = _start_child(), os.getpid()
-    return _CHILD
+    """This thread's reader child, started on first use."""
+    global _OWNER
+    me = threading.get_ident()
+    with _REGISTRY:
+        if os.getpid() != _OWNER:  # a forked process: the parent's children are not its own
+            _CHILDREN.clear()
+            _OWNER = os.getpid()
+        child = _CHILDREN.get(me)
+    if child is None:
+        child = _start_child()
+        with _REGISTRY:
+            _CHILDREN[me] = child
+    return child
+
+
+def _child_of_this_thread() -> _Child | None:
+    with _REGISTRY:
+        return _CHILDREN.get(threading.get_ident()) if os.getpid() == _OWNER else None
+
+
+def _forget(child: _Child) -> None:
+    """Drop ``child`` (stopped, or about to be): the next request starts a new one."""
+    with _REGISTRY:
+        for key in [k for k, c in _CHILDREN.items() if c is child]:
+            del _CHILDREN[key]
 
 
 def reset() -> None:
-    """Stop this process's reader child, if any; the next request forks a new one."""
-    global _CHILD
-    if _CHILD is not None and os.getpid() == _OWNER:
-        _CHILD.stop()
-    _CHILD = None
+    """Stop this process's reader children, if any; the next request starts a new one."""
+    with _REGISTRY:
+        children = list(_CHILDREN.values()) if os.getpid() == _OWNER else []
+        _CHILDREN.clear()
+    for child in children:
+        child.stop()
 
 
 atexit.register(reset)
+
+
+def _may_fork() -> bool:
+    """Whether the reader child may be forked: no other Python thread runs here (one may hold
+    a lock that would stay held in the child; threads of native libraries are not seen)."""
+    return threading.active_count() == 1
 
 
 #: Bytes the reply pipe may hold (Linux; up to ``/proc/sys/fs/pipe-max-size``): a typical
@@ -230,21 +274,22 @@ PIPE_BYTES = 1 << 20
 
 
 def _start_child() -> _Child:
-    """The reader child, with its two pipes: forked where this process runs no other thread,
-    else a fresh interpreter that serves the same pipes."""
+    """The reader child, with its two pipes: forked where this process runs no other
+    thread (:func:`_may_fork`), else a fresh interpreter that serves the same pipes."""
     req_r, req_w = os.pipe()
     rep_r, rep_w = os.pipe()
     set_size = getattr(fcntl, "F_SETPIPE_SZ", None)
     if set_size is not None:
         with contextlib.suppress(OSError):  # more than pipe-max-size: keep the default
             fcntl.fcntl(rep_w, set_size, PIPE_BYTES)
-    if threading.active_count() > 1:
+    if not _may_fork():
         try:
             proc = subprocess.Popen(
                 server_command(req_r, rep_w),
                 env=_child_env(),
                 pass_fds=(req_r, rep_w),
                 stdin=subprocess.DEVNULL,
+                start_new_session=True,  # Ctrl-C is the parent's to handle
             )
         except BaseException:
             os.close(req_w)

@@ -25,9 +25,16 @@ EZC3D_FILE = "BTKData/C3DSamples/c3d.org/sample28/type1.C3D"
 SEGFAULT = "BTKData/C3DSamples/c3d.org/sample18/bad_parameter_section.c3d"
 
 
+#: the real rule (the fixture below replaces it)
+MAY_FORK = isolated._may_fork
+
+
 @pytest.fixture(autouse=True)
-def fresh_child():
-    """Each test forks its own reader child, so that a monkeypatched worker is the one used."""
+def fresh_child(monkeypatch: pytest.MonkeyPatch):
+    """Each test forks its own reader child, so that a monkeypatched worker is the one used
+    (forked whatever threads an earlier test left running; the tests of the fresh
+    interpreter say so)."""
+    monkeypatch.setattr(isolated, "_may_fork", lambda: True)
     isolated.reset()
     yield
     isolated.reset()
@@ -137,7 +144,7 @@ def test_crash_in_forked_child_is_reported(monkeypatch: pytest.MonkeyPatch) -> N
     with pytest.raises(CaptureError) as info:
         read_capture_isolated("sample18/bad.trc", method="fork")
     assert str(info.value) == "sample18/bad.trc: the TRC parser crashed (signal 11, SIGSEGV)"
-    first = isolated._CHILD
+    first = isolated._child_of_this_thread()
     monkeypatch.undo()
     isolated.reset()
     with pytest.raises(CaptureError, match="no such file"):  # a new child answers
@@ -147,11 +154,11 @@ def test_crash_in_forked_child_is_reported(monkeypatch: pytest.MonkeyPatch) -> N
 
 def test_child_serves_many_files(corpus: Path) -> None:
     read_capture_isolated(corpus / EZC3D_FILE)
-    child = isolated._CHILD
+    child = isolated._child_of_this_thread()
     assert child is not None
     for _ in range(3):
         read_capture_isolated(corpus / EZC3D_FILE)
-    assert isolated._CHILD is child  # one child, woken once per file
+    assert isolated._child_of_this_thread() is child  # one child, woken once per file
 
 
 def test_hang_in_forked_child_is_stopped(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -160,7 +167,7 @@ def test_hang_in_forked_child_is_stopped(monkeypatch: pytest.MonkeyPatch) -> Non
     monkeypatch.setattr(_worker, "serve", lambda request: time.sleep(30))
     with pytest.raises(CaptureError, match=r"x\.trc: the TRC parser ran past the 0\.5 s timeout"):
         read_capture_isolated("x.trc", timeout=0.5, method="fork")
-    assert isolated._CHILD is None  # killed; the next request forks a new one
+    assert isolated._child_of_this_thread() is None  # killed; the next request forks a new one
 
 
 @pytest.mark.parametrize("method", ["fork", "spawn"])
@@ -181,58 +188,61 @@ def test_works_from_a_pool_worker(corpus: Path) -> None:
         assert pool.submit(_read_in_pool, str(corpus / EZC3D_FILE)).result(timeout=60) == 296
 
 
-def _with_a_thread(read):
-    """``read()`` while another thread of this process runs (as in a Dask worker)."""
+def test_a_child_is_forked_only_where_no_other_thread_runs() -> None:
     import threading
 
+    assert MAY_FORK() == (threading.active_count() == 1)  # earlier tests may leave threads
     stop = threading.Event()
     other = threading.Thread(target=stop.wait)
     other.start()
     try:
-        return read()
+        assert not MAY_FORK()
     finally:
         stop.set()
         other.join()
 
 
-def test_where_threads_run_the_child_starts_fresh(corpus: Path) -> None:
-    """Not forked from a process whose other threads may hold locks: a fresh interpreter
-    serves the same pipes, one child for many files, with the same capture."""
-
-    def read_twice():
-        a = read_capture_isolated(corpus / EZC3D_FILE)
-        child = isolated._CHILD
-        b = read_capture_isolated(corpus / EZC3D_FILE)
-        return a, b, child
-
-    a, b, child = _with_a_thread(read_twice)
+def test_where_threads_run_the_child_starts_fresh(
+    corpus: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Not forked: a fresh interpreter serves the same pipes, one child for many files,
+    with the same capture."""
+    monkeypatch.setattr(isolated, "_may_fork", lambda: False)
+    a = read_capture_isolated(corpus / EZC3D_FILE)
+    child = isolated._child_of_this_thread()
+    b = read_capture_isolated(corpus / EZC3D_FILE)
     assert child is not None and child.proc is not None  # started, not forked
-    assert isolated._CHILD is child
+    assert isolated._child_of_this_thread() is child
     want = read_capture(corpus / EZC3D_FILE)
     for got in (a, b):
         np.testing.assert_array_equal(got.positions, want.positions)
         assert got.labels == want.labels and got.rate == want.rate
 
 
-def test_a_fresh_child_that_crashes_or_hangs_is_reported(
+def test_a_fresh_child_that_crashes_hangs_or_cannot_start_is_reported(
     corpus: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    def child_running(code: str) -> None:
-        monkeypatch.setattr(isolated, "server_command", lambda r, w: [sys.executable, "-c", code])
+    monkeypatch.setattr(isolated, "_may_fork", lambda: False)
 
-    child_running("import os, signal; os.kill(os.getpid(), signal.SIGSEGV)")
+    def child_running(*command: str) -> None:
+        monkeypatch.setattr(isolated, "server_command", lambda r, w: list(command))
+
+    child_running(sys.executable, "-c", "import os, signal; os.kill(os.getpid(), signal.SIGSEGV)")
     with pytest.raises(CaptureError, match=r"type1\.C3D: the C3D parser crashed \(signal 11"):
-        _with_a_thread(lambda: read_capture_isolated(corpus / EZC3D_FILE))
-    assert isolated._CHILD is None
-    child_running("import time; time.sleep(30)")
+        read_capture_isolated(corpus / EZC3D_FILE)
+    assert isolated._child_of_this_thread() is None
+    child_running(sys.executable, "-c", "import time; time.sleep(30)")
     with pytest.raises(CaptureError, match=r"the C3D parser ran past the 0\.5 s timeout"):
-        _with_a_thread(lambda: read_capture_isolated(corpus / EZC3D_FILE, timeout=0.5))
-    assert isolated._CHILD is None  # killed; the next request starts a new one
+        read_capture_isolated(corpus / EZC3D_FILE, timeout=0.5)
+    assert isolated._child_of_this_thread() is None  # killed; the next request starts anew
+    child_running(str(corpus / "no-such-interpreter"))
+    with pytest.raises(CaptureError, match=r"type1\.C3D: the reader process could not start"):
+        read_capture_isolated(corpus / EZC3D_FILE)
 
 
-def test_threads_take_turns_with_the_child(corpus: Path) -> None:
-    """Several threads of one process (a Dask worker with several) read through its one
-    child: each gets its own file's reply."""
+def test_each_thread_has_its_own_child(corpus: Path) -> None:
+    """Threads of one process (a Dask worker's, the web server's pool) read at once, each
+    through its own child: every thread gets its own file's capture."""
     from concurrent.futures import ThreadPoolExecutor
 
     files = [corpus / EZC3D_FILE, corpus / "BTKData/TRCSamples/Knee.trc"] * 6
@@ -241,3 +251,63 @@ def test_threads_take_turns_with_the_child(corpus: Path) -> None:
         got = list(pool.map(lambda f: read_capture_isolated(f, method="fork").positions, files))
     for f, positions in zip(files, got, strict=True):
         np.testing.assert_array_equal(positions, want[f])
+
+
+def test_a_hang_in_one_thread_does_not_hold_another(
+    corpus: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import threading
+
+    from mdb.capture import _worker
+
+    real = _worker.serve
+
+    def hangs_on_x(request: dict[str, object]) -> dict[str, object]:
+        if str(request["path"]).endswith("x.trc"):
+            time.sleep(30)
+        return real(request)
+
+    monkeypatch.setattr(_worker, "serve", hangs_on_x)
+    errors: list[Exception] = []
+
+    def hang() -> None:
+        try:
+            read_capture_isolated("x.trc", timeout=3.0)
+        except CaptureError as exc:
+            errors.append(exc)
+
+    stuck = threading.Thread(target=hang)
+    stuck.start()
+    try:
+        time.sleep(0.3)  # the other thread's child is in its hang
+        t0 = time.monotonic()
+        assert read_capture_isolated(corpus / "BTKData/TRCSamples/Knee.trc").n_frames > 0
+        assert time.monotonic() - t0 < 2.0, "waited for the other thread's hanging child"
+    finally:
+        stuck.join()
+    assert len(errors) == 1 and "ran past the 3 s timeout" in str(errors[0])
+
+
+def test_an_interrupted_request_does_not_answer_the_next(
+    corpus: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A request cut short (Ctrl-C in a notebook, a MemoryError while the reply is read)
+    leaves its reply in the pipe: the child is dropped, and the next file gets its own
+    capture (it got the interrupted one's before 2026-12-22)."""
+    real = isolated._receive
+    calls = []
+
+    def interrupted(fd: int, deadline: float):
+        calls.append(fd)
+        if len(calls) == 1:
+            time.sleep(0.5)  # the child answers meanwhile; its reply waits in the pipe
+            raise KeyboardInterrupt
+        return real(fd, deadline)
+
+    monkeypatch.setattr(isolated, "_receive", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        read_capture_isolated(corpus / EZC3D_FILE)
+    assert isolated._child_of_this_thread() is None
+    knee = corpus / "BTKData/TRCSamples/Knee.trc"
+    got = read_capture_isolated(knee)
+    np.testing.assert_array_equal(got.positions, read_capture(knee).positions)
