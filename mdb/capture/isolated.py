@@ -223,7 +223,8 @@ os.register_at_fork(after_in_child=_renew_registry)
 
 
 def _server() -> _Child:
-    """This thread's reader child, started on first use."""
+    """This thread's reader child, started on first use (when the children of threads that
+    have ended are stopped)."""
     global _OWNER
     me = threading.get_ident()
     with _REGISTRY:
@@ -233,8 +234,13 @@ def _server() -> _Child:
         child = _CHILDREN.get(me)
     if child is None:
         child = _start_child()
+        alive = {t.ident for t in threading.enumerate()}
         with _REGISTRY:
             _CHILDREN[me] = child
+            gone = [k for k in _CHILDREN if k not in alive]  # threads that ended
+            orphans = [_CHILDREN.pop(k) for k in gone]
+        for orphan in orphans:
+            orphan.stop()
     return child
 
 

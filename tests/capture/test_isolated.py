@@ -253,6 +253,32 @@ def test_each_thread_has_its_own_child(corpus: Path) -> None:
         np.testing.assert_array_equal(positions, want[f])
 
 
+def test_children_of_ended_threads_do_not_pile_up(corpus: Path) -> None:
+    """Five threads, one after the other, each read a file: one child is left (a thread
+    whose id is reused takes the idle child of the ended one; another stops it)."""
+    import threading
+
+    started: list[isolated._Child] = []
+
+    def read_once() -> None:
+        read_capture_isolated(corpus / EZC3D_FILE)
+        child = isolated._child_of_this_thread()
+        assert child is not None
+        started.append(child)
+
+    for _ in range(5):
+        t = threading.Thread(target=read_once)
+        t.start()
+        t.join()
+    running = {id(c) for c in started if not c.stopped}
+    assert running == {id(started[-1])}
+    assert list(isolated._CHILDREN.values()) == [started[-1]]
+    # under an id no thread has (idents are reused too often to count on a fresh one)
+    isolated._CHILDREN[-1] = isolated._CHILDREN.popitem()[1]
+    read_capture_isolated(corpus / EZC3D_FILE)  # this thread's child starts
+    assert started[-1].stopped and -1 not in isolated._CHILDREN
+
+
 def test_a_hang_in_one_thread_does_not_hold_another(
     corpus: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
