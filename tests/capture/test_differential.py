@@ -92,6 +92,14 @@ C3D_UNREFERENCED: dict[str, str] = {
 }
 
 
+#: C3D files ezc3d refuses only after a long parse: the ``c3d`` package is their reference at
+#: once (ezc3d 1.7.2 spends about 27 s on this one before "The format is not standard", a
+#: tenth of the whole suite).
+EZC3D_SLOW_REFUSAL: dict[str, str] = {
+    C3D + "c3d.org/sample22/BKINtechnologies.c3d": "ezc3d: 'not standard' after ~27 s",
+}
+
+
 def _files(suffix: str) -> list[str]:
     return [f for f in corpus_files() if f.lower().endswith(suffix)]
 
@@ -106,6 +114,8 @@ def test_c3d_against_ezc3d(rel: str, corpus: Path, read_corpus) -> None:
         return
     assert rel not in C3D_REFUSED, f"{rel}: now read; remove it from C3D_REFUSED"
     try:
+        if rel in EZC3D_SLOW_REFUSAL:
+            raise RuntimeError(EZC3D_SLOW_REFUSAL[rel])
         ref = ezc3d_reference(path)
     except (RuntimeError, OSError, ValueError) as exc:  # ezc3d refuses: the c3d package decides
         if rel in C3D_UNREFERENCED:
