@@ -92,14 +92,18 @@ def serve_forever(requests: int, replies: int) -> None:
         send(replies, reply)
 
 
-def serve_pipes(requests: int, replies: int) -> None:
+def serve_pipes(requests: int, replies: int, parent: int) -> None:
     """The long-lived child started as a fresh interpreter (where the parent runs threads),
     in a session of its own (Ctrl-C is the parent's): :func:`serve_forever` on the
-    inherited pipe descriptors, as the forked child does; never returns."""
+    inherited pipe descriptors, as the forked child does, killed with ``parent``; never
+    returns."""
     import faulthandler
+
+    from mdb._children import die_with
 
     code = 0
     try:
+        die_with(parent)
         faulthandler.disable()  # a crash is reported by the parent, not dumped here
         limit_memory(MEMORY_LIMIT)
         serve_forever(requests, replies)

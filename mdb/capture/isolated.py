@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import Any
 
 import mdb
+from mdb._children import die_with
 from mdb.capture import _worker
 from mdb.capture._common import MAX_FRAMES, fail
 from mdb.capture.base import Capture
@@ -65,7 +66,7 @@ def worker_command() -> list[str]:
 def server_command(requests: int, replies: int) -> list[str]:
     """The command line of a long-lived child started where threads run (tests replace
     it): it serves the inherited pipe descriptors ``requests`` and ``replies``."""
-    code = f"from {_WORKER} import serve_pipes; serve_pipes({requests}, {replies})"
+    code = f"from {_WORKER} import serve_pipes; serve_pipes({requests}, {replies}, {os.getpid()})"
     return [sys.executable, "-c", code]
 
 
@@ -208,7 +209,7 @@ class _Child:
 #: Each thread's reader child, by thread id: the threads of a process (a Dask worker's, the
 #: web server's pool) each have their own, so that one's request never waits for, or reads,
 #: another's reply.
-_CHILDREN: dict[int, _Child] = {}
+_CHILDREN: dict[int, tuple[threading.Thread, _Child]] = {}
 _OWNER = 0  # the pid of the process the children belong to (a forked process starts its own)
 _REGISTRY = threading.Lock()  # guards _CHILDREN and _OWNER, never held during a request
 
@@ -224,42 +225,49 @@ os.register_at_fork(after_in_child=_renew_registry)
 
 def _server() -> _Child:
     """This thread's reader child, started on first use (when the children of threads that
-    have ended are stopped)."""
+    have ended are stopped: on Linux they were killed as their thread ended, ``die_with``
+    being bound to the thread that started them)."""
     global _OWNER
-    me = threading.get_ident()
+    me = threading.current_thread()
     with _REGISTRY:
         if os.getpid() != _OWNER:  # a forked process: the parent's children are not its own
             _CHILDREN.clear()
             _OWNER = os.getpid()
-        child = _CHILDREN.get(me)
-    if child is None:
-        child = _start_child()
-        alive = {t.ident for t in threading.enumerate()}
-        with _REGISTRY:
-            _CHILDREN[me] = child
-            gone = [k for k in _CHILDREN if k not in alive]  # threads that ended
-            orphans = [_CHILDREN.pop(k) for k in gone]
-        for orphan in orphans:
-            orphan.stop()
+        entry = _CHILDREN.get(me.ident or 0)
+    if entry is not None and entry[0] is me:
+        return entry[1]
+    child = _start_child()
+    alive = set(threading.enumerate())
+    with _REGISTRY:
+        old = _CHILDREN.get(me.ident or 0)  # a thread gone whose id this one reuses
+        _CHILDREN[me.ident or 0] = (me, child)
+        gone = [k for k, (t, _) in _CHILDREN.items() if t not in alive]
+        orphans = [_CHILDREN.pop(k)[1] for k in gone]
+    if old is not None and old[0] is not me:
+        orphans.append(old[1])
+    for orphan in orphans:
+        orphan.stop()
     return child
 
 
 def _child_of_this_thread() -> _Child | None:
+    me = threading.current_thread()
     with _REGISTRY:
-        return _CHILDREN.get(threading.get_ident()) if os.getpid() == _OWNER else None
+        entry = _CHILDREN.get(me.ident or 0) if os.getpid() == _OWNER else None
+    return entry[1] if entry is not None and entry[0] is me else None
 
 
 def _forget(child: _Child) -> None:
     """Drop ``child`` (stopped, or about to be): the next request starts a new one."""
     with _REGISTRY:
-        for key in [k for k, c in _CHILDREN.items() if c is child]:
+        for key in [k for k, (_, c) in _CHILDREN.items() if c is child]:
             del _CHILDREN[key]
 
 
 def reset() -> None:
     """Stop this process's reader children, if any; the next request starts a new one."""
     with _REGISTRY:
-        children = list(_CHILDREN.values()) if os.getpid() == _OWNER else []
+        children = [c for _, c in _CHILDREN.values()] if os.getpid() == _OWNER else []
         _CHILDREN.clear()
     for child in children:
         child.stop()
@@ -305,10 +313,12 @@ def _start_child() -> _Child:
             os.close(req_r)
             os.close(rep_w)
         return _Child(proc.pid, req_w, rep_r, proc)
+    parent = os.getpid()
     pid = os.fork()
     if pid == 0:  # the child: serve requests until the parent closes its end, then leave
         code = 0
         try:
+            die_with(parent)  # a parent killed while this child hangs takes it along
             os.close(req_w)
             os.close(rep_r)
             signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle

@@ -12,7 +12,8 @@ from collections.abc import Generator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from mdb.ingest.workers import die_with, leave_ctrl_c_to_the_ingest
+from mdb._children import die_with
+from mdb.ingest.workers import leave_ctrl_c_to_the_ingest
 
 if TYPE_CHECKING:
     from multiprocessing.connection import Connection

@@ -9,7 +9,6 @@ import itertools
 import logging
 import os
 import signal
-import sys
 import threading
 from collections import deque
 from collections.abc import Callable, Iterable, Sized
@@ -17,6 +16,7 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from functools import partial
 
+from mdb._children import die_with
 from mdb.errors import MdbError
 from mdb.ingest.options import IngestOptions, Recorder, Result, WorkItem
 from mdb.ingest.work import safe_process
@@ -159,22 +159,6 @@ def _load_index_library() -> None:
 #: that hashes files, hands them out and writes the store is the one every result waits on;
 #: three processes on two cores gave it two thirds of a core
 WORKER_NICENESS = 10
-
-
-def die_with(parent: int) -> None:
-    """Where the OS offers it (Linux), this child is killed when the ingest's process
-    ``parent`` dies, instead of waiting forever for work that will not come: an ingest
-    killed alone (the OOM killer, ``kill -9`` of its pid) left its workers behind."""
-    if not sys.platform.startswith("linux"):
-        return
-    import ctypes
-
-    try:
-        ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        return
-    if os.getppid() != parent:  # it died before the call
-        os._exit(1)
 
 
 def _start_worker(parent: int) -> None:

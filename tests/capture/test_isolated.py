@@ -6,6 +6,7 @@ Each test starts one child process; keep them few.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
@@ -254,8 +255,9 @@ def test_each_thread_has_its_own_child(corpus: Path) -> None:
 
 
 def test_children_of_ended_threads_do_not_pile_up(corpus: Path) -> None:
-    """Five threads, one after the other, each read a file: one child is left (a thread
-    whose id is reused takes the idle child of the ended one; another stops it)."""
+    """Five threads, one after the other, each read a file through a child of its own (a
+    thread reusing an ended one's id does not take its child, which on Linux died with its
+    thread); the ended threads' children are stopped: one is left."""
     import threading
 
     started: list[isolated._Child] = []
@@ -270,12 +272,13 @@ def test_children_of_ended_threads_do_not_pile_up(corpus: Path) -> None:
         t = threading.Thread(target=read_once)
         t.start()
         t.join()
-    running = {id(c) for c in started if not c.stopped}
-    assert running == {id(started[-1])}
-    assert list(isolated._CHILDREN.values()) == [started[-1]]
-    # under an id no thread has (idents are reused too often to count on a fresh one)
+    assert len({id(c) for c in started}) == 5
+    assert [c.stopped for c in started] == [True] * 4 + [False]
+    assert [c for _, c in isolated._CHILDREN.values()] == [started[-1]]
+    # a thread that has ended, under an id no thread has (ids are reused too often to count
+    # on a fresh one): stopped when this thread's child starts
     isolated._CHILDREN[-1] = isolated._CHILDREN.popitem()[1]
-    read_capture_isolated(corpus / EZC3D_FILE)  # this thread's child starts
+    read_capture_isolated(corpus / EZC3D_FILE)
     assert started[-1].stopped and -1 not in isolated._CHILDREN
 
 
@@ -337,3 +340,58 @@ def test_an_interrupted_request_does_not_answer_the_next(
     knee = corpus / "BTKData/TRCSamples/Knee.trc"
     got = read_capture_isolated(knee)
     np.testing.assert_array_equal(got.positions, read_capture(knee).positions)
+
+
+def _gone(pid: int, seconds: float = 10.0) -> bool:
+    """Whether process ``pid`` has ended (or is a zombie nobody reaped yet) within ``seconds``."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                if f.read().rsplit(")", 1)[1].split()[0] == "Z":
+                    return True
+        except FileNotFoundError:
+            return True
+        time.sleep(0.05)
+    return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
+@pytest.mark.parametrize("fresh", [False, True])
+def test_a_hanging_child_dies_with_its_parent(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, fresh: bool
+) -> None:
+    """A worker killed (a second Ctrl-C, the OOM killer) while its reader child hangs in a
+    read takes the child along, forked or fresh; the child used to live on until the read
+    returned."""
+    from mdb.capture import _worker
+
+    monkeypatch.setattr(_worker, "serve", lambda request: time.sleep(600))  # the forked one
+    fresh_hang = (
+        "import os, time, mdb.capture._worker as w; w.serve = lambda request: time.sleep(600); "
+        "w.serve_pipes({}, {}, os.getppid())"
+    )
+    monkeypatch.setattr(
+        isolated, "server_command", lambda r, w: [sys.executable, "-c", fresh_hang.format(r, w)]
+    )
+    monkeypatch.setattr(isolated, "_may_fork", lambda: not fresh)
+    note = tmp_path / "child.txt"
+    worker = os.fork()
+    if worker == 0:  # the worker: start its reader child, say which, then hang in a read
+        try:
+            note.write_text(str(isolated._server().pid))
+            read_capture_isolated("x.trc", timeout=600)
+        finally:
+            os._exit(0)
+    deadline = time.monotonic() + 30
+    while not (note.exists() and note.read_text()) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    child = int(note.read_text())
+    try:
+        time.sleep(0.5)  # the request is in the child
+        os.kill(worker, signal.SIGKILL)
+        os.waitpid(worker, 0)
+        assert _gone(child), "the reader child outlived its parent"
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(child, signal.SIGKILL)
