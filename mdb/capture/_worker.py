@@ -15,7 +15,7 @@ import pickle
 import resource
 import struct
 import sys
-from typing import Any
+from typing import Any, NoReturn
 
 from mdb.capture.read import read_capture
 from mdb.errors import MdbError
@@ -92,10 +92,10 @@ def serve_forever(requests: int, replies: int) -> None:
         send(replies, reply)
 
 
-def serve_pipes(requests: int, replies: int, parent: int) -> None:
-    """The long-lived child started as a fresh interpreter (where the parent runs threads),
-    in a session of its own (Ctrl-C is the parent's): :func:`serve_forever` on the
-    inherited pipe descriptors, as the forked child does, killed with ``parent``; never
+def serve_pipes(requests: int, replies: int, parent: int) -> NoReturn:
+    """The long-lived reader child, forked or started as a fresh interpreter (in a session of
+    its own, where the parent runs threads): :func:`serve_forever` on the pipe descriptors
+    ``requests`` and ``replies``, killed with ``parent``, the address space capped; never
     returns."""
     import faulthandler
 

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import atexit
 import contextlib
-import faulthandler
 import fcntl
 import os
 import pickle
@@ -34,7 +33,6 @@ from pathlib import Path
 from typing import Any
 
 import mdb
-from mdb._children import die_with
 from mdb.capture import _worker
 from mdb.capture._common import MAX_FRAMES, fail
 from mdb.capture.base import Capture
@@ -316,18 +314,13 @@ def _start_child() -> _Child:
     parent = os.getpid()
     pid = os.fork()
     if pid == 0:  # the child: serve requests until the parent closes its end, then leave
-        code = 0
         try:
-            die_with(parent)  # a parent killed while this child hangs takes it along
             os.close(req_w)
             os.close(rep_r)
             signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
-            faulthandler.disable()  # a crash is reported by the parent, not dumped here
-            _worker.limit_memory(_worker.MEMORY_LIMIT)
-            _worker.serve_forever(req_r, rep_w)
         except BaseException:
-            code = 1
-        os._exit(code)
+            os._exit(1)
+        _worker.serve_pipes(req_r, rep_w, parent)  # as the fresh child does; never returns
     os.close(req_r)
     os.close(rep_w)
     return _Child(pid, req_w, rep_r)
